@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.22)
+# C as well as CXX: Debian's PCL/VTK exports an MPI target that needs the C language.
+project(cropsim VERSION 0.1.0 LANGUAGES C CXX)
+
+option(CROPSIM_BUILD_TESTS "Build the test suite" ON)
+option(CROPSIM_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+# No -march=native: Eigen alignment must match the prebuilt PCL/Bullet libraries.
+add_compile_options(-Wall -Wextra)
+if(CROPSIM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(urdfdom REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(orocos_kdl REQUIRED)
+find_package(Bullet REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Threads REQUIRED)
+
+# Git revision and host go into every result header.
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE CROPSIM_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT CROPSIM_GIT_REVISION)
+  set(CROPSIM_GIT_REVISION "unknown")
+endif()
+
+add_subdirectory(src/core)
+add_subdirectory(planning)
+add_subdirectory(sim)
+add_subdirectory(perception)
+add_subdirectory(datasets)
+add_subdirectory(src/trial)
+add_subdirectory(bench)
+add_subdirectory(src/cli)
+
+if(CROPSIM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

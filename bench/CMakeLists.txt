@@ -1,0 +1,1 @@
+# bench: KDL peer added by the IK issue

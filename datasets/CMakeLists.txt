@@ -1,0 +1,1 @@
+# datasets: nothing to build yet

@@ -1,0 +1,1 @@
+# planning: added by the planning issue

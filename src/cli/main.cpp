@@ -1,0 +1,25 @@
+// cropsim: a field-trial emulator for a sweet-pepper harvesting arm.
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "cli/commands.h"
+#include "core/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"cropsim: field-trial emulator for a fruit-picking robot"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string(CROPSIM_VERSION) + " (" CROPSIM_GIT_REVISION ")");
+  cropsim::cli::AddRobotCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const cropsim::InputError& e) {
+    std::cerr << "cropsim: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "cropsim: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,215 @@
+#include "core/config.h"
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace cropsim {
+
+YamlMap::YamlMap(YAML::Node node, std::string file, std::string path)
+    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
+  if (!node_.IsMap() && !node_.IsNull()) {
+    std::ostringstream out;
+    out << file_ << ": " << (path_.empty() ? "the document" : "key '" + path_ + "'")
+        << " (line " << node_.Mark().line + 1 << ") must be a mapping of keys to values";
+    throw InputError(out.str());
+  }
+}
+
+YamlMap YamlMap::LoadFile(const std::string& file) {
+  if (!std::filesystem::exists(file)) throw InputError(file + ": no such file");
+  try {
+    return YamlMap(YAML::LoadFile(file), file);
+  } catch (const YAML::Exception& e) {
+    throw InputError(file + ": not valid YAML: " + e.what());
+  }
+}
+
+YamlMap YamlMap::LoadString(const std::string& text, const std::string& source_name) {
+  try {
+    return YamlMap(YAML::Load(text), source_name);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source_name + ": not valid YAML: " + e.what());
+  }
+}
+
+std::string YamlMap::KeyPath(const std::string& key) const {
+  return path_.empty() ? key : path_ + "." + key;
+}
+
+std::string YamlMap::Location(const std::string& key) const {
+  std::ostringstream out;
+  out << file_ << ": key '" << KeyPath(key) << "'";
+  if (node_.IsMap() && node_[key]) out << " (line " << node_[key].Mark().line + 1 << ")";
+  return out.str();
+}
+
+void YamlMap::Fail(const std::string& key, const std::string& what) const {
+  throw InputError(Location(key) + ": " + what);
+}
+
+bool YamlMap::Has(const std::string& key) const { return node_.IsMap() && node_[key]; }
+
+YAML::Node YamlMap::Get(const std::string& key) {
+  read_.insert(key);
+  if (!node_.IsMap()) return YAML::Node();
+  return node_[key];
+}
+
+YAML::Node YamlMap::Raw(const std::string& key) { return Get(key); }
+
+namespace {
+std::string Scalar(const YAML::Node& n) {
+  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return "a mapping";
+  return "nothing";
+}
+std::string Num(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+}  // namespace
+
+void YamlMap::Read(const std::string& key, double* value, double lo, double hi) {
+  YAML::Node n = Get(key);
+  if (!n) return;
+  double v;
+  try {
+    if (!n.IsScalar()) throw YAML::Exception(n.Mark(), "");
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    Fail(key, "value " + Scalar(n) + " is not a number");
+  }
+  if (!std::isfinite(v)) Fail(key, "value " + Scalar(n) + " is not a finite number");
+  if (v < lo || v > hi)
+    Fail(key, "value " + Num(v) + " is out of range; expected [" + Num(lo) + ", " + Num(hi) + "]");
+  *value = v;
+}
+
+void YamlMap::Read(const std::string& key, int* value, int lo, int hi) {
+  YAML::Node n = Get(key);
+  if (!n) return;
+  int v;
+  try {
+    if (!n.IsScalar()) throw YAML::Exception(n.Mark(), "");
+    v = n.as<int>();
+  } catch (const YAML::Exception&) {
+    Fail(key, "value " + Scalar(n) + " is not an integer");
+  }
+  if (v < lo || v > hi)
+    Fail(key, "value " + std::to_string(v) + " is out of range; expected [" + std::to_string(lo) +
+                  ", " + std::to_string(hi) + "]");
+  *value = v;
+}
+
+void YamlMap::Read(const std::string& key, uint64_t* value) {
+  YAML::Node n = Get(key);
+  if (!n) return;
+  try {
+    if (!n.IsScalar() || (!n.Scalar().empty() && n.Scalar()[0] == '-'))
+      throw YAML::Exception(n.Mark(), "");
+    *value = n.as<uint64_t>();
+  } catch (const YAML::Exception&) {
+    Fail(key, "value " + Scalar(n) + " is not a non-negative integer");
+  }
+}
+
+void YamlMap::Read(const std::string& key, bool* value) {
+  YAML::Node n = Get(key);
+  if (!n) return;
+  try {
+    if (!n.IsScalar()) throw YAML::Exception(n.Mark(), "");
+    *value = n.as<bool>();
+  } catch (const YAML::Exception&) {
+    Fail(key, "value " + Scalar(n) + " is not true or false");
+  }
+}
+
+void YamlMap::Read(const std::string& key, std::string* value) {
+  YAML::Node n = Get(key);
+  if (!n) return;
+  if (!n.IsScalar()) Fail(key, "value " + Scalar(n) + " is not a string");
+  *value = n.Scalar();
+}
+
+void YamlMap::ReadEnum(const std::string& key, std::string* value,
+                       const std::vector<std::string>& allowed) {
+  std::string v = *value;
+  Read(key, &v);
+  bool ok = false;
+  std::string list;
+  for (const auto& a : allowed) {
+    ok = ok || a == v;
+    list += (list.empty() ? "" : ", ") + a;
+  }
+  if (!ok) Fail(key, "value '" + v + "' is not one of: " + list);
+  *value = v;
+}
+
+void YamlMap::ReadVector(const std::string& key, std::vector<double>* value,
+                         size_t expected_size) {
+  YAML::Node n = Get(key);
+  if (!n) return;
+  if (!n.IsSequence()) Fail(key, "value " + Scalar(n) + " is not a list of numbers");
+  if (expected_size && n.size() != expected_size)
+    Fail(key, "has " + std::to_string(n.size()) + " numbers; expected " +
+                  std::to_string(expected_size));
+  std::vector<double> out;
+  for (size_t i = 0; i < n.size(); ++i) {
+    double v;
+    try {
+      v = n[i].as<double>();
+    } catch (const YAML::Exception&) {
+      Fail(key, "element " + std::to_string(i) + " " + Scalar(n[i]) + " is not a number");
+    }
+    if (!std::isfinite(v))
+      Fail(key, "element " + std::to_string(i) + " " + Scalar(n[i]) + " is not finite");
+    out.push_back(v);
+  }
+  *value = std::move(out);
+}
+
+std::optional<YamlMap> YamlMap::Child(const std::string& key) {
+  YAML::Node n = Get(key);
+  if (!n) return std::nullopt;
+  if (!n.IsMap()) Fail(key, "value " + Scalar(n) + " must be a mapping");
+  return YamlMap(n, file_, KeyPath(key));
+}
+
+std::vector<YamlMap> YamlMap::ChildList(const std::string& key) {
+  YAML::Node n = Get(key);
+  std::vector<YamlMap> out;
+  if (!n) return out;
+  if (!n.IsSequence()) Fail(key, "value " + Scalar(n) + " must be a list of mappings");
+  for (size_t i = 0; i < n.size(); ++i) {
+    if (!n[i].IsMap()) Fail(key, "element " + std::to_string(i) + " must be a mapping");
+    out.emplace_back(n[i], file_, KeyPath(key) + "[" + std::to_string(i) + "]");
+  }
+  return out;
+}
+
+std::vector<std::string> YamlMap::Keys() const {
+  std::vector<std::string> keys;
+  if (!node_.IsMap()) return keys;
+  for (const auto& kv : node_) keys.push_back(kv.first.as<std::string>());
+  return keys;
+}
+
+void YamlMap::Finish() const {
+  if (!node_.IsMap()) return;
+  for (const auto& kv : node_) {
+    const std::string key = kv.first.as<std::string>();
+    if (!read_.count(key)) {
+      std::ostringstream out;
+      out << file_ << ": unknown key '" << KeyPath(key) << "' (line " << kv.first.Mark().line + 1
+          << ")";
+      throw InputError(out.str());
+    }
+  }
+}
+
+}  // namespace cropsim

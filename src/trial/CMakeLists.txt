@@ -1,0 +1,1 @@
+# trial: added by the Bullet-world issue

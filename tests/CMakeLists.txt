@@ -1,0 +1,17 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# cropsim_test(NAME SOURCES... LIBS...): one GoogleTest binary, its tests registered in CTest.
+function(cropsim_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    CROPSIM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    CROPSIM_BINARY="$<TARGET_FILE:cropsim>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(planning)
+add_subdirectory(sim)

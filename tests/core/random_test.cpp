@@ -1,0 +1,48 @@
+#include "core/random.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace cropsim {
+namespace {
+
+TEST(Rng, SameSeedGivesSameStream) {
+  Rng a(42), b(42);
+  for (int i = 0; i < 100; ++i) EXPECT_EQ(a.NextU64(), b.NextU64());
+}
+
+TEST(DeriveSeed, DiffersByNameAndIndex) {
+  EXPECT_NE(DeriveSeed(1, "crop", 0), DeriveSeed(1, "sensor", 0));
+  EXPECT_NE(DeriveSeed(1, "crop", 0), DeriveSeed(1, "crop", 1));
+  EXPECT_NE(DeriveSeed(1, "crop", 0), DeriveSeed(2, "crop", 0));
+  EXPECT_EQ(DeriveSeed(9, "crop", 3), DeriveSeed(9, "crop", 3));
+}
+
+TEST(Rng, UniformAndNormalHaveTheRightMoments) {
+  Rng rng(5);
+  const int n = 200000;
+  double su = 0, sn = 0, sn2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const double u = rng.Uniform();
+    ASSERT_GE(u, 0.0);
+    ASSERT_LT(u, 1.0);
+    su += u;
+    const double z = rng.Normal();
+    sn += z;
+    sn2 += z * z;
+  }
+  EXPECT_NEAR(su / n, 0.5, 0.005);
+  EXPECT_NEAR(sn / n, 0.0, 0.01);
+  EXPECT_NEAR(sn2 / n, 1.0, 0.02);
+}
+
+TEST(Rng, UniformIntStaysInRange) {
+  Rng rng(11);
+  int counts[3] = {0, 0, 0};
+  for (int i = 0; i < 30000; ++i) counts[rng.UniformInt(3)]++;
+  for (int c : counts) EXPECT_NEAR(c, 10000, 400);
+}
+
+}  // namespace
+}  // namespace cropsim

@@ -1,0 +1,1 @@
+# planning tests: added by the planning issue

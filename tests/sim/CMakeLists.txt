@@ -1,0 +1,1 @@
+# sim tests: added by the Bullet-world issue
