@@ -45,6 +45,7 @@ add_subdirectory(sim)
 add_subdirectory(perception)
 add_subdirectory(datasets)
 add_subdirectory(src/trial)
+add_subdirectory(src/experiment)
 add_subdirectory(bench)
 add_subdirectory(src/cli)
 

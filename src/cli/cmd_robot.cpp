@@ -32,7 +32,8 @@ void Run(const RobotArgs& a) {
   std::cout << "robot '" << model.name << "' from " << model.source << ": " << model.dof()
             << " DOF, chain " << model.base_link << " -> " << model.tip_link << "\n";
   std::cout << std::left << std::setw(4) << "#" << std::setw(18) << "joint" << std::setw(12)
-            << "type" << std::setw(26) << "axis" << std::setw(24) << "limits" << "v_max\n";
+            << "type" << std::setw(26) << "axis" << std::setw(24) << "limits"
+            << "v_max\n";
   for (int i = 0; i < model.dof(); ++i) {
     const auto& j = model.joints[i];
     const bool lin = j.type == JointType::kPrismatic;
@@ -44,13 +45,12 @@ void Run(const RobotArgs& a) {
     } else if (lin) {
       lim << std::fixed << std::setprecision(3) << "[" << j.lower << ", " << j.upper << "] m";
     } else {
-      lim << std::fixed << std::setprecision(1) << "[" << j.lower * 180 / std::numbers::pi
-          << ", " << j.upper * 180 / std::numbers::pi << "] deg";
+      lim << std::fixed << std::setprecision(1) << "[" << j.lower * 180 / std::numbers::pi << ", "
+          << j.upper * 180 / std::numbers::pi << "] deg";
     }
     std::cout << std::setw(4) << i + 1 << std::setw(18) << j.name << std::setw(12)
-              << JointTypeName(j.type) << std::setw(26) << axis.str() << std::setw(24)
-              << lim.str() << std::setprecision(2) << j.velocity_max << (lin ? " m/s" : " rad/s")
-              << "\n";
+              << JointTypeName(j.type) << std::setw(26) << axis.str() << std::setw(24) << lim.str()
+              << std::setprecision(2) << j.velocity_max << (lin ? " m/s" : " rad/s") << "\n";
   }
   std::cout << std::right << model.capsules.size() << " collision capsules, "
             << model.collision_pairs.size() << " self-collision pairs\n";
@@ -63,7 +63,8 @@ void Run(const RobotArgs& a) {
                        std::to_string(model.dof()) + " joints");
     Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(a.q.data(), a.q.size());
     for (int i = 0; i < q.size(); ++i)
-      if (!std::isfinite(q[i])) throw InputError("--q value " + std::to_string(i + 1) + " is not finite");
+      if (!std::isfinite(q[i]))
+        throw InputError("--q value " + std::to_string(i + 1) + " is not finite");
     ForwardKinematics(model, q, &data);
     PrintPose("TCP at q:    ", data.X_BT);
     if (!model.WithinLimits(q)) std::cout << "note: q is outside the joint limits\n";

@@ -12,8 +12,8 @@ YamlMap::YamlMap(YAML::Node node, std::string file, std::string path)
     : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
   if (!node_.IsMap() && !node_.IsNull()) {
     std::ostringstream out;
-    out << file_ << ": " << (path_.empty() ? "the document" : "key '" + path_ + "'")
-        << " (line " << node_.Mark().line + 1 << ") must be a mapping of keys to values";
+    out << file_ << ": " << (path_.empty() ? "the document" : "key '" + path_ + "'") << " (line "
+        << node_.Mark().line + 1 << ") must be a mapping of keys to values";
     throw InputError(out.str());
   }
 }
@@ -150,14 +150,13 @@ void YamlMap::ReadEnum(const std::string& key, std::string* value,
   *value = v;
 }
 
-void YamlMap::ReadVector(const std::string& key, std::vector<double>* value,
-                         size_t expected_size) {
+void YamlMap::ReadVector(const std::string& key, std::vector<double>* value, size_t expected_size) {
   YAML::Node n = Get(key);
   if (!n) return;
   if (!n.IsSequence()) Fail(key, "value " + Scalar(n) + " is not a list of numbers");
   if (expected_size && n.size() != expected_size)
-    Fail(key, "has " + std::to_string(n.size()) + " numbers; expected " +
-                  std::to_string(expected_size));
+    Fail(key,
+         "has " + std::to_string(n.size()) + " numbers; expected " + std::to_string(expected_size));
   std::vector<double> out;
   for (size_t i = 0; i < n.size(); ++i) {
     double v;

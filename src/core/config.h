@@ -33,7 +33,8 @@ class YamlMap {
   void Read(const std::string& key, bool* value);
   void Read(const std::string& key, std::string* value);
   /// A string that must be one of `allowed`.
-  void ReadEnum(const std::string& key, std::string* value, const std::vector<std::string>& allowed);
+  void ReadEnum(const std::string& key, std::string* value,
+                const std::vector<std::string>& allowed);
   /// A fixed-length list of numbers.
   void ReadVector(const std::string& key, std::vector<double>* value, size_t expected_size = 0);
   /// A required child mapping, or std::nullopt when the key is absent.

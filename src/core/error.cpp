@@ -2,8 +2,7 @@
 
 namespace cropsim::internal {
 
-void ThrowInvariant(const char* condition, const char* file, int line,
-                    const std::string& message) {
+void ThrowInvariant(const char* condition, const char* file, int line, const std::string& message) {
   std::ostringstream out;
   out << "internal error: " << file << ":" << line << ": check '" << condition << "' failed";
   if (!message.empty()) out << ": " << message;

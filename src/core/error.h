@@ -28,12 +28,12 @@ namespace internal {
 }  // namespace cropsim
 
 /// Always-on invariant check; `message` may use stream syntax: CROPSIM_CHECK(n > 0, "n=" << n).
-#define CROPSIM_CHECK(condition, message)                                               \
-  do {                                                                                  \
-    if (!(condition)) {                                                                 \
-      std::ostringstream cropsim_check_stream_;                                         \
-      cropsim_check_stream_ << message;                                                 \
-      ::cropsim::internal::ThrowInvariant(#condition, __FILE__, __LINE__,               \
-                                          cropsim_check_stream_.str());                 \
-    }                                                                                   \
+#define CROPSIM_CHECK(condition, message)                                 \
+  do {                                                                    \
+    if (!(condition)) {                                                   \
+      std::ostringstream cropsim_check_stream_;                           \
+      cropsim_check_stream_ << message;                                   \
+      ::cropsim::internal::ThrowInvariant(#condition, __FILE__, __LINE__, \
+                                          cropsim_check_stream_.str());   \
+    }                                                                     \
   } while (false)

@@ -121,8 +121,7 @@ bool MeshBounds(const std::string& path, const Eigen::Vector3d& scale, Eigen::Ve
       for (uint32_t t = 0; t < n; ++t) {
         float f[12];
         uint16_t attr;
-        if (!in.read(reinterpret_cast<char*>(f), 48) ||
-            !in.read(reinterpret_cast<char*>(&attr), 2))
+        if (!in.read(reinterpret_cast<char*>(f), 48) || !in.read(reinterpret_cast<char*>(&attr), 2))
           return false;
         for (int k = 1; k < 4; ++k) vertices.emplace_back(f[3 * k], f[3 * k + 1], f[3 * k + 2]);
       }
@@ -176,9 +175,7 @@ struct Loader {
   std::string source;
   RobotModel model;
 
-  [[noreturn]] void Fail(const std::string& what) const {
-    throw InputError(source + ": " + what);
-  }
+  [[noreturn]] void Fail(const std::string& what) const { throw InputError(source + ": " + what); }
 
   void AddShapes(const urdf::Link& link, int frame, const Eigen::Isometry3d& X_FL) {
     LinkModel lm;
@@ -244,11 +241,10 @@ struct Loader {
           const Eigen::Vector3d a_L = X_FL.inverse() * cap.a_F, b_L = X_FL.inverse() * cap.b_F;
           const Eigen::Vector3d axis = b_L - a_L;
           shape.X_LS.translation() = 0.5 * (a_L + b_L);
-          shape.X_LS.linear() =
-              axis.norm() > 1e-12
-                  ? Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis)
-                        .toRotationMatrix()
-                  : Eigen::Matrix3d::Identity();
+          shape.X_LS.linear() = axis.norm() > 1e-12 ? Eigen::Quaterniond::FromTwoVectors(
+                                                          Eigen::Vector3d::UnitZ(), axis)
+                                                          .toRotationMatrix()
+                                                    : Eigen::Matrix3d::Identity();
           shape.size = Eigen::Vector3d(cap.radius_m, cap.radius_m, axis.norm());
           model.warnings.push_back("link '" + link.name + "': mesh '" + m.filename +
                                    "' approximated by its bounding capsule (radius " +
@@ -385,8 +381,8 @@ struct Loader {
         // "default" disabled pairs): checking them would only report noise.
         const auto& Xa = data.X_BF[ca.frame];
         const auto& Xb = data.X_BF[cb.frame];
-        const double d = SegmentSegmentDistance(Xa * ca.a_F, Xa * ca.b_F, Xb * cb.a_F,
-                                                Xb * cb.b_F, nullptr, nullptr) -
+        const double d = SegmentSegmentDistance(Xa * ca.a_F, Xa * ca.b_F, Xb * cb.a_F, Xb * cb.b_F,
+                                                nullptr, nullptr) -
                          ca.radius_m - cb.radius_m;
         if (d <= 0) continue;
         model.collision_pairs.emplace_back(static_cast<int>(a), static_cast<int>(b));
@@ -423,9 +419,8 @@ RobotModel LoadRobotModelFromString(const std::string& urdf_xml, const std::stri
 }
 
 RobotModel BuiltInArm() {
-  static const RobotModel model =
-      LoadRobotModelFromString(BuiltInArmUrdf(), "<built-in crops9>", kBuiltInBaseLink,
-                               kBuiltInTipLink);
+  static const RobotModel model = LoadRobotModelFromString(BuiltInArmUrdf(), "<built-in crops9>",
+                                                           kBuiltInBaseLink, kBuiltInTipLink);
   return model;
 }
 
@@ -447,8 +442,8 @@ inline void JointMotion(const JointModel& j, double q, Eigen::Isometry3d* X_JF) 
 }  // namespace
 
 void ForwardKinematics(const RobotModel& model, const Eigen::VectorXd& q, RobotData* data) {
-  CROPSIM_CHECK(q.size() == model.dof(), "q has " << q.size() << " entries, the model "
-                                                  << model.dof());
+  CROPSIM_CHECK(q.size() == model.dof(),
+                "q has " << q.size() << " entries, the model " << model.dof());
   Eigen::Isometry3d X_JF = Eigen::Isometry3d::Identity();
   for (int k = 0; k < model.dof(); ++k) {
     const auto& j = model.joints[k];

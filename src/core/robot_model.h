@@ -23,18 +23,18 @@ struct JointModel {
   /// (the base B for the first joint), including every fixed joint in between.
   Eigen::Isometry3d X_PJ = Eigen::Isometry3d::Identity();
   Eigen::Vector3d axis_J = Eigen::Vector3d::UnitZ();  // unit joint axis in J
-  double lower = 0;          // [m or rad]; −∞ for continuous joints
-  double upper = 0;          // [m or rad]; +∞ for continuous joints
-  double velocity_max = 0;   // [m/s or rad/s]; 0 when the URDF gives none
-  double effort_max = 0;     // [N or N·m]
-  std::string child_link;    // the URDF link this joint moves
+  double lower = 0;                                   // [m or rad]; −∞ for continuous joints
+  double upper = 0;                                   // [m or rad]; +∞ for continuous joints
+  double velocity_max = 0;                            // [m/s or rad/s]; 0 when the URDF gives none
+  double effort_max = 0;                              // [N or N·m]
+  std::string child_link;                             // the URDF link this joint moves
 };
 
 /// A capsule (segment a–b swept by a sphere) fixed to a moving frame; the frame index is
 /// 0 for the base, k for the frame after joint k−1 (so 1..n for the joints).
 struct CapsuleModel {
   int frame = 0;
-  std::string link;          // URDF link it approximates
+  std::string link;                               // URDF link it approximates
   Eigen::Vector3d a_F = Eigen::Vector3d::Zero();  // segment end points in that frame [m]
   Eigen::Vector3d b_F = Eigen::Vector3d::Zero();
   double radius_m = 0;
@@ -43,30 +43,31 @@ struct CapsuleModel {
 /// Inertial and collision description of a URDF link, attached to one moving frame.
 struct LinkModel {
   std::string name;
-  int frame = 0;                                              // as CapsuleModel::frame
-  Eigen::Isometry3d X_FL = Eigen::Isometry3d::Identity();     // link frame L in frame F
+  int frame = 0;                                           // as CapsuleModel::frame
+  Eigen::Isometry3d X_FL = Eigen::Isometry3d::Identity();  // link frame L in frame F
   double mass_kg = 0;
-  Eigen::Isometry3d X_LI = Eigen::Isometry3d::Identity();     // inertial frame in L
-  Eigen::Matrix3d inertia_I = Eigen::Matrix3d::Zero();        // [kg·m²] about the COM, in I
+  Eigen::Isometry3d X_LI = Eigen::Isometry3d::Identity();  // inertial frame in L
+  Eigen::Matrix3d inertia_I = Eigen::Matrix3d::Zero();     // [kg·m²] about the COM, in I
   /// URDF collision shapes in L, kept for the simulator: type "box" (size), "cylinder"
   /// (radius, length along z), "sphere" (radius), "capsule" (from a mesh's bounding box).
   struct Shape {
     std::string type;
     Eigen::Isometry3d X_LS = Eigen::Isometry3d::Identity();
-    Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: full extents; cylinder/capsule: (r, r, length); sphere: (r, r, r) [m]
+    Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: full extents; cylinder/capsule: (r, r,
+                                                     // length); sphere: (r, r, r) [m]
   };
   std::vector<Shape> shapes;
 };
 
 struct RobotModel {
-  std::string name;        // URDF robot name
-  std::string source;      // file path, or "<built-in>" for the built-in arm
+  std::string name;    // URDF robot name
+  std::string source;  // file path, or "<built-in>" for the built-in arm
   std::string base_link;
   std::string tip_link;
   std::vector<JointModel> joints;  // base → tip, actuated joints only
   /// Pose of the tip link T in the last moving frame (after the last joint), fixed joints folded.
   Eigen::Isometry3d X_NT = Eigen::Isometry3d::Identity();
-  std::vector<LinkModel> links;     // every link on the chain and fixed to it, base first
+  std::vector<LinkModel> links;  // every link on the chain and fixed to it, base first
   std::vector<CapsuleModel> capsules;
   /// Capsule index pairs checked for self-collision: capsules on frames at least two joints
   /// apart (neighbours touch by design).
@@ -117,8 +118,7 @@ void ForwardKinematicsAndJacobian(const RobotModel& model, const Eigen::VectorXd
                                   RobotData* data);
 /// Pose of any link attached to the chain, after ForwardKinematics; throws InputError for
 /// an unknown link.
-Eigen::Isometry3d LinkPose(const RobotModel& model, const RobotData& data,
-                           const std::string& link);
+Eigen::Isometry3d LinkPose(const RobotModel& model, const RobotData& data, const std::string& link);
 /// Geometric Jacobian (6×n, in B) of a point p_BQ fixed to moving frame `frame`, after
 /// ForwardKinematics. Only columns of joints before that frame are non-zero.
 void PointJacobian(const RobotModel& model, const RobotData& data, int frame,
@@ -126,8 +126,8 @@ void PointJacobian(const RobotModel& model, const RobotData& data, int frame,
 
 /// Self-collision distances between capsule pairs after ForwardKinematics.
 struct SelfDistance {
-  int pair = -1;           // index into model.collision_pairs
-  double distance_m = 0;   // surface distance (negative when penetrating)
+  int pair = -1;                                   // index into model.collision_pairs
+  double distance_m = 0;                           // surface distance (negative when penetrating)
   Eigen::Vector3d p_BA = Eigen::Vector3d::Zero();  // closest point on the first capsule's axis
   Eigen::Vector3d p_BB = Eigen::Vector3d::Zero();  // and on the second's
 };

@@ -13,7 +13,7 @@ struct JointTrajectory {
   std::vector<double> t_s;            // sample times [s], t_s[0] = 0
   std::vector<Eigen::VectorXd> q;     // joint positions [m or rad]
   std::vector<Eigen::VectorXd> qdot;  // joint velocities [m/s or rad/s]
-  std::vector<Vector6d> w_d;          // desired TCP pose w = (x, y, z, α, β, γ) in the robot base
+  std::vector<Vector6d> w_d;  // desired TCP pose w = (x, y, z, α, β, γ) in the robot base
   double duration_s() const { return t_s.empty() ? 0.0 : t_s.back(); }
   bool empty() const { return t_s.empty(); }
 };

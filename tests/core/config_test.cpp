@@ -56,7 +56,9 @@ TEST(YamlMap, WrongTypeAndBadEnumAreErrors) {
   std::string p = "heuristic";
   std::vector<double> v;
   EXPECT_NE(ErrorOf([&] { m.Read("n", &n); }).find("not a number"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { m.ReadEnum("planner", &p, {"heuristic", "navfn"}); }).find("navfn"),
+  EXPECT_NE(ErrorOf([&] {
+              m.ReadEnum("planner", &p, {"heuristic", "navfn"});
+            }).find("navfn"),
             std::string::npos);
   EXPECT_NE(ErrorOf([&] { m.ReadVector("v", &v); }).find("element 1"), std::string::npos);
 }

@@ -28,22 +28,23 @@ TEST(SegmentDistance, MatchesBruteForceSampling) {
   Rng rng(3);
   for (int trial = 0; trial < 200; ++trial) {
     Eigen::Vector3d p[4];
-    for (auto& v : p) v = Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    for (auto& v : p)
+      v = Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
     const double d = SegmentSegmentDistance(p[0], p[1], p[2], p[3], nullptr, nullptr);
     double brute = 1e9;
     for (int i = 0; i <= 200; ++i)
       for (int j = 0; j <= 200; ++j)
-        brute = std::min(brute, ((p[0] + (p[1] - p[0]) * i / 200.0) -
-                                 (p[2] + (p[3] - p[2]) * j / 200.0))
-                                    .norm());
+        brute = std::min(
+            brute,
+            ((p[0] + (p[1] - p[0]) * i / 200.0) - (p[2] + (p[3] - p[2]) * j / 200.0)).norm());
     EXPECT_LE(d, brute + 1e-12);
     EXPECT_NEAR(d, brute, 2e-2);
   }
 }
 
 TEST(SegmentDistance, ParallelSegmentsGiveTheirSeparation) {
-  const double d = SegmentSegmentDistance({0, 0, 0}, {1, 0, 0}, {0.5, 0.3, 0}, {2, 0.3, 0},
-                                          nullptr, nullptr);
+  const double d =
+      SegmentSegmentDistance({0, 0, 0}, {1, 0, 0}, {0.5, 0.3, 0}, {2, 0.3, 0}, nullptr, nullptr);
   EXPECT_NEAR(d, 0.3, 1e-12);
 }
 

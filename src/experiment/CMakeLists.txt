@@ -1,0 +1,15 @@
+# Built-in experiments are compiled in, so `cropsim sweep stem-error` runs from anywhere.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/experiments/stem-error.yaml CROPSIM_EXP_STEM_ERROR)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/experiments/smoke.yaml CROPSIM_EXP_SMOKE)
+configure_file(builtin_experiments.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_experiments.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  experiments/stem-error.yaml experiments/smoke.yaml)
+
+add_library(cropsim_experiment
+  experiment.cpp
+  runner.cpp
+  report.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/builtin_experiments.cpp
+)
+add_library(cropsim::experiment ALIAS cropsim_experiment)
+target_link_libraries(cropsim_experiment PUBLIC cropsim::core Threads::Threads)

@@ -1,0 +1,247 @@
+#include "experiment/experiment.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "core/random.h"
+#include "experiment/builtin_experiments.h"
+
+namespace cropsim::experiment {
+
+int Experiment::num_cells() const {
+  int n = 1;
+  for (const auto& f : factors) n *= static_cast<int>(f.levels.size());
+  return n;
+}
+
+std::string Digest(const std::string& text) {
+  uint64_t h = 0xCBF29CE484222325ull;
+  for (char c : text) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001B3ull;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+namespace {
+
+bool ValidPathSyntax(const std::string& p) {
+  if (p.empty() || p.front() == '.' || p.back() == '.') return false;
+  if (p.find("..") != std::string::npos) return false;
+  for (char c : p)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.')) return false;
+  return true;
+}
+
+Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::path& dir) {
+  Experiment e;
+  e.source = source;
+  m.Read("name", &e.name);
+  m.Read("seed", &e.seed);
+  m.Read("trials_per_cell", &e.trials_per_cell, 1, 1000000);
+  const bool inline_scenario = m.Has("scenario");
+  const bool file_scenario = m.Has("scenario_file");
+  if (inline_scenario && file_scenario)
+    m.Fail("scenario_file", "give either 'scenario' or 'scenario_file', not both");
+  if (inline_scenario) {
+    YAML::Node s = m.Raw("scenario");
+    if (!s.IsMap()) m.Fail("scenario", "must be a mapping (a scenario document)");
+    e.base_scenario = YAML::Clone(s);
+  } else if (file_scenario) {
+    std::string f;
+    m.Read("scenario_file", &f);
+    const auto path = std::filesystem::path(f).is_absolute() ? std::filesystem::path(f) : dir / f;
+    if (!std::filesystem::exists(path))
+      m.Fail("scenario_file", "file '" + path.string() + "' does not exist");
+    try {
+      e.base_scenario = YAML::LoadFile(path.string());
+    } catch (const YAML::Exception& ex) {
+      m.Fail("scenario_file", "'" + path.string() + "' is not valid YAML: " + ex.what());
+    }
+    if (!e.base_scenario.IsMap() && !e.base_scenario.IsNull())
+      m.Fail("scenario_file", "'" + path.string() + "' must hold a mapping");
+  }
+  if (!e.base_scenario || e.base_scenario.IsNull())
+    e.base_scenario = YAML::Node(YAML::NodeType::Map);
+
+  if (!m.Has("factors")) m.Fail("factors", "is missing; an experiment needs at least one factor");
+  auto factors = m.ChildList("factors");
+  std::set<std::string> seen;
+  for (size_t i = 0; i < factors.size(); ++i) {
+    auto& fm = factors[i];
+    Factor f;
+    fm.Read("path", &f.path);
+    if (!ValidPathSyntax(f.path))
+      fm.Fail("path", "'" + f.path + "' is not a dotted scenario path like 'planner.name'");
+    if (seen.count(f.path)) fm.Fail("path", "factor '" + f.path + "' is given twice");
+    seen.insert(f.path);
+    f.label = f.path;
+    fm.Read("label", &f.label);
+    YAML::Node levels = fm.Raw("levels");
+    if (!levels || !levels.IsSequence())
+      fm.Fail("levels", "must be a list of values (e.g. [0, 0.01, 0.02])");
+    if (levels.size() == 0)
+      fm.Fail("levels", "is an empty list; a factor needs at least one level");
+    for (const auto& l : levels) f.levels.push_back(YAML::Clone(l));
+    fm.Finish();
+    e.factors.push_back(std::move(f));
+  }
+  if (e.factors.empty()) m.Fail("factors", "is an empty list; an experiment needs a factor");
+  m.Finish();
+  if (e.name.empty()) e.name = std::filesystem::path(source).stem().string();
+
+  YAML::Emitter out;
+  out << YAML::BeginMap << YAML::Key << "name" << YAML::Value << e.name << YAML::Key << "seed"
+      << YAML::Value << e.seed << YAML::Key << "trials_per_cell" << YAML::Value << e.trials_per_cell
+      << YAML::Key << "scenario" << YAML::Value << e.base_scenario << YAML::Key << "factors"
+      << YAML::Value << YAML::BeginSeq;
+  for (const auto& f : e.factors) {
+    out << YAML::BeginMap << YAML::Key << "path" << YAML::Value << f.path << YAML::Key << "label"
+        << YAML::Value << f.label << YAML::Key << "levels" << YAML::Value << YAML::Flow
+        << YAML::BeginSeq;
+    for (const auto& l : f.levels) out << l;
+    out << YAML::EndSeq << YAML::EndMap;
+  }
+  out << YAML::EndSeq << YAML::EndMap;
+  e.canonical_text = std::string(out.c_str()) + "\n";
+  e.digest = Digest(e.canonical_text);
+  return e;
+}
+
+}  // namespace
+
+Experiment LoadExperimentFile(const std::string& file) {
+  YamlMap m = YamlMap::LoadFile(file);
+  return Parse(m, file, std::filesystem::path(file).parent_path());
+}
+
+Experiment LoadExperimentString(const std::string& text, const std::string& source_name) {
+  YamlMap m = YamlMap::LoadString(text, source_name);
+  return Parse(m, source_name, std::filesystem::current_path());
+}
+
+std::vector<std::string> BuiltInExperimentNames() {
+  std::vector<std::string> names;
+  for (const auto& b : BuiltInExperiments()) names.push_back(b.name);
+  return names;
+}
+
+bool IsBuiltInExperiment(const std::string& name) {
+  for (const auto& b : BuiltInExperiments())
+    if (b.name == name) return true;
+  return false;
+}
+
+Experiment LoadBuiltInExperiment(const std::string& name) {
+  for (const auto& b : BuiltInExperiments())
+    if (b.name == name) return LoadExperimentString(b.yaml, "<built-in " + name + ">");
+  std::string list;
+  for (const auto& n : BuiltInExperimentNames()) list += (list.empty() ? "" : ", ") + n;
+  throw InputError("no built-in experiment '" + name + "'; built-in: " + list);
+}
+
+Experiment LoadExperiment(const std::string& name_or_file) {
+  if (!std::filesystem::exists(name_or_file) && IsBuiltInExperiment(name_or_file))
+    return LoadBuiltInExperiment(name_or_file);
+  if (!std::filesystem::exists(name_or_file)) {
+    std::string list;
+    for (const auto& n : BuiltInExperimentNames()) list += (list.empty() ? "" : ", ") + n;
+    throw InputError(name_or_file + ": no such experiment file, and not a built-in experiment (" +
+                     list + ")");
+  }
+  return LoadExperimentFile(name_or_file);
+}
+
+void SetPath(YAML::Node doc, const std::string& dotted_path, const YAML::Node& value) {
+  YAML::Node n;
+  n.reset(doc);
+  std::string rest = dotted_path;
+  for (;;) {
+    const auto dot = rest.find('.');
+    const std::string key = rest.substr(0, dot);
+    if (dot == std::string::npos) {
+      n[key] = YAML::Clone(value);
+      return;
+    }
+    if (!n[key] || !n[key].IsMap()) {
+      if (n[key] && !n[key].IsNull())
+        throw InputError("factor path '" + dotted_path + "': '" + key +
+                         "' holds a value, not a mapping");
+      n[key] = YAML::Node(YAML::NodeType::Map);
+    }
+    YAML::Node child = n[key];
+    n.reset(child);
+    rest = rest.substr(dot + 1);
+  }
+}
+
+nlohmann::json YamlToJson(const YAML::Node& node) {
+  if (!node || node.IsNull()) return nullptr;
+  if (node.IsSequence()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& x : node) a.push_back(YamlToJson(x));
+    return a;
+  }
+  if (node.IsMap()) {
+    nlohmann::json o = nlohmann::json::object();
+    for (const auto& kv : node) o[kv.first.as<std::string>()] = YamlToJson(kv.second);
+    return o;
+  }
+  const std::string& s = node.Scalar();
+  if (node.Tag() != "!") {  // unquoted: numbers and booleans keep their type
+    try {
+      size_t used = 0;
+      const long long i = std::stoll(s, &used);
+      if (used == s.size()) return i;
+    } catch (...) {
+    }
+    try {
+      size_t used = 0;
+      const double d = std::stod(s, &used);
+      if (used == s.size()) return d;
+    } catch (...) {
+    }
+    if (s == "true") return true;
+    if (s == "false") return false;
+  }
+  return s;
+}
+
+nlohmann::json CellFactors(const Experiment& e, int cell) {
+  nlohmann::json f = nlohmann::json::object();
+  int rest = cell;
+  for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
+    const int n = static_cast<int>(e.factors[i].levels.size());
+    f[e.factors[i].path] = YamlToJson(e.factors[i].levels[rest % n]);
+    rest /= n;
+  }
+  return f;
+}
+
+TrialSpec MakeTrial(const Experiment& e, int index) {
+  CROPSIM_CHECK(index >= 0 && index < e.num_trials(),
+                "trial index " << index << " outside [0, " << e.num_trials() << ")");
+  TrialSpec t;
+  t.index = index;
+  t.cell = index / e.trials_per_cell;
+  t.repetition = index % e.trials_per_cell;
+  t.seed = DeriveSeed(e.seed, "trial", static_cast<uint64_t>(index));
+  t.factors = CellFactors(e, t.cell);
+  t.scenario = YAML::Clone(e.base_scenario);
+  int rest = t.cell;
+  for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
+    const int n = static_cast<int>(e.factors[i].levels.size());
+    SetPath(t.scenario, e.factors[i].path, e.factors[i].levels[rest % n]);
+    rest /= n;
+  }
+  t.scenario["seed"] = t.seed;
+  return t;
+}
+
+}  // namespace cropsim::experiment

@@ -1,0 +1,67 @@
+#pragma once
+/// Experiments: a base scenario and factors with levels, crossed into cells of repeated
+/// trials. Every trial's scenario and seed follow from the experiment file and the trial's
+/// index alone, so any trial can be rerun by itself.
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace cropsim::experiment {
+
+/// One factor: a dotted scenario path and its levels (YAML values, usually scalars).
+struct Factor {
+  std::string path;                // e.g. "stem_estimate.error_m"
+  std::string label;               // for tables and plots; defaults to the path
+  std::vector<YAML::Node> levels;  // at least one
+};
+
+struct Experiment {
+  std::string name;
+  std::string source;  // file it came from, or "<built-in NAME>"
+  uint64_t seed = 1;
+  int trials_per_cell = 10;     // repetitions of each cell, each with its own seed
+  YAML::Node base_scenario;     // a scenario document (mapping)
+  std::vector<Factor> factors;  // crossed; the last factor varies fastest
+  std::string canonical_text;   // the experiment re-emitted canonically (for the digest)
+  std::string digest;           // 16 hex digits of FNV-1a over canonical_text
+
+  int num_cells() const;
+  int num_trials() const { return num_cells() * trials_per_cell; }
+};
+
+/// Loads and validates an experiment file strictly (unknown keys, empty level lists, bad
+/// counts are InputErrors naming the file and key). Factor paths are validated later by
+/// ValidateScenarios, which needs the scenario loader.
+Experiment LoadExperimentFile(const std::string& file);
+Experiment LoadExperimentString(const std::string& text, const std::string& source_name);
+/// A built-in experiment by name ("stem-error", "smoke"), or nullopt-like empty name list.
+bool IsBuiltInExperiment(const std::string& name);
+std::vector<std::string> BuiltInExperimentNames();
+Experiment LoadBuiltInExperiment(const std::string& name);
+/// A path that names a built-in experiment or a file.
+Experiment LoadExperiment(const std::string& name_or_file);
+
+struct TrialSpec {
+  int index = 0;           // global trial index, 0 .. num_trials − 1
+  int cell = 0;            // cell index
+  int repetition = 0;      // within the cell
+  uint64_t seed = 0;       // derived from the experiment seed and the index
+  nlohmann::json factors;  // {path: level} of the cell
+  YAML::Node scenario;     // the base scenario with the cell's levels and "seed" applied
+};
+
+TrialSpec MakeTrial(const Experiment& e, int index);
+/// The factor levels of cell `cell` as {path: level}.
+nlohmann::json CellFactors(const Experiment& e, int cell);
+
+/// Sets a dotted path in a YAML document, creating intermediate mappings.
+void SetPath(YAML::Node doc, const std::string& dotted_path, const YAML::Node& value);
+/// YAML value → JSON (numbers stay numbers, true/false booleans, the rest strings).
+nlohmann::json YamlToJson(const YAML::Node& node);
+/// FNV-1a 64 of text as 16 hex digits.
+std::string Digest(const std::string& text);
+
+}  // namespace cropsim::experiment

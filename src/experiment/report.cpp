@@ -1,0 +1,199 @@
+#include "experiment/report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "core/error.h"
+#include "experiment/runner.h"
+
+namespace cropsim::experiment {
+
+namespace fs = std::filesystem;
+
+Interval WilsonInterval(int successes, int n, double z) {
+  if (n <= 0) return {0, 1};
+  const double p = static_cast<double>(successes) / n;
+  const double z2 = z * z;
+  const double denom = 1 + z2 / n;
+  const double centre = (p + z2 / (2 * n)) / denom;
+  const double half = z * std::sqrt(p * (1 - p) / n + z2 / (4.0 * n * n)) / denom;
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+double Median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+namespace {
+
+std::string LevelText(const nlohmann::json& j) {
+  if (j.is_string()) return j.get<std::string>();
+  return j.dump();
+}
+
+double Number(const nlohmann::json& record, const char* key) {
+  if (record.contains(key) && record[key].is_number()) return record[key].get<double>();
+  return NAN;
+}
+
+std::string Fmt(double x, const char* format = "%.4g") {
+  if (!std::isfinite(x)) return "";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, x);
+  return buf;
+}
+
+std::string CsvField(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+}  // namespace
+
+ReportResult WriteReport(const std::string& dir, const ReportOptions& options) {
+  const fs::path rec = fs::path(dir) / kRecordsFile;
+  if (!fs::exists(rec))
+    throw InputError(dir + ": no " + kRecordsFile + " (not a sweep output folder)");
+  const RecordsFile r = ReadRecords(rec.string());
+  if (r.header.is_null()) throw InputError(rec.string() + ": no header line");
+  const auto& he = r.header["experiment"];
+  std::vector<std::string> paths, labels;
+  for (const auto& f : he["factors"]) {
+    paths.push_back(f["path"].get<std::string>());
+    labels.push_back(f.value("label", f["path"].get<std::string>()));
+  }
+  std::set<std::string> outcome_names;
+  std::map<int, std::vector<const nlohmann::json*>> by_cell;
+  for (const auto& t : r.trials) {
+    by_cell[t["cell"].get<int>()].push_back(&t);
+    outcome_names.insert(t["record"].value("outcome", "unknown"));
+  }
+
+  ReportResult result;
+  for (const auto& [cell, trials] : by_cell) {
+    CellSummary s;
+    s.cell = cell;
+    for (const auto& p : paths) s.factors[p] = LevelText(trials.front()->at("factors").at(p));
+    std::vector<double> errors, cycles;
+    for (const auto* t : trials) {
+      const auto& rec_j = t->at("record");
+      const std::string outcome = rec_j.value("outcome", "unknown");
+      ++s.outcomes[outcome];
+      ++s.trials;
+      if (outcome == "harvested") ++s.harvested;
+      errors.push_back(Number(rec_j, "stem_error_m"));
+      if (outcome == "harvested") cycles.push_back(Number(rec_j, "cycle_time_s"));
+    }
+    s.success_rate = static_cast<double>(s.harvested) / s.trials;
+    s.interval = WilsonInterval(s.harvested, s.trials);
+    s.median_stem_error_m = Median(errors);
+    s.median_cycle_time_s = Median(cycles);
+    result.cells.push_back(std::move(s));
+  }
+
+  // summary.csv: one row per cell.
+  {
+    std::ofstream csv(fs::path(dir) / "summary.csv");
+    csv << "cell";
+    for (const auto& p : paths) csv << "," << CsvField(p);
+    csv << ",trials,harvested,success_rate,ci95_lo,ci95_hi";
+    for (const auto& o : outcome_names) csv << ",n_" << o;
+    csv << ",median_stem_error_m,median_cycle_time_s\n";
+    for (const auto& s : result.cells) {
+      csv << s.cell;
+      for (const auto& p : paths) csv << "," << CsvField(s.factors.at(p));
+      csv << "," << s.trials << "," << s.harvested << "," << Fmt(s.success_rate, "%.6f") << ","
+          << Fmt(s.interval.lo, "%.6f") << "," << Fmt(s.interval.hi, "%.6f");
+      for (const auto& o : outcome_names)
+        csv << "," << (s.outcomes.count(o) ? s.outcomes.at(o) : 0);
+      csv << "," << Fmt(s.median_stem_error_m, "%.6g") << "," << Fmt(s.median_cycle_time_s, "%.6g")
+          << "\n";
+    }
+    result.files.push_back((fs::path(dir) / "summary.csv").string());
+  }
+  // trials.csv: one row per trial, for plots of success against the measured stem error.
+  {
+    std::ofstream csv(fs::path(dir) / "trials.csv");
+    csv << "index,cell";
+    for (const auto& p : paths) csv << "," << CsvField(p);
+    csv << ",outcome,stem_error_m,cycle_time_s\n";
+    std::vector<const nlohmann::json*> sorted;
+    for (const auto& t : r.trials) sorted.push_back(&t);
+    std::sort(sorted.begin(), sorted.end(), [](auto* a, auto* b) {
+      return a->at("index").template get<int>() < b->at("index").template get<int>();
+    });
+    for (const auto* t : sorted) {
+      csv << t->at("index").get<int>() << "," << t->at("cell").get<int>();
+      for (const auto& p : paths) csv << "," << CsvField(LevelText(t->at("factors").at(p)));
+      const auto& rj = t->at("record");
+      csv << "," << CsvField(rj.value("outcome", "unknown")) << ","
+          << Fmt(Number(rj, "stem_error_m"), "%.6g") << ","
+          << Fmt(Number(rj, "cycle_time_s"), "%.6g") << "\n";
+    }
+    result.files.push_back((fs::path(dir) / "trials.csv").string());
+  }
+  // summary.md: the table a person reads first.
+  {
+    std::ofstream md(fs::path(dir) / "summary.md");
+    md << "# " << he.value("name", "experiment") << "\n\n";
+    md << r.trials.size() << " of " << he.value("num_trials", 0) << " trials, "
+       << he.value("trials_per_cell", 0) << " per cell, seed " << he.value("seed", 0)
+       << ", experiment digest " << he.value("digest", "") << ".\n";
+    const auto& ctx = r.header["context"];
+    md << "cropsim " << ctx.value("program_version", "?") << " (" << ctx.value("git_revision", "?")
+       << ", " << ctx.value("build_type", "?") << ") on " << ctx.value("host_name", "?") << ".\n\n";
+    md << "Success is the share of trials with outcome `harvested`; the interval is Wilson's 95 %"
+          " score interval.\n\n|";
+    for (const auto& l : labels) md << " " << l << " |";
+    md << " trials | success | 95 % CI | failures | median stem error [mm] | median cycle [s] |\n|";
+    for (size_t i = 0; i < labels.size() + 6; ++i) md << "---|";
+    md << "\n";
+    for (const auto& s : result.cells) {
+      md << "|";
+      for (const auto& p : paths) md << " " << s.factors.at(p) << " |";
+      std::string failures;
+      for (const auto& [o, n] : s.outcomes)
+        if (o != "harvested")
+          failures += (failures.empty() ? "" : ", ") + o + " " + std::to_string(n);
+      md << " " << s.trials << " | " << Fmt(100 * s.success_rate, "%.1f") << " % | "
+         << Fmt(100 * s.interval.lo, "%.1f") << "–" << Fmt(100 * s.interval.hi, "%.1f") << " % | "
+         << (failures.empty() ? "—" : failures) << " | "
+         << Fmt(1000 * s.median_stem_error_m, "%.1f") << " | " << Fmt(s.median_cycle_time_s, "%.2f")
+         << " |\n";
+    }
+    result.files.push_back((fs::path(dir) / "summary.md").string());
+  }
+  if (options.plots) {
+    const fs::path script = fs::path(CROPSIM_SOURCE_DIR) / "tools" / "plot" / "report.py";
+    const std::string cmd = options.python + " '" + script.string() + "' '" + dir + "' 2>&1";
+    std::string output;
+    if (FILE* p = popen(cmd.c_str(), "r")) {
+      char buf[512];
+      while (fgets(buf, sizeof buf, p)) output += buf;
+      const int rc = pclose(p);
+      if (rc != 0) result.plot_error = "plot script failed (" + cmd + "):\n" + output;
+    } else {
+      result.plot_error = "could not run " + cmd;
+    }
+    if (result.plot_error.empty()) {
+      std::istringstream lines(output);
+      std::string line;
+      while (std::getline(lines, line))
+        if (line.rfind("wrote ", 0) == 0) result.files.push_back(line.substr(6));
+    }
+  }
+  return result;
+}
+
+}  // namespace cropsim::experiment

@@ -1,0 +1,47 @@
+#pragma once
+/// Analysis of sweep records: per-cell success rates with Wilson 95 % intervals, failure
+/// breakdowns, medians; summary.csv, summary.md, trials.csv and matplotlib plots.
+#include <map>
+#include <string>
+#include <vector>
+
+namespace cropsim::experiment {
+
+/// Wilson score interval for `successes` out of `n` at normal quantile z (1.96: 95 %).
+/// n = 0 gives [0, 1].
+struct Interval {
+  double lo = 0;
+  double hi = 1;
+};
+Interval WilsonInterval(int successes, int n, double z = 1.959963984540054);
+
+/// Median of values (NaN for none); the mean of the middle two for an even count.
+double Median(std::vector<double> values);
+
+struct CellSummary {
+  int cell = 0;
+  std::map<std::string, std::string> factors;  // path → level as text
+  int trials = 0;
+  int harvested = 0;
+  double success_rate = 0;
+  Interval interval;
+  std::map<std::string, int> outcomes;  // outcome → count
+  double median_stem_error_m = 0;
+  double median_cycle_time_s = 0;
+};
+
+struct ReportOptions {
+  bool plots = true;                        // run the matplotlib script
+  std::string python = "/usr/bin/python3";  // Debian's python, which has matplotlib
+};
+
+struct ReportResult {
+  std::vector<CellSummary> cells;
+  std::vector<std::string> files;  // written, in order
+  std::string plot_error;          // empty when the plots were made
+};
+
+/// Reads DIR/records.jsonl and writes the report files into DIR.
+ReportResult WriteReport(const std::string& dir, const ReportOptions& options = {});
+
+}  // namespace cropsim::experiment

@@ -1,0 +1,82 @@
+#pragma once
+/// The sweep runner: runs an experiment's trials on worker threads, appends one JSON line
+/// per finished trial (flushed and fsync'ed), and resumes from what is already on disk.
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "experiment/experiment.h"
+
+namespace cropsim::experiment {
+
+inline constexpr int kRecordSchemaVersion = 1;
+inline constexpr const char* kRecordsFile = "records.jsonl";
+inline constexpr const char* kExperimentFile = "experiment.yaml";
+
+/// Runs trials; one per worker thread, so it may own a Bullet world and reuse it.
+class TrialWorker {
+ public:
+  virtual ~TrialWorker() = default;
+  /// Runs one trial and returns its record. A trial that fails is an outcome in the record;
+  /// an exception escaping here is recorded as outcome "error" with its message.
+  virtual nlohmann::json Run(const TrialSpec& trial) = 0;
+};
+using WorkerFactory = std::function<std::unique_ptr<TrialWorker>()>;
+/// Throws InputError if a cell's scenario is invalid (e.g. an unknown factor path).
+using ScenarioValidator =
+    std::function<void(const YAML::Node& scenario, const std::string& source)>;
+
+/// Which part of an experiment a run covers: trials with index % count == index.
+struct Shard {
+  int index = 0;
+  int count = 1;
+  bool Contains(int trial) const { return trial % count == index; }
+};
+/// Parses "i/N" with 0 ≤ i < N; throws InputError naming the text otherwise.
+Shard ParseShard(const std::string& text);
+
+struct SweepOptions {
+  std::string out_dir;
+  int threads = 0;  // 0: all cores
+  Shard shard;
+  bool progress = true;             // progress on stderr (a bar on a terminal, lines otherwise)
+  double progress_interval_s = 10;  // between plain lines when not a terminal [s]
+};
+
+struct SweepSummary {
+  int shard_trials = 0;     // trials in this shard
+  int already_done = 0;     // found complete on disk
+  int truncated_lines = 0;  // cut-short records found and redone
+  int run = 0;              // trials run now
+  int harvested = 0;        // over all records of the shard
+  double wall_s = 0;
+  std::string records_file;
+};
+
+/// Runs (or resumes) the shard of the experiment into options.out_dir. Refuses, before
+/// writing anything, an out_dir that holds another experiment or another shard.
+SweepSummary RunSweep(const Experiment& experiment, const SweepOptions& options,
+                      const WorkerFactory& make_worker, const ScenarioValidator& validate);
+
+/// The header line of a records file (schema version, program, host, experiment).
+nlohmann::json MakeHeader(const Experiment& e, const Shard& shard);
+
+/// Reads the complete records of a records file: header and trial lines. A trailing line cut
+/// short is reported through `truncated_at` (byte offset of its start) and not returned.
+struct RecordsFile {
+  nlohmann::json header;
+  std::vector<nlohmann::json> trials;
+  long long valid_bytes = 0;  // bytes up to the end of the last complete line
+  int bad_lines = 0;          // lines cut short or unparseable at the end
+};
+RecordsFile ReadRecords(const std::string& path);
+
+/// Merges shard output folders into out_dir; refuses different experiments, overlapping
+/// trials or gaps. Returns the number of trials merged.
+int MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir);
+
+/// Rebuilds trial `index` of the experiment recorded in results_dir.
+TrialSpec TrialFromResults(const std::string& results_dir, int index, Experiment* experiment);
+
+}  // namespace cropsim::experiment

@@ -1,0 +1,120 @@
+#include "experiment/experiment.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "core/error.h"
+
+namespace cropsim::experiment {
+namespace {
+
+const char* kExperiment = R"(
+name: test
+seed: 5
+trials_per_cell: 4
+scenario:
+  crop: {preset: lab}
+factors:
+  - path: planner.name
+    levels: [heuristic, navfn, straight]
+  - path: stem_estimate.error_m
+    levels: [0, 0.01]
+)";
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Experiment, CrossesFactorsWithTheLastVaryingFastest) {
+  const Experiment e = LoadExperimentString(kExperiment, "t.yaml");
+  EXPECT_EQ(e.num_cells(), 6);
+  EXPECT_EQ(e.num_trials(), 24);
+  EXPECT_EQ(CellFactors(e, 0)["planner.name"], "heuristic");
+  EXPECT_EQ(CellFactors(e, 1)["stem_estimate.error_m"], 0.01);
+  EXPECT_EQ(CellFactors(e, 2)["planner.name"], "navfn");
+  EXPECT_EQ(CellFactors(e, 5)["planner.name"], "straight");
+}
+
+TEST(Experiment, TrialAppliesLevelsAndSeedToTheBaseScenario) {
+  const Experiment e = LoadExperimentString(kExperiment, "t.yaml");
+  const TrialSpec t = MakeTrial(e, 13);  // cell 3: navfn, 0.01
+  EXPECT_EQ(t.cell, 3);
+  EXPECT_EQ(t.repetition, 1);
+  EXPECT_EQ(t.scenario["planner"]["name"].as<std::string>(), "navfn");
+  EXPECT_DOUBLE_EQ(t.scenario["stem_estimate"]["error_m"].as<double>(), 0.01);
+  EXPECT_EQ(t.scenario["crop"]["preset"].as<std::string>(), "lab");
+  EXPECT_EQ(t.scenario["seed"].as<uint64_t>(), t.seed);
+  // The base scenario is not modified by making a trial.
+  EXPECT_FALSE(e.base_scenario["planner"]);
+}
+
+TEST(Experiment, TrialSeedsAreDistinctAndDependOnlyOnSeedAndIndex) {
+  const Experiment a = LoadExperimentString(kExperiment, "a.yaml");
+  const Experiment b = LoadExperimentString(kExperiment, "b.yaml");
+  std::set<uint64_t> seeds;
+  for (int k = 0; k < a.num_trials(); ++k) {
+    EXPECT_EQ(MakeTrial(a, k).seed, MakeTrial(b, k).seed);
+    seeds.insert(MakeTrial(a, k).seed);
+  }
+  EXPECT_EQ(seeds.size(), 24u);
+}
+
+TEST(Experiment, DigestChangesWhenTheExperimentChanges) {
+  const Experiment a = LoadExperimentString(kExperiment, "a.yaml");
+  std::string changed = kExperiment;
+  changed.replace(changed.find("0.01"), 4, "0.02");
+  const Experiment b = LoadExperimentString(changed, "a.yaml");
+  EXPECT_NE(a.digest, b.digest);
+  EXPECT_EQ(a.digest, LoadExperimentString(kExperiment, "other-name.yaml").digest);
+}
+
+TEST(Experiment, EmptyLevelListIsAnErrorNamingTheFactor) {
+  const std::string msg = ErrorOf(
+      [] { LoadExperimentString("factors:\n  - path: planner.name\n    levels: []\n", "e.yaml"); });
+  EXPECT_NE(msg.find("e.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("factors[0].levels"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("empty"), std::string::npos) << msg;
+}
+
+TEST(Experiment, UnknownKeyAndBadPathAreErrors) {
+  EXPECT_NE(ErrorOf([] {
+              LoadExperimentString("trails_per_cell: 3\nfactors:\n  - {path: a, levels: [1]}\n",
+                                   "e.yaml");
+            }).find("unknown key 'trails_per_cell'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] {
+              LoadExperimentString("factors:\n  - {path: 'a..b', levels: [1]}\n", "e.yaml");
+            }).find("'a..b'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { LoadExperimentString("seed: 1\n", "e.yaml"); }).find("factors"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { LoadExperiment("no-such-experiment"); }).find("stem-error"),
+            std::string::npos);
+}
+
+TEST(Experiment, BuiltInStemErrorHasTheIssueFactors) {
+  const Experiment e = LoadBuiltInExperiment("stem-error");
+  ASSERT_EQ(e.factors.size(), 3u);
+  EXPECT_EQ(e.factors[0].levels.size(), 3u);
+  EXPECT_EQ(e.factors[1].levels.size(), 6u);
+  EXPECT_EQ(e.factors[2].levels.size(), 2u);
+  // Wilson half-width at p = 0.5 must be below 15 %.
+  EXPECT_LT(1.96 * std::sqrt(0.25 / e.trials_per_cell), 0.15);
+}
+
+TEST(SetPath, CreatesIntermediateMappingsAndRefusesToOverwriteAValue) {
+  YAML::Node doc(YAML::NodeType::Map);
+  doc["a"] = 1;
+  SetPath(doc, "b.c.d", YAML::Node(2.5));
+  EXPECT_DOUBLE_EQ(doc["b"]["c"]["d"].as<double>(), 2.5);
+  EXPECT_THROW(SetPath(doc, "a.x", YAML::Node(1)), InputError);
+}
+
+}  // namespace
+}  // namespace cropsim::experiment

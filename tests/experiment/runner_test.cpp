@@ -1,0 +1,205 @@
+#include "experiment/runner.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "core/random.h"
+
+namespace cropsim::experiment {
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* kExperiment = R"(
+name: runner-test
+seed: 11
+trials_per_cell: 5
+factors:
+  - path: planner.name
+    levels: [heuristic, straight]
+  - path: stem_estimate.error_m
+    levels: [0, 0.02, 0.05]
+)";
+
+// A deterministic stand-in for the Bullet trial: its outcome depends only on the trial's
+// scenario and seed, so record equality tests the runner, not the simulator.
+class SyntheticWorker : public TrialWorker {
+ public:
+  nlohmann::json Run(const TrialSpec& t) override {
+    Rng rng(t.scenario["seed"].as<uint64_t>());
+    const double error = t.scenario["stem_estimate"]["error_m"].as<double>();
+    const bool ok = rng.Uniform() > 10 * error;
+    return {{"outcome", ok ? "harvested" : "stem_collision"},
+            {"reason", ok ? "" : "synthetic"},
+            {"stem_error_m", error * rng.Uniform(0.5, 1.5)},
+            {"cycle_time_s", rng.Uniform(3, 5)}};
+  }
+};
+
+WorkerFactory Synthetic() {
+  return [] { return std::make_unique<SyntheticWorker>(); };
+}
+
+// Accepts only the keys the synthetic worker knows, strictly, like the real scenario loader.
+void Validate(const YAML::Node& scenario, const std::string& source) {
+  YamlMap m(scenario, source);
+  uint64_t seed;
+  m.Read("seed", &seed);
+  if (auto p = m.Child("planner")) {
+    std::string name;
+    p->Read("name", &name);
+    p->Finish();
+  }
+  if (auto s = m.Child("stem_estimate")) {
+    double e;
+    s->Read("error_m", &e, 0, 1);
+    s->Finish();
+  }
+  m.Finish();
+}
+
+class RunnerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() /
+            ("cropsim-runner-" + std::to_string(::getpid()) + "-" +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  SweepSummary Run(const std::string& sub, int threads, Shard shard = {}) {
+    SweepOptions o;
+    o.out_dir = (root_ / sub).string();
+    o.threads = threads;
+    o.shard = shard;
+    o.progress = false;
+    return RunSweep(experiment_, o, Synthetic(), Validate);
+  }
+  // Trial lines of a records file keyed by index (the order of completion aside).
+  std::map<int, std::string> Records(const std::string& sub) {
+    const RecordsFile r = ReadRecords((root_ / sub / kRecordsFile).string());
+    std::map<int, std::string> out;
+    for (const auto& t : r.trials) {
+      EXPECT_TRUE(out.emplace(t["index"].get<int>(), t.dump()).second) << "duplicate record";
+    }
+    return out;
+  }
+
+  fs::path root_;
+  Experiment experiment_ = LoadExperimentString(kExperiment, "runner-test.yaml");
+};
+
+TEST_F(RunnerTest, RunsEveryTrialOnceWithAHeader) {
+  const SweepSummary s = Run("a", 2);
+  EXPECT_EQ(s.run, 30);
+  const RecordsFile r = ReadRecords((root_ / "a" / kRecordsFile).string());
+  EXPECT_EQ(r.header["experiment"]["digest"], experiment_.digest);
+  EXPECT_EQ(r.header["schema_version"], kRecordSchemaVersion);
+  EXPECT_TRUE(r.header["context"].contains("git_revision"));
+  EXPECT_EQ(Records("a").size(), 30u);
+}
+
+TEST_F(RunnerTest, OneAndTwoThreadsGiveIdenticalRecords) {
+  Run("one", 1);
+  Run("two", 2);
+  EXPECT_EQ(Records("one"), Records("two"));
+}
+
+TEST_F(RunnerTest, TwoShardsMergedEqualOneRun) {
+  Run("whole", 2);
+  Run("s0", 1, {0, 2});
+  Run("s1", 1, {1, 2});
+  EXPECT_EQ(Records("s0").size(), 15u);
+  EXPECT_EQ(
+      MergeShards({(root_ / "s0").string(), (root_ / "s1").string()}, (root_ / "merged").string()),
+      30);
+  EXPECT_EQ(Records("merged"), Records("whole"));
+}
+
+TEST_F(RunnerTest, RerunSkipsFinishedTrialsAndRedoesACutShortRecord) {
+  Run("a", 2);
+  const auto full = Records("a");
+  // Cut the file in the middle of its last record, as a SIGKILL during write would.
+  const fs::path rec = root_ / "a" / kRecordsFile;
+  const auto size = fs::file_size(rec);
+  fs::resize_file(rec, size - 25);
+  const SweepSummary s = Run("a", 2);
+  EXPECT_EQ(s.truncated_lines, 1);
+  EXPECT_EQ(s.already_done, 29);
+  EXPECT_EQ(s.run, 1);
+  EXPECT_EQ(Records("a"), full);
+  // A third run has nothing to do.
+  EXPECT_EQ(Run("a", 2).run, 0);
+  EXPECT_EQ(Records("a"), full);
+}
+
+TEST_F(RunnerTest, OutDirOfAnotherExperimentIsRefusedAndLeftUntouched) {
+  Run("a", 1);
+  const fs::path rec = root_ / "a" / kRecordsFile;
+  const auto before = fs::file_size(rec);
+  std::string changed = kExperiment;
+  changed.replace(changed.find("0.05"), 4, "0.04");
+  experiment_ = LoadExperimentString(changed, "runner-test.yaml");
+  try {
+    Run("a", 1);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("changed"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(fs::file_size(rec), before);
+}
+
+TEST_F(RunnerTest, OutDirOfAnotherShardIsRefused) {
+  Run("a", 1, {0, 2});
+  EXPECT_THROW(Run("a", 1, {1, 2}), InputError);
+}
+
+TEST_F(RunnerTest, UnknownFactorPathFailsBeforeAnythingIsWritten) {
+  experiment_ = LoadExperimentString(
+      "name: bad\nfactors:\n  - {path: planner.nmae, levels: [heuristic]}\n", "bad.yaml");
+  try {
+    Run("bad", 1);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("planner.nmae"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(root_ / "bad" / kRecordsFile));
+}
+
+TEST_F(RunnerTest, MergeRefusesGapsAndOverlaps) {
+  Run("s0", 1, {0, 2});
+  Run("s1", 1, {1, 2});
+  Run("t0", 1, {0, 3});
+  EXPECT_THROW(MergeShards({(root_ / "s0").string()}, (root_ / "m1").string()), InputError);
+  EXPECT_THROW(
+      MergeShards({(root_ / "s0").string(), (root_ / "t0").string()}, (root_ / "m2").string()),
+      InputError);
+  // A merge into a folder that already holds records overwrites nothing.
+  MergeShards({(root_ / "s0").string(), (root_ / "s1").string()}, (root_ / "m3").string());
+  EXPECT_THROW(
+      MergeShards({(root_ / "s0").string(), (root_ / "s1").string()}, (root_ / "m3").string()),
+      InputError);
+}
+
+TEST(ParseShard, AcceptsIOverNAndRejectsMalformedSpecs) {
+  EXPECT_EQ(ParseShard("1/4").index, 1);
+  EXPECT_EQ(ParseShard("1/4").count, 4);
+  for (const char* bad : {"4/4", "-1/4", "1/0", "a/b", "1", "1/4x", "/4", "1/"}) {
+    try {
+      ParseShard(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace cropsim::experiment

@@ -1,0 +1,174 @@
+#!/usr/bin/python3
+"""Plots of a cropsim sweep report: reads DIR/trials.csv and DIR/records.jsonl's header,
+writes success_vs_stem_error.png, failure_breakdown.png and success_vs_measured_error.png.
+Prints 'wrote PATH' for each file. Usage: report.py DIR"""
+import csv
+import json
+import math
+import os
+import sys
+from collections import OrderedDict, defaultdict
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+Z = 1.959963984540054
+OUTCOME_COLOURS = {
+    "harvested": "#2ca02c", "stem_collision": "#d62728", "grasp_missed": "#ff7f0e",
+    "unreachable": "#7f7f7f", "planner_failed": "#9467bd", "fruit_knocked_off": "#8c564b",
+    "simulation_diverged": "#e377c2", "error": "#000000",
+}
+
+
+def wilson(k, n):
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    d = 1 + Z * Z / n
+    c = (p + Z * Z / (2 * n)) / d
+    h = Z * math.sqrt(p * (1 - p) / n + Z * Z / (4 * n * n)) / d
+    return max(0.0, c - h), min(1.0, c + h)
+
+
+def as_float(s):
+    try:
+        return float(s)
+    except ValueError:
+        return None
+
+
+def main(d):
+    with open(os.path.join(d, "records.jsonl")) as f:
+        header = json.loads(f.readline())
+    exp = header["experiment"]
+    paths = [f["path"] for f in exp["factors"]]
+    labels = {f["path"]: f.get("label", f["path"]) for f in exp["factors"]}
+    levels = {f["path"]: [str(l) if not isinstance(l, str) else l for l in f["levels"]]
+              for f in exp["factors"]}
+    with open(os.path.join(d, "trials.csv")) as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        print("no trials to plot", file=sys.stderr)
+        return 1
+    numeric = [p for p in paths if all(as_float(r[p]) is not None for r in rows)]
+    xp = "stem_estimate.error_m" if "stem_estimate.error_m" in paths else (numeric[0] if numeric else None)
+    cp = "planner.name" if "planner.name" in paths else None
+    pp = "target.side" if "target.side" in paths else None
+    title = exp.get("name", "experiment")
+    n_total = len(rows)
+
+    # 1. Success against the injected stem error, a curve per planner, a panel per fruit side.
+    if xp is not None:
+        panels = levels[pp] if pp else [None]
+        fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.2), sharey=True,
+                                 squeeze=False)
+        scale = 1000.0 if xp.endswith("_m") else 1.0
+        for ax, pv in zip(axes[0], panels):
+            for cv in (levels[cp] if cp else [None]):
+                pts = defaultdict(lambda: [0, 0])
+                for r in rows:
+                    if (pp and r[pp] != pv) or (cp and r[cp] != cv):
+                        continue
+                    x = as_float(r[xp])
+                    pts[x][1] += 1
+                    pts[x][0] += r["outcome"] == "harvested"
+                xs = sorted(pts)
+                if not xs:
+                    continue
+                ys = [pts[x][0] / pts[x][1] for x in xs]
+                ci = [wilson(*pts[x]) for x in xs]
+                xs_s = [x * scale for x in xs]
+                line, = ax.plot(xs_s, [100 * y for y in ys], "o-", label=cv or "all")
+                ax.fill_between(xs_s, [100 * c[0] for c in ci], [100 * c[1] for c in ci],
+                                color=line.get_color(), alpha=0.18)
+            ax.set_title(f"fruit {pv}" if pv else title)
+            ax.set_xlabel(labels[xp] + (" [mm]" if scale == 1000.0 else ""))
+            ax.set_ylim(-2, 102)
+            ax.grid(alpha=0.3)
+        axes[0][0].set_ylabel("harvest success [%] (Wilson 95 % band)")
+        axes[0][-1].legend(title=labels[cp] if cp else None, loc="lower left")
+        fig.suptitle(f"{title}: harvest success vs {labels[xp]} ({n_total} trials)")
+        fig.tight_layout()
+        out = os.path.join(d, "success_vs_stem_error.png")
+        fig.savefig(out, dpi=110)
+        plt.close(fig)
+        print("wrote " + out)
+
+    # 2. Failure breakdown: stacked bars of outcome shares per cell.
+    cells = OrderedDict()
+    for r in rows:
+        key = tuple(r[p] for p in paths)
+        cells.setdefault(key, defaultdict(int))[r["outcome"]] += 1
+    outcomes = sorted({r["outcome"] for r in rows}, key=lambda o: (o != "harvested", o))
+    fig, ax = plt.subplots(figsize=(max(8, 0.32 * len(cells) + 2), 5))
+    xs = range(len(cells))
+    bottom = [0.0] * len(cells)
+    for o in outcomes:
+        vals = [100.0 * c[o] / sum(c.values()) for c in cells.values()]
+        ax.bar(xs, vals, bottom=bottom, label=o, color=OUTCOME_COLOURS.get(o), width=0.85)
+        bottom = [b + v for b, v in zip(bottom, vals)]
+    short = []
+    for key in cells:
+        parts = []
+        for p, v in zip(paths, key):
+            fv = as_float(v)
+            parts.append(f"{fv * 1000:g}mm" if (fv is not None and p.endswith("_m")) else v)
+        short.append(" ".join(parts))
+    ax.set_xticks(list(xs))
+    ax.set_xticklabels(short, rotation=75, ha="right", fontsize=7)
+    ax.set_ylabel("share of trials [%]")
+    ax.set_ylim(0, 100)
+    ax.set_title(f"{title}: outcome breakdown per cell ({', '.join(labels[p] for p in paths)})")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
+    fig.tight_layout()
+    out = os.path.join(d, "failure_breakdown.png")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    print("wrote " + out)
+
+    # 3. Success against the measured stem error of each trial, binned.
+    errs = [as_float(r["stem_error_m"]) for r in rows]
+    errs = [e for e in errs if e is not None]
+    if errs:
+        emax = max(errs)
+        width = max(0.0025, math.ceil(emax * 1000 / 12) / 1000.0) if emax > 0 else 0.0025
+        nb = int(emax / width) + 1
+        fig, ax = plt.subplots(figsize=(6.5, 4.2))
+        for cv in (levels[cp] if cp else [None]):
+            bins = [[0, 0] for _ in range(nb)]
+            for r in rows:
+                e = as_float(r["stem_error_m"])
+                if e is None or (cp and r[cp] != cv):
+                    continue
+                b = min(int(e / width), nb - 1)
+                bins[b][1] += 1
+                bins[b][0] += r["outcome"] == "harvested"
+            xs = [(i + 0.5) * width * 1000 for i in range(nb) if bins[i][1] > 0]
+            ks = [bins[i] for i in range(nb) if bins[i][1] > 0]
+            ys = [100.0 * k / n for k, n in ks]
+            ci = [wilson(k, n) for k, n in ks]
+            lo = [y - 100 * c[0] for y, c in zip(ys, ci)]
+            hi = [100 * c[1] - y for y, c in zip(ys, ci)]
+            ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o-", capsize=3, label=cv or "all")
+        ax.set_xlabel(f"measured stem error [mm] (bins of {width * 1000:g} mm)")
+        ax.set_ylabel("harvest success [%] (Wilson 95 %)")
+        ax.set_ylim(-2, 102)
+        ax.grid(alpha=0.3)
+        if cp:
+            ax.legend(title=labels[cp])
+        ax.set_title(f"{title}: success vs measured stem error")
+        fig.tight_layout()
+        out = os.path.join(d, "success_vs_measured_error.png")
+        fig.savefig(out, dpi=110)
+        plt.close(fig)
+        print("wrote " + out)
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        print(__doc__, file=sys.stderr)
+        sys.exit(2)
+    sys.exit(main(sys.argv[1]))
