@@ -1,3 +1,11 @@
 cropsim_test(experiment_tests
   SOURCES experiment_test.cpp runner_test.cpp report_test.cpp
   LIBS cropsim::experiment)
+
+# End-to-end: the cropsim binary as a user runs it.
+add_test(NAME Sweep.KilledAndRerunEqualsUninterrupted
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sweep_kill_resume_test.sh $<TARGET_FILE:cropsim>)
+add_test(NAME Slurm.JobArrayMergedEqualsLocalRun
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh $<TARGET_FILE:cropsim>)
+set_tests_properties(Slurm.JobArrayMergedEqualsLocalRun PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+set_tests_properties(Sweep.KilledAndRerunEqualsUninterrupted PROPERTIES TIMEOUT 300)
