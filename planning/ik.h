@@ -6,55 +6,86 @@
 ///   q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ
 ///
 /// J# is a damped pseudo-inverse whose damping grows only near singularities. Pose IK is the
-/// same iteration on a fixed target, with restarts from random seeds.
+/// same Newton-like iteration on a fixed target (Levenberg–Marquardt damping, joint-limit
+/// clamping), with restarts from random in-limit seeds.
+///
+/// Task errors e = (p_d − p; rotation vector of R_d Rᵀ) and twists (v; ω) are in the base
+/// frame B, positions in metres, angles in radians.
 #include <Eigen/Core>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "core/geometry.h"
+#include "core/random.h"
 #include "core/robot_model.h"
 #include "core/trajectory.h"
 
 namespace cropsim::planning {
 
+enum class IkIntegrator { kEuler, kRungeKutta4 };
+
 struct IkOptions {
-  // Damped pseudo-inverse: λ² = λ_max² (1 − (σ_min/ε)²) when σ_min < ε, else 0.
-  double damping_max = 0.05;        // λ_max [-]
-  double singular_threshold = 0.02; // ε, on the smallest singular value of J [-]
-  double gain_position = 20.0;      // K for the position error [1/s]
-  double gain_orientation = 20.0;   // K for the orientation error [1/s]
-  double null_space_gain = 1.0;     // k [-]
-  double weight_joint_limits = 1.0; // weight of the Liégeois joint-limit cost in H [-]
-  double weight_self_collision = 1.0;  // weight of the self-collision cost in H [-]
+  // Damped pseudo-inverse (trajectory IK): λ² = λ_max² (1 − (σ_min/ε)²) when σ_min < ε,
+  // else 0, with σ_min the smallest singular value of J.
+  double damping_max = 0.05;              // λ_max [-]
+  double singular_threshold = 0.02;       // ε [-]
+  double gain_position = 20.0;            // K for the position error [1/s]
+  double gain_orientation = 20.0;         // K for the orientation error [1/s]
+  double null_space_gain = 1.0;           // k [1/s per unit of ∂H/∂q]
+  double weight_joint_limits = 1.0;       // weight of the Liégeois joint-limit cost in H [-]
+  double weight_self_collision = 1.0;     // weight of the self-collision cost in H [-]
   double self_collision_margin_m = 0.05;  // capsule distance below which the cost acts [m]
+  // RK4 keeps the integration drift of the null-space motion far below the task tolerance.
+  IkIntegrator integrator = IkIntegrator::kRungeKutta4;
   // Pose IK.
   double tolerance_position_m = 1e-6;
   double tolerance_orientation_rad = 1e-5;
-  int max_iterations = 100;          // per attempt
-  int max_restarts = 20;             // random seeds tried after the given one
-  uint64_t seed = 1;                 // for the random restarts
+  int max_iterations = 100;  // per attempt
+  int max_restarts = 20;     // random seeds tried after the given one
+  uint64_t seed = 1;         // for the random restarts (cropsim::Rng, deterministic)
+  // A converged pose IK solution in self-collision (capsule distance ≤ 0) triggers a restart;
+  // if no collision-free one is found the best is returned with status kSelfCollision.
+  bool reject_self_collision = true;
   bool IsValid(std::string* why) const;
 };
 
-enum class IkStatus { kConverged, kJointLimits, kSingular, kMaxIterations };
+enum class IkStatus {
+  kConverged,      // within tolerance, within limits (and collision-free if so required)
+  kJointLimits,    // stalled with joints held at their limits
+  kSingular,       // stalled at a singular configuration (σ_min < singular_threshold)
+  kMaxIterations,  // still improving when the iteration budget ran out
+  kSelfCollision,  // reached the target only in self-collision
+};
 const char* IkStatusName(IkStatus status);
 
 struct IkResult {
   IkStatus status = IkStatus::kMaxIterations;
-  Eigen::VectorXd q;                 // best configuration found (within limits)
-  double position_error_m = 0;       // residual at q
+  Eigen::VectorXd q;            // best configuration found (within limits)
+  double position_error_m = 0;  // residual at q
   double orientation_error_rad = 0;
-  int iterations = 0;                // over all attempts
-  int attempts = 0;                  // 1 + restarts used
-  double min_self_distance_m = 0;    // at q
+  int iterations = 0;              // over all attempts
+  int attempts = 0;                // 1 + restarts used
+  double min_self_distance_m = 0;  // at q (+∞ without collision pairs)
+  bool converged() const { return status == IkStatus::kConverged; }
 };
 
-/// Solves for X_BT_target from q_seed, then from random in-limit seeds.
+/// Solves for X_BT_target from q_seed, then from random in-limit seeds (RandomConfiguration
+/// with Rng(options.seed)). Throws InputError for a non-finite target or seed, a seed of the
+/// wrong size or invalid options. Expected failures are statuses, not exceptions.
 IkResult SolvePoseIk(const RobotModel& model, const Eigen::Isometry3d& X_BT_target,
                      const Eigen::VectorXd& q_seed, const IkOptions& options = {});
 
-/// The secondary cost H(q) and its gradient ∂H/∂q (both after ForwardKinematics of q in data).
+/// A uniformly random configuration within the limits (continuous joints in [−π, π)); the
+/// restart seeds of SolvePoseIk are the successive draws from Rng(options.seed).
+Eigen::VectorXd RandomConfiguration(const RobotModel& model, Rng* rng);
+
+/// The secondary cost H(q) = w_jl H_jl + w_sc H_sc and its gradient ∂H/∂q (may be null);
+/// runs ForwardKinematics of q into data.
+///   H_jl = (1/n) Σ ((q_i − q̄_i) / (q_max,i − q̄_i))²  over joints with finite limits,
+///   H_sc = Σ_pairs ((d_m − d) / d_m)²                 over capsule pairs with d < d_m,
+/// with q̄ the mid-range and d_m = self_collision_margin_m.
 double SecondaryCost(const RobotModel& model, const IkOptions& options, const Eigen::VectorXd& q,
                      RobotData* data, Eigen::VectorXd* gradient);
 
@@ -62,10 +93,10 @@ double SecondaryCost(const RobotModel& model, const IkOptions& options, const Ei
 using TcpReference = std::function<void(double t, Eigen::Isometry3d* X_BT, Vector6d* twist)>;
 
 struct TrajectoryIkSample {
-  double position_error_m = 0;
+  double position_error_m = 0;  // |p_d − p| at the sample
   double orientation_error_rad = 0;
-  bool joint_limit_violated = false;
-  bool self_collision = false;       // min capsule distance ≤ 0
+  bool joint_limit_violated = false;  // some q_i outside its limits
+  bool self_collision = false;        // min capsule distance ≤ 0
   double min_self_distance_m = 0;
 };
 
@@ -77,11 +108,15 @@ struct TrajectoryIkResult {
   bool any_joint_limit_violated = false;
   bool any_self_collision = false;
   double min_self_distance_m = 0;
+  bool feasible() const { return !any_joint_limit_violated && !any_self_collision; }
 };
 
-/// Integrates the resolved-rate law at a fixed step dt_s from q0 over [0, duration_s].
+/// Integrates the resolved-rate law at a fixed step dt_s from q0 over [0, duration_s]: samples
+/// at t = k dt_s, k = 0..ceil(duration_s / dt_s), the reference evaluated at min(t, duration_s).
+/// Joints are not clamped: leaving the limits is reported per sample. Throws InputError for
+/// a bad q0, dt_s ≤ 0, duration_s < 0, K dt_s ≥ 1 or invalid options.
 TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::VectorXd& q0,
-                                     const TcpReference& reference, double duration_s,
-                                     double dt_s, const IkOptions& options = {});
+                                     const TcpReference& reference, double duration_s, double dt_s,
+                                     const IkOptions& options = {});
 
 }  // namespace cropsim::planning

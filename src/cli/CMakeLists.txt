@@ -1,5 +1,8 @@
 add_executable(cropsim
   main.cpp
   cmd_robot.cpp
+  cmd_ik.cpp
+  cmd_bench.cpp
+  cmd_bench_ik.cpp
 )
-target_link_libraries(cropsim PRIVATE cropsim::core CLI11::CLI11)
+target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim_kdl_peer CLI11::CLI11)

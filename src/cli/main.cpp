@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string(CROPSIM_VERSION) + " (" CROPSIM_GIT_REVISION ")");
   cropsim::cli::AddRobotCommand(app);
+  cropsim::cli::AddIkCommand(app);
+  cropsim::cli::AddBenchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

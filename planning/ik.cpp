@@ -1,0 +1,445 @@
+#include "planning/ik.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace cropsim::planning {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Jacobian = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+
+namespace {
+
+// Levenberg–Marquardt damping of pose IK, after Sugihara (2011), "Solvability-unconcerned
+// inverse kinematics by the Levenberg–Marquardt method": λ = μ (E + w̄) with E = ½|e|², so
+// steps are cautious far from the target and Gauss–Newton-like close to it. μ grows on a
+// rejected step and shrinks back to 1 on accepted ones.
+constexpr double kLmBias = 1e-4;         // w̄ [m² or rad²]
+constexpr double kLmMuMax = 1e8;         // give up on an attempt beyond this μ
+constexpr int kStallWindow = 8;          // iterations over which progress is measured
+constexpr double kStallDecrease = 1e-3;  // minimum relative decrease of E over the window
+constexpr double kAtLimit = 1e-12;       // a joint this close to a limit is "at" it [m or rad]
+
+struct Workspace {
+  explicit Workspace(const RobotModel& model)
+      : data(model),
+        trial(model),
+        J_free(6, model.dof()),
+        J_a(6, model.dof()),
+        J_b(6, model.dof()),
+        dq(model.dof()),
+        q_trial(model.dof()),
+        gradient(model.dof()),
+        projected(model.dof()),
+        free(model.dof()) {}
+  RobotData data;   // at the current iterate
+  RobotData trial;  // at the trial step
+  Jacobian J_free;  // J with the columns of blocked joints zeroed
+  Jacobian J_a, J_b;
+  Eigen::VectorXd dq, q_trial, gradient, projected;
+  Eigen::Array<bool, Eigen::Dynamic, 1> free;
+  std::vector<SelfDistance> distances;
+};
+
+Vector6d TaskError(const Eigen::Isometry3d& X_BT_d, const Eigen::Isometry3d& X_BT) {
+  Vector6d e;
+  e.head<3>() = X_BT_d.translation() - X_BT.translation();
+  e.tail<3>() = RotationError(X_BT_d.linear(), X_BT.linear());
+  return e;
+}
+
+void ClampToLimits(const RobotModel& model, Eigen::VectorXd* q) {
+  for (int i = 0; i < model.dof(); ++i)
+    (*q)[i] = std::clamp((*q)[i], model.joints[i].lower, model.joints[i].upper);
+}
+
+bool WithinTolerance(const Vector6d& e, const IkOptions& o) {
+  return e.head<3>().norm() <= o.tolerance_position_m &&
+         e.tail<3>().norm() <= o.tolerance_orientation_rad;
+}
+
+double SmallestSingularValue(const Jacobian& J) {
+  const Matrix6d JJt = J * J.transpose();
+  Eigen::SelfAdjointEigenSolver<Matrix6d> eigen(JJt, Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(eigen.eigenvalues()[0], 0.0));
+}
+
+// H and ∂H/∂q after ForwardKinematics into ws->data.
+double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::VectorXd& q,
+                   Workspace* ws, Eigen::VectorXd* gradient) {
+  const int n = model.dof();
+  if (gradient) gradient->setZero(n);
+  double H = 0;
+  if (o.weight_joint_limits > 0) {
+    const double w = o.weight_joint_limits / n;
+    for (int i = 0; i < n; ++i) {
+      const auto& j = model.joints[i];
+      if (!std::isfinite(j.lower) || !std::isfinite(j.upper) || j.upper <= j.lower) continue;
+      const double half = 0.5 * (j.upper - j.lower);
+      const double u = (q[i] - 0.5 * (j.upper + j.lower)) / half;
+      H += w * u * u;
+      if (gradient) (*gradient)[i] += w * 2 * u / half;
+    }
+  }
+  if (o.weight_self_collision > 0 && !model.collision_pairs.empty()) {
+    const double m = o.self_collision_margin_m;
+    SelfCollisionDistance(model, ws->data, &ws->distances);
+    for (const SelfDistance& sd : ws->distances) {
+      if (sd.distance_m >= m) continue;
+      const double s = (m - sd.distance_m) / m;
+      H += o.weight_self_collision * s * s;
+      if (!gradient) continue;
+      // ∂d/∂q = n̂ᵀ (J_A − J_B) with n̂ the unit vector between the closest axis points:
+      // moving either closest point along n̂ changes the surface distance one-to-one.
+      Eigen::Vector3d n_B = sd.p_BA - sd.p_BB;
+      const double len = n_B.norm();
+      if (len < 1e-12) continue;  // axes intersect: no defined direction
+      n_B /= len;
+      const auto& pair = model.collision_pairs[sd.pair];
+      PointJacobian(model, ws->data, model.capsules[pair.first].frame, sd.p_BA, &ws->J_a);
+      PointJacobian(model, ws->data, model.capsules[pair.second].frame, sd.p_BB, &ws->J_b);
+      const double dH_dd = -2 * o.weight_self_collision * s / m;
+      gradient->noalias() +=
+          dH_dd * ((ws->J_a.topRows<3>() - ws->J_b.topRows<3>()).transpose() * n_B);
+    }
+  }
+  return H;
+}
+
+void RequireFinite(const Eigen::VectorXd& q, const char* what) {
+  for (int i = 0; i < q.size(); ++i)
+    if (!std::isfinite(q[i]))
+      throw InputError(std::string(what) + " entry " + std::to_string(i + 1) + " is " +
+                       std::to_string(q[i]) + "; expected a finite number");
+}
+
+void RequireSize(const RobotModel& model, const Eigen::VectorXd& q, const char* what) {
+  if (q.size() != model.dof())
+    throw InputError(std::string(what) + " has " + std::to_string(q.size()) +
+                     " entries; the chain '" + model.base_link + "' -> '" + model.tip_link +
+                     "' of " + model.source + " has " + std::to_string(model.dof()) + " joints");
+}
+
+void RequireValid(const IkOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw InputError("invalid IK options: " + why);
+}
+
+struct Attempt {
+  IkStatus status = IkStatus::kMaxIterations;
+  double cost = std::numeric_limits<double>::infinity();  // E = ½|e|²
+  Vector6d error = Vector6d::Zero();
+  int iterations = 0;
+};
+
+// One LM descent from *q (clamped into the limits) towards X_BT_d.
+Attempt Descend(const RobotModel& model, const Eigen::Isometry3d& X_BT_d, const IkOptions& o,
+                Workspace* ws, Eigen::VectorXd* q) {
+  const int n = model.dof();
+  ClampToLimits(model, q);
+  ForwardKinematicsAndJacobian(model, *q, &ws->data);
+  Attempt a;
+  a.error = TaskError(X_BT_d, ws->data.X_BT);
+  a.cost = 0.5 * a.error.squaredNorm();
+  double mu = 1;
+  double window_cost = a.cost;
+  int window_start = 0;
+  bool blocked = false;
+  for (; a.iterations < o.max_iterations; ++a.iterations) {
+    if (WithinTolerance(a.error, o)) {
+      a.status = IkStatus::kConverged;
+      return a;
+    }
+    const double lambda = mu * (a.cost + kLmBias);
+    // Active set: a joint held at a limit whose step points outwards is frozen and the step
+    // re-solved without it, so the other joints make up for it.
+    ws->free.setConstant(true);
+    ws->J_free = ws->data.J;
+    blocked = false;
+    for (int pass = 0; pass <= n; ++pass) {
+      Matrix6d A = ws->J_free * ws->J_free.transpose();
+      A.diagonal().array() += lambda;
+      const Vector6d y = A.ldlt().solve(a.error);
+      ws->dq.noalias() = ws->J_free.transpose() * y;
+      bool changed = false;
+      for (int i = 0; i < n; ++i) {
+        if (!ws->free[i]) continue;
+        const auto& j = model.joints[i];
+        if (((*q)[i] <= j.lower + kAtLimit && ws->dq[i] < 0) ||
+            ((*q)[i] >= j.upper - kAtLimit && ws->dq[i] > 0)) {
+          ws->free[i] = false;
+          ws->J_free.col(i).setZero();
+          ws->dq[i] = 0;
+          changed = blocked = true;
+        }
+      }
+      if (!changed) break;
+    }
+    ws->q_trial = *q + ws->dq;
+    ClampToLimits(model, &ws->q_trial);
+    ForwardKinematicsAndJacobian(model, ws->q_trial, &ws->trial);
+    const Vector6d e_trial = TaskError(X_BT_d, ws->trial.X_BT);
+    const double cost_trial = 0.5 * e_trial.squaredNorm();
+    if (cost_trial < a.cost) {
+      q->swap(ws->q_trial);
+      std::swap(ws->data, ws->trial);
+      a.error = e_trial;
+      a.cost = cost_trial;
+      mu = std::max(1.0, 0.1 * mu);
+    } else {
+      mu *= 10;
+      if (mu > kLmMuMax) break;
+    }
+    if (a.iterations - window_start >= kStallWindow) {
+      if (window_cost - a.cost < kStallDecrease * window_cost) break;
+      window_cost = a.cost;
+      window_start = a.iterations;
+    }
+  }
+  if (WithinTolerance(a.error, o)) {
+    a.status = IkStatus::kConverged;
+  } else if (a.iterations >= o.max_iterations) {
+    a.status = IkStatus::kMaxIterations;
+  } else if (blocked) {
+    a.status = IkStatus::kJointLimits;
+  } else {
+    a.status = SmallestSingularValue(ws->data.J) < o.singular_threshold ? IkStatus::kSingular
+                                                                        : IkStatus::kMaxIterations;
+  }
+  return a;
+}
+
+void DrawConfiguration(const RobotModel& model, Rng* rng, Eigen::VectorXd* q) {
+  q->resize(model.dof());
+  for (int i = 0; i < model.dof(); ++i) {
+    const auto& j = model.joints[i];
+    (*q)[i] = j.type == JointType::kContinuous ? rng->Uniform(-std::numbers::pi, std::numbers::pi)
+                                               : rng->Uniform(j.lower, j.upper);
+  }
+}
+
+}  // namespace
+
+bool IkOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& text) {
+    if (why) *why = text;
+    return false;
+  };
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  auto non_negative = [](double v) { return std::isfinite(v) && v >= 0; };
+  if (!non_negative(damping_max))
+    return fail("damping_max must be >= 0, got " + std::to_string(damping_max));
+  if (!positive(singular_threshold))
+    return fail("singular_threshold must be > 0, got " + std::to_string(singular_threshold));
+  if (!non_negative(gain_position) || !non_negative(gain_orientation))
+    return fail("gain_position and gain_orientation must be >= 0 [1/s]");
+  if (!non_negative(null_space_gain))
+    return fail("null_space_gain must be >= 0, got " + std::to_string(null_space_gain));
+  if (!non_negative(weight_joint_limits) || !non_negative(weight_self_collision))
+    return fail("weight_joint_limits and weight_self_collision must be >= 0");
+  if (!positive(self_collision_margin_m))
+    return fail("self_collision_margin_m must be > 0 [m], got " +
+                std::to_string(self_collision_margin_m));
+  if (!positive(tolerance_position_m) || !positive(tolerance_orientation_rad))
+    return fail("tolerance_position_m and tolerance_orientation_rad must be > 0");
+  if (max_iterations < 1)
+    return fail("max_iterations must be >= 1, got " + std::to_string(max_iterations));
+  if (max_restarts < 0)
+    return fail("max_restarts must be >= 0, got " + std::to_string(max_restarts));
+  return true;
+}
+
+const char* IkStatusName(IkStatus status) {
+  switch (status) {
+    case IkStatus::kConverged:
+      return "converged";
+    case IkStatus::kJointLimits:
+      return "joint limits";
+    case IkStatus::kSingular:
+      return "singular";
+    case IkStatus::kMaxIterations:
+      return "max iterations";
+    case IkStatus::kSelfCollision:
+      return "self-collision";
+  }
+  return "?";
+}
+
+Eigen::VectorXd RandomConfiguration(const RobotModel& model, Rng* rng) {
+  Eigen::VectorXd q;
+  DrawConfiguration(model, rng, &q);
+  return q;
+}
+
+IkResult SolvePoseIk(const RobotModel& model, const Eigen::Isometry3d& X_BT_target,
+                     const Eigen::VectorXd& q_seed, const IkOptions& options) {
+  RequireValid(options);
+  RequireSize(model, q_seed, "the IK seed");
+  RequireFinite(q_seed, "the IK seed");
+  if (!X_BT_target.matrix().allFinite()) {
+    std::ostringstream s;
+    s << "the IK target pose is not finite:\n" << X_BT_target.matrix();
+    throw InputError(s.str());
+  }
+  Workspace ws(model);
+  Rng rng(options.seed);
+  IkResult best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd q = q_seed;
+  for (int attempt = 0; attempt <= options.max_restarts; ++attempt) {
+    if (attempt > 0) DrawConfiguration(model, &rng, &q);
+    const Attempt a = Descend(model, X_BT_target, options, &ws, &q);
+    best.iterations += a.iterations;
+    best.attempts = attempt + 1;
+    IkStatus status = a.status;
+    double distance = std::numeric_limits<double>::infinity();
+    if (status == IkStatus::kConverged) {
+      distance = SelfCollisionDistance(model, ws.data);
+      if (options.reject_self_collision && distance <= 0) status = IkStatus::kSelfCollision;
+    }
+    // Rank: converged, then a colliding solution, then the smallest residual.
+    const double rank_cost = status == IkStatus::kConverged       ? -2
+                             : status == IkStatus::kSelfCollision ? -1
+                                                                  : a.cost;
+    if (rank_cost < best_cost) {
+      best_cost = rank_cost;
+      best.status = status;
+      best.q = q;
+      best.position_error_m = a.error.head<3>().norm();
+      best.orientation_error_rad = a.error.tail<3>().norm();
+      best.min_self_distance_m = distance;
+    }
+    if (status == IkStatus::kConverged) break;
+  }
+  if (best.status != IkStatus::kConverged && best.status != IkStatus::kSelfCollision) {
+    ForwardKinematics(model, best.q, &ws.data);
+    best.min_self_distance_m = SelfCollisionDistance(model, ws.data);
+  }
+  return best;
+}
+
+double SecondaryCost(const RobotModel& model, const IkOptions& options, const Eigen::VectorXd& q,
+                     RobotData* data, Eigen::VectorXd* gradient) {
+  RequireSize(model, q, "q");
+  Workspace ws(model);
+  ForwardKinematics(model, q, &ws.data);
+  const double H = CostAfterFk(model, options, q, &ws, gradient);
+  *data = ws.data;
+  return H;
+}
+
+namespace {
+
+// The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q); leaves FK of q
+// in ws->data and returns the task error.
+Vector6d JointRate(const RobotModel& model, const TcpReference& reference, double t,
+                   const Eigen::VectorXd& q, const IkOptions& o, Workspace* ws,
+                   Eigen::VectorXd* qdot) {
+  ForwardKinematicsAndJacobian(model, q, &ws->data);
+  Eigen::Isometry3d X_BT_d = Eigen::Isometry3d::Identity();
+  Vector6d twist = Vector6d::Zero();
+  reference(t, &X_BT_d, &twist);
+  const Vector6d e = TaskError(X_BT_d, ws->data.X_BT);
+  Vector6d v = twist;
+  v.head<3>() += o.gain_position * e.head<3>();
+  v.tail<3>() += o.gain_orientation * e.tail<3>();
+
+  const Jacobian& J = ws->data.J;
+  Matrix6d A = J * J.transpose();
+  // Damping only near singularities (Nakamura): λ² grows from 0 at σ_min = ε to λ_max² at 0.
+  const double sigma_min = std::sqrt(std::max(
+      Eigen::SelfAdjointEigenSolver<Matrix6d>(A, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0));
+  if (sigma_min < o.singular_threshold) {
+    const double r = sigma_min / o.singular_threshold;
+    A.diagonal().array() += o.damping_max * o.damping_max * (1 - r * r);
+  }
+  const Eigen::LDLT<Matrix6d> ldlt(A);
+  qdot->noalias() = J.transpose() * ldlt.solve(v);
+  if (o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0)) {
+    CostAfterFk(model, o, q, ws, &ws->gradient);
+    // (I − J#J) g = g − J#(J g), without forming the n×n projector.
+    const Vector6d Jg = J * ws->gradient;
+    ws->projected = ws->gradient;
+    ws->projected.noalias() -= J.transpose() * ldlt.solve(Jg);
+    *qdot -= o.null_space_gain * ws->projected;
+  }
+  return e;
+}
+
+}  // namespace
+
+TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::VectorXd& q0,
+                                     const TcpReference& reference, double duration_s, double dt_s,
+                                     const IkOptions& options) {
+  RequireValid(options);
+  RequireSize(model, q0, "the initial configuration q0");
+  RequireFinite(q0, "the initial configuration q0");
+  if (!(std::isfinite(dt_s) && dt_s > 0))
+    throw InputError("trajectory IK step dt_s = " + std::to_string(dt_s) + "; expected > 0 s");
+  if (!(std::isfinite(duration_s) && duration_s >= 0))
+    throw InputError("trajectory IK duration_s = " + std::to_string(duration_s) +
+                     "; expected a finite value >= 0 s");
+  const double gain = std::max(options.gain_position, options.gain_orientation);
+  if (gain * dt_s >= 1)
+    throw InputError("trajectory IK gain " + std::to_string(gain) + " 1/s times step " +
+                     std::to_string(dt_s) + " s is >= 1; the error feedback would oscillate");
+  if (!reference) throw InputError("trajectory IK: no TCP reference given");
+
+  const int n = model.dof();
+  const int steps = static_cast<int>(std::ceil(duration_s / dt_s - 1e-9));
+  Workspace ws(model);
+  TrajectoryIkResult result;
+  result.min_self_distance_m = std::numeric_limits<double>::infinity();
+  JointTrajectory& traj = result.trajectory;
+  traj.dt_s = dt_s;
+  auto ref = [&](double t, Eigen::Isometry3d* X, Vector6d* v) {
+    reference(std::min(t, duration_s), X, v);
+  };
+  Eigen::VectorXd q = q0, k1(n), k2(n), k3(n), k4(n), q_mid(n);
+  for (int k = 0; k <= steps; ++k) {
+    const double t = k * dt_s;
+    const Vector6d e = JointRate(model, ref, t, q, options, &ws, &k1);
+    TrajectoryIkSample s;
+    s.position_error_m = e.head<3>().norm();
+    s.orientation_error_rad = e.tail<3>().norm();
+    s.joint_limit_violated = !model.WithinLimits(q);
+    s.min_self_distance_m = SelfCollisionDistance(model, ws.data);
+    s.self_collision = s.min_self_distance_m <= 0;
+    Eigen::Isometry3d X_BT_d;
+    Vector6d twist;
+    ref(t, &X_BT_d, &twist);
+    traj.t_s.push_back(t);
+    traj.q.push_back(q);
+    traj.qdot.push_back(k1);
+    traj.w_d.push_back(WFromPose(X_BT_d));
+    result.samples.push_back(s);
+    result.max_position_error_m = std::max(result.max_position_error_m, s.position_error_m);
+    result.max_orientation_error_rad =
+        std::max(result.max_orientation_error_rad, s.orientation_error_rad);
+    result.any_joint_limit_violated |= s.joint_limit_violated;
+    result.any_self_collision |= s.self_collision;
+    result.min_self_distance_m = std::min(result.min_self_distance_m, s.min_self_distance_m);
+    if (k == steps) break;
+    if (options.integrator == IkIntegrator::kEuler) {
+      q += dt_s * k1;
+      continue;
+    }
+    q_mid = q + 0.5 * dt_s * k1;
+    JointRate(model, ref, t + 0.5 * dt_s, q_mid, options, &ws, &k2);
+    q_mid = q + 0.5 * dt_s * k2;
+    JointRate(model, ref, t + 0.5 * dt_s, q_mid, options, &ws, &k3);
+    q_mid = q + dt_s * k3;
+    JointRate(model, ref, t + dt_s, q_mid, options, &ws, &k4);
+    q += dt_s / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+  }
+  return result;
+}
+
+}  // namespace cropsim::planning
