@@ -1,0 +1,55 @@
+// `cropsim ik` as a user runs it: exit codes and messages.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <array>
+#include <cstdio>
+#include <string>
+
+namespace {
+
+struct CliRun {
+  int exit_code;
+  std::string output;  // stdout and stderr
+};
+
+CliRun Cropsim(const std::string& args) {
+  const std::string command = std::string(CROPSIM_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return {-1, ""};
+  std::string out;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+TEST(IkCli, SolvesAReachablePoseOfTheBuiltInArm) {
+  const CliRun r = Cropsim("ik --pose 0.6 0.3 1.2 0 0 0.5");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("status: converged"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("residual: position"), std::string::npos) << r.output;
+}
+
+TEST(IkCli, NanInThePoseExitsWithCode2AndNamesTheValue) {
+  const CliRun r = Cropsim("ik --pose 0.6 0.3 1.2 0 nan 0.5");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--pose pitch = nan is not a finite number"), std::string::npos)
+      << r.output;
+}
+
+TEST(IkCli, MissingUrdfExitsWithCode2AndNamesTheFile) {
+  const CliRun r = Cropsim("ik --urdf /nonexistent/arm.urdf --pose 0.6 0.3 1.2 0 0 0");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("/nonexistent/arm.urdf: no such URDF file"), std::string::npos)
+      << r.output;
+}
+
+TEST(IkCli, WrongSizeSeedExitsWithCode2) {
+  const CliRun r = Cropsim("ik --pose 0.6 0.3 1.2 0 0 0 --seed-q 0 0 0");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--seed-q has 3 values; the chain has 9 joints"), std::string::npos)
+      << r.output;
+}
+
+}  // namespace

@@ -1,0 +1,207 @@
+// Trajectory IK: the resolved-rate law tracks the reference, its null-space term lowers H
+// without moving the TCP, and leaving the limits or colliding with itself is flagged.
+#include <gtest/gtest.h>
+
+#include <Eigen/SVD>
+#include <cmath>
+#include <string>
+
+#include "core/error.h"
+#include "core/geometry.h"
+#include "core/random.h"
+#include "core/robot_model.h"
+#include "planning/ik.h"
+
+namespace cropsim::planning {
+namespace {
+
+TcpReference Hold(const Eigen::Isometry3d& X) {
+  return [X](double, Eigen::Isometry3d* X_BT, Vector6d* twist) {
+    *X_BT = X;
+    twist->setZero();
+  };
+}
+
+// Straight line from X0's position to p_end over T seconds (linear in t), orientation of X0.
+TcpReference Line(const Eigen::Isometry3d& X0, const Eigen::Vector3d& p_end, double T) {
+  return [=](double t, Eigen::Isometry3d* X_BT, Vector6d* twist) {
+    const double s = t / T;
+    *X_BT = X0;
+    X_BT->translation() = (1 - s) * X0.translation() + s * p_end;
+    twist->setZero();
+    twist->head<3>() = (p_end - X0.translation()) / T;
+  };
+}
+
+double SmallestSingularValue(const RobotModel& model, const Eigen::VectorXd& q) {
+  RobotData data(model);
+  ForwardKinematicsAndJacobian(model, q, &data);
+  return Eigen::JacobiSVD<Eigen::MatrixXd>(data.J).singularValues().minCoeff();
+}
+
+TEST(SecondaryCost, GradientMatchesCentralDifferences) {
+  const RobotModel model = BuiltInArm();
+  RobotData data(model);
+  IkOptions options;
+  options.self_collision_margin_m = 0.15;  // so that random configurations activate the term
+  Rng rng(9);
+  int with_collision_term = 0;
+  for (int trial = 0; trial < 300 && with_collision_term < 30; ++trial) {
+    const Eigen::VectorXd q = RandomConfiguration(model, &rng);
+    ForwardKinematics(model, q, &data);
+    const double d = SelfCollisionDistance(model, data);
+    if (!(d > 0.01 && d < options.self_collision_margin_m - 0.01)) continue;
+    ++with_collision_term;
+    Eigen::VectorXd gradient;
+    const double H = SecondaryCost(model, options, q, &data, &gradient);
+    IkOptions limits_only = options;
+    limits_only.weight_self_collision = 0;
+    RobotData scratch(model);
+    EXPECT_GT(H, SecondaryCost(model, limits_only, q, &scratch, nullptr));
+    constexpr double h = 1e-6;
+    for (int i = 0; i < model.dof(); ++i) {
+      Eigen::VectorXd qp = q, qm = q;
+      qp[i] += h;
+      qm[i] -= h;
+      const double fd = (SecondaryCost(model, options, qp, &scratch, nullptr) -
+                         SecondaryCost(model, options, qm, &scratch, nullptr)) /
+                        (2 * h);
+      EXPECT_NEAR(gradient[i], fd, 1e-5 * (1 + std::abs(fd)))
+          << "joint " << i << " trial " << trial;
+    }
+  }
+  EXPECT_GE(with_collision_term, 30);
+}
+
+TEST(SecondaryCost, JointLimitTermIsZeroAtMidRangeAndOneAtTheLimits) {
+  const RobotModel model = BuiltInArm();
+  RobotData data(model);
+  IkOptions options;
+  options.weight_self_collision = 0;
+  Eigen::VectorXd gradient;
+  EXPECT_NEAR(SecondaryCost(model, options, model.MidConfiguration(), &data, &gradient), 0, 1e-15);
+  EXPECT_LT(gradient.norm(), 1e-15);
+  // Liégeois: (1/n) Σ ((q − q̄)/(q_max − q̄))², so 1 with every joint at a limit.
+  EXPECT_NEAR(SecondaryCost(model, options, model.UpperLimits(), &data, nullptr), 1, 1e-12);
+}
+
+TEST(TrajectoryIk, NullSpaceMotionLowersHWithoutMovingTheTcp) {
+  const RobotModel model = BuiltInArm();
+  Eigen::VectorXd q0(9);
+  q0 << 0.9, 1.5, 0.8, 1.8, -1.2, 2.0, 1.0, -2.0, 0.9;  // far from mid-range
+  ASSERT_GT(SmallestSingularValue(model, q0), IkOptions{}.singular_threshold);
+  RobotData data(model);
+  ForwardKinematics(model, q0, &data);
+  ASSERT_GT(SelfCollisionDistance(model, data), 0);
+  IkOptions options;
+  options.null_space_gain = 5;
+  const TrajectoryIkResult r = TrackTcpReference(model, q0, Hold(data.X_BT), 4.0, 0.01, options);
+  ASSERT_EQ(r.trajectory.q.size(), 401u);
+  EXPECT_LE(r.max_position_error_m, 1e-6);
+  EXPECT_LE(r.max_orientation_error_rad, 1e-6);
+  double H_prev = SecondaryCost(model, options, q0, &data, nullptr);
+  const double H0 = H_prev;
+  for (size_t k = 1; k < r.trajectory.q.size(); ++k) {
+    const double H = SecondaryCost(model, options, r.trajectory.q[k], &data, nullptr);
+    EXPECT_LE(H, H_prev + 1e-12) << "sample " << k;
+    H_prev = H;
+  }
+  // H cannot reach 0 with the TCP held; it settles at its minimum on the self-motion manifold.
+  EXPECT_LT(H_prev, 0.8 * H0);
+  // The joints did move: the decrease is null-space motion, not a frozen arm.
+  EXPECT_GT((r.trajectory.q.back() - q0).norm(), 0.3);
+  EXPECT_TRUE(r.feasible());
+}
+
+TEST(TrajectoryIk, TracksAStraightLineAndItsJointRatesReproduceTheTwist) {
+  const RobotModel model = BuiltInArm();
+  const Eigen::VectorXd q0 = model.MidConfiguration() + Eigen::VectorXd::Constant(9, 0.3);
+  RobotData data(model);
+  ForwardKinematics(model, q0, &data);
+  const Eigen::Isometry3d X0 = data.X_BT;
+  const Eigen::Vector3d p_end = X0.translation() + Eigen::Vector3d(-0.15, 0.2, 0.1);
+  const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(X0, p_end, 2.0), 2.0, 0.01);
+  EXPECT_LE(r.max_position_error_m, 1e-5);
+  EXPECT_LE(r.max_orientation_error_rad, 1e-5);
+  EXPECT_TRUE(r.feasible());
+  // The recorded TCP at the end is where the reference ends (FK recomputed here).
+  ForwardKinematicsAndJacobian(model, r.trajectory.q.back(), &data);
+  EXPECT_LE((data.X_BT.translation() - p_end).norm(), 1e-5);
+  // Mid-way J q̇ equals the reference twist (the error feedback is then negligible).
+  const size_t mid = r.trajectory.q.size() / 2;
+  ForwardKinematicsAndJacobian(model, r.trajectory.q[mid], &data);
+  Vector6d twist = Vector6d::Zero();
+  twist.head<3>() = (p_end - X0.translation()) / 2.0;
+  EXPECT_LE((data.J * r.trajectory.qdot[mid] - twist).norm(), 1e-3);
+  EXPECT_NEAR(r.trajectory.t_s[mid], 1.0, 1e-12);
+  EXPECT_LE((r.trajectory.w_d[mid].head<3>() - 0.5 * (X0.translation() + p_end)).norm(), 1e-12);
+}
+
+TEST(TrajectoryIk, DrivingTheLiftPastItsLimitIsFlagged) {
+  // Arm straight up with the lift near its top: only the lift can raise the TCP further.
+  const RobotModel model = BuiltInArm();
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(9);
+  q0[0] = 1.1;
+  q0[2] = -M_PI / 2;
+  RobotData data(model);
+  ForwardKinematics(model, q0, &data);
+  const Eigen::Vector3d p_end = data.X_BT.translation() + Eigen::Vector3d(0, 0, 0.2);
+  const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01);
+  EXPECT_TRUE(r.any_joint_limit_violated);
+  EXPECT_FALSE(r.feasible());
+  const double upper = model.joints[0].upper;
+  for (size_t k = 0; k < r.samples.size(); ++k)
+    EXPECT_EQ(r.samples[k].joint_limit_violated, r.trajectory.q[k][0] > upper + 1e-9) << k;
+  EXPECT_FALSE(r.samples.front().joint_limit_violated);
+  EXPECT_TRUE(r.samples.back().joint_limit_violated);
+  // The task won: the TCP followed the reference and the lift went past its limit for it.
+  // (The stretched arm is singular: the damping costs a little accuracy.)
+  EXPECT_LE(r.max_position_error_m, 1e-3);
+  EXPECT_GT(r.trajectory.q.back()[0], upper + 0.05);
+}
+
+TEST(TrajectoryIk, DrivingTheGripperIntoTheColumnIsFlaggedAsSelfCollision) {
+  const RobotModel model = BuiltInArm();
+  Eigen::VectorXd q0(9);
+  q0 << 0.6, 0.0, 0.3, 0.0, 1.2, 0.0, 0.5, 0.0, 0.0;
+  RobotData data(model);
+  ForwardKinematics(model, q0, &data);
+  ASSERT_GT(SelfCollisionDistance(model, data), 0);
+  // Horizontally into the lift column (a capsule on the z axis of the base).
+  const Eigen::Vector3d p_end(0, 0, data.X_BT.translation().z());
+  const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01);
+  EXPECT_TRUE(r.any_self_collision);
+  EXPECT_FALSE(r.feasible());
+  EXPECT_LT(r.min_self_distance_m, 0);
+  EXPECT_FALSE(r.samples.front().self_collision);
+  for (size_t k = 0; k < r.samples.size(); ++k) {
+    ForwardKinematics(model, r.trajectory.q[k], &data);
+    const double d = SelfCollisionDistance(model, data);
+    EXPECT_NEAR(r.samples[k].min_self_distance_m, d, 1e-12);
+    EXPECT_EQ(r.samples[k].self_collision, d <= 0) << k;
+  }
+}
+
+TEST(TrajectoryIk, BadInputIsAnInputErrorNamingTheValue) {
+  const RobotModel model = BuiltInArm();
+  const Eigen::VectorXd q0 = model.MidConfiguration();
+  const TcpReference ref = Hold(Eigen::Isometry3d::Identity());
+  auto message = [&](double duration, double dt, const Eigen::VectorXd& q) -> std::string {
+    try {
+      TrackTcpReference(model, q, ref, duration, dt);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(message(1, 0, q0).find("dt_s = 0.000000; expected > 0"), std::string::npos);
+  EXPECT_NE(message(-1, 0.01, q0).find("duration_s = -1.000000"), std::string::npos);
+  EXPECT_NE(message(1, 0.1, q0).find("is >= 1"), std::string::npos);  // K dt = 2
+  Eigen::VectorXd q_nan = q0;
+  q_nan[4] = std::nan("");
+  EXPECT_NE(message(1, 0.01, q_nan).find("q0 entry 5 is nan"), std::string::npos);
+  EXPECT_NE(message(1, 0.01, Eigen::VectorXd::Zero(3)).find("q0 has 3 entries"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cropsim::planning
