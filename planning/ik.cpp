@@ -26,6 +26,11 @@ constexpr double kLmMuMax = 1e8;         // give up on an attempt beyond this μ
 constexpr int kStallWindow = 8;          // iterations over which progress is measured
 constexpr double kStallDecrease = 1e-3;  // minimum relative decrease of E over the window
 constexpr double kAtLimit = 1e-12;       // a joint this close to a limit is "at" it [m or rad]
+// Self-collision repair of a converged pose: null-space steps of kRepairStep (largest joint
+// change [rad or m]) until the capsules clear kRepairClearance × the cost margin.
+constexpr int kRepairSteps = 15;
+constexpr double kRepairStep = 0.2;
+constexpr double kRepairClearance = 0.2;
 
 struct Workspace {
   explicit Workspace(const RobotModel& model)
@@ -216,6 +221,41 @@ Attempt Descend(const RobotModel& model, const Eigen::Isometry3d& X_BT_d, const 
   return a;
 }
 
+// From a converged but self-colliding q, moves in the null space of the task down the
+// self-collision cost (the pose held by a Newton correction), then re-converges. Returns the
+// final attempt; cheaper than a restart and it keeps the solution near the seed.
+Attempt RepairSelfCollision(const RobotModel& model, const Eigen::Isometry3d& X_BT_d,
+                            const IkOptions& o, Workspace* ws, Eigen::VectorXd* q,
+                            double* distance) {
+  IkOptions collision_only = o;
+  collision_only.weight_joint_limits = 0;
+  collision_only.weight_self_collision = 1;
+  int steps = 0;
+  for (; steps < kRepairSteps; ++steps) {
+    ForwardKinematicsAndJacobian(model, *q, &ws->data);
+    if (CostAfterFk(model, collision_only, *q, ws, &ws->gradient) == 0) break;
+    *distance = SelfCollisionDistance(model, ws->data);
+    if (*distance > kRepairClearance * o.self_collision_margin_m) break;
+    const Jacobian& J = ws->data.J;
+    Matrix6d A = J * J.transpose();
+    A.diagonal().array() += kLmBias;
+    const Eigen::LDLT<Matrix6d> ldlt(A);
+    const Vector6d Jg = J * ws->gradient;
+    ws->projected = ws->gradient;
+    ws->projected.noalias() -= J.transpose() * ldlt.solve(Jg);
+    const double largest = ws->projected.cwiseAbs().maxCoeff();
+    if (!(largest > 0)) break;
+    ws->dq.noalias() = J.transpose() * ldlt.solve(TaskError(X_BT_d, ws->data.X_BT));
+    ws->dq -= (kRepairStep / largest) * ws->projected;
+    *q += ws->dq;
+    ClampToLimits(model, q);
+  }
+  Attempt a = Descend(model, X_BT_d, o, ws, q);
+  a.iterations += steps;
+  *distance = SelfCollisionDistance(model, ws->data);
+  return a;
+}
+
 void DrawConfiguration(const RobotModel& model, Rng* rng, Eigen::VectorXd* q) {
   q->resize(model.dof());
   for (int i = 0; i < model.dof(); ++i) {
@@ -295,15 +335,21 @@ IkResult SolvePoseIk(const RobotModel& model, const Eigen::Isometry3d& X_BT_targ
   Eigen::VectorXd q = q_seed;
   for (int attempt = 0; attempt <= options.max_restarts; ++attempt) {
     if (attempt > 0) DrawConfiguration(model, &rng, &q);
-    const Attempt a = Descend(model, X_BT_target, options, &ws, &q);
-    best.iterations += a.iterations;
-    best.attempts = attempt + 1;
+    Attempt a = Descend(model, X_BT_target, options, &ws, &q);
     IkStatus status = a.status;
     double distance = std::numeric_limits<double>::infinity();
     if (status == IkStatus::kConverged) {
       distance = SelfCollisionDistance(model, ws.data);
-      if (options.reject_self_collision && distance <= 0) status = IkStatus::kSelfCollision;
+      if (options.reject_self_collision && distance <= 0) {
+        const int before = a.iterations;
+        a = RepairSelfCollision(model, X_BT_target, options, &ws, &q, &distance);
+        a.iterations += before;
+        status = a.status;
+        if (status == IkStatus::kConverged && distance <= 0) status = IkStatus::kSelfCollision;
+      }
     }
+    best.iterations += a.iterations;
+    best.attempts = attempt + 1;
     // Rank: converged, then a colliding solution, then the smallest residual.
     const double rank_cost = status == IkStatus::kConverged       ? -2
                              : status == IkStatus::kSelfCollision ? -1
