@@ -111,8 +111,8 @@ double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::Vec
       PointJacobian(model, ws->data, model.capsules[pair.first].frame, sd.p_BA, &ws->J_a);
       PointJacobian(model, ws->data, model.capsules[pair.second].frame, sd.p_BB, &ws->J_b);
       const double dH_dd = -2 * o.weight_self_collision * s / m;
-      gradient->noalias() +=
-          dH_dd * ((ws->J_a.topRows<3>() - ws->J_b.topRows<3>()).transpose() * n_B);
+      gradient->noalias() += dH_dd * ws->J_a.topRows<3>().transpose() * n_B;
+      gradient->noalias() -= dH_dd * ws->J_b.topRows<3>().transpose() * n_B;
     }
   }
   return H;
