@@ -77,6 +77,37 @@ TEST(PoseIk, SolvesAtLeast995PercentOfRandomReachablePoses) {
   EXPECT_GE(reported_converged, 9950) << "collision-free solutions for " << reported_converged;
 }
 
+TEST(PoseIk, SelfCollidingSolutionIsMovedClearInTheNullSpaceWithoutARestart) {
+  const RobotModel model = BuiltInArm();
+  RobotData data(model);
+  Rng rng(17);
+  IkOptions accept_any;
+  accept_any.max_restarts = 0;
+  accept_any.reject_self_collision = false;
+  IkOptions reject = accept_any;
+  reject.reject_self_collision = true;
+  int colliding = 0, repaired = 0;
+  while (colliding < 50) {
+    const Eigen::VectorXd q_true = RandomConfiguration(model, &rng);
+    ForwardKinematics(model, q_true, &data);
+    if (SelfCollisionDistance(model, data) <= 0) continue;
+    const Eigen::Isometry3d X_BT_d = data.X_BT;
+    const IkResult first = SolvePoseIk(model, X_BT_d, model.MidConfiguration(), accept_any);
+    if (!first.converged() || first.min_self_distance_m > 0) continue;
+    ++colliding;  // the plain descent ends in self-collision
+    const IkResult r = SolvePoseIk(model, X_BT_d, model.MidConfiguration(), reject);
+    EXPECT_EQ(r.attempts, 1);
+    if (!r.converged()) continue;
+    ForwardKinematics(model, r.q, &data);
+    EXPECT_GT(SelfCollisionDistance(model, data), 0);
+    const Residual res = ResidualOf(model, X_BT_d, r.q);
+    EXPECT_LE(res.position_m, reject.tolerance_position_m * (1 + 1e-9));
+    ++repaired;
+  }
+  // Most are repaired in place (measured: about 4 in 5); the rest are left to restarts.
+  EXPECT_GE(repaired, 30);
+}
+
 TEST(PoseIk, SevenDofArmWithContinuousJointSolvesReachablePoses) {
   const RobotModel model =
       LoadRobotModel(std::string(CROPSIM_SHARED_TEST_DATA_DIR) + "/arm7.urdf", "world", "tool");
@@ -121,14 +152,15 @@ TEST(PoseIk, SolutionStaysWithinJointLimitsFromAnOutOfLimitSeed) {
   EXPECT_TRUE(model.WithinLimits(r.q, 0));
 }
 
-TEST(PoseIk, UnreachableTargetIsAStatusWithTheResidualNotAnException) {
+TEST(PoseIk, UnreachableTargetIsASingularStatusWithTheResidualNotAnException) {
   const RobotModel model = BuiltInArm();
   const Eigen::Isometry3d X_BT_d = PoseFromW((Vector6d() << 4.0, 0, 1.0, 0, 0, 0).finished());
   IkOptions options;
   options.max_restarts = 3;
   const IkResult r = SolvePoseIk(model, X_BT_d, model.MidConfiguration(), options);
   EXPECT_FALSE(r.converged());
-  EXPECT_NE(r.status, IkStatus::kSelfCollision);
+  // It stalls at the stretched arm, a singular configuration, with no joint at a limit.
+  EXPECT_EQ(r.status, IkStatus::kSingular) << IkStatusName(r.status);
   EXPECT_EQ(r.attempts, 4);
   EXPECT_TRUE(model.WithinLimits(r.q));
   const Residual res = ResidualOf(model, X_BT_d, r.q);
