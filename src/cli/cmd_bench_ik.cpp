@@ -157,6 +157,15 @@ void Run(const BenchIkArgs& a) {
   row("pose IK mean [us/solve]", ours.Mean(), theirs.Mean(), 2, true);
   row("pose IK median [us/solve]", ours.Median(), theirs.Median(), 2, true);
   row("FK+Jacobian [us/call]", fk_ours, fk_kdl, 3, true);
+  // The goals, restated against this run's figures.
+  auto verdict = [](bool met) { return met ? "met" : "NOT met"; };
+  std::cout << "\ngoals: FK+Jacobian <= 2 us: " << verdict(fk_ours <= 2.0)
+            << "; median pose IK <= 50 us: " << verdict(ours.Median() <= 50.0)
+            << "; solve rate >= 99.5 %: " << verdict(ours.solved >= 0.995 * m)
+            << "; solve rate >= KDL's: " << verdict(ours.solved >= theirs.solved)
+            << "; >= 10x faster than KDL (mean and median): "
+            << verdict(theirs.Mean() >= 10 * ours.Mean() && theirs.Median() >= 10 * ours.Median())
+            << "\n";
   if (sink == 12345.678) std::cout << "";  // keeps the timed loops from being optimised away
 }
 

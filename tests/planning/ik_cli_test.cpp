@@ -53,3 +53,15 @@ TEST(IkCli, WrongSizeSeedExitsWithCode2) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(BenchIkCli, PrintsOursAndKdlSideBySideOnASmallRun) {
+  const CliRun r = Cropsim("bench ik --targets 20 --fk-calls 1000 --seed 3");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  for (const char* row : {"pose IK solve rate [%]", "pose IK median [us/solve]",
+                          "FK+Jacobian [us/call]", "KDL / cropsim", "goals:"})
+    EXPECT_NE(r.output.find(row), std::string::npos) << row << "\n" << r.output;
+}
+
+}  // namespace
