@@ -55,7 +55,7 @@ enum class IkStatus {
   kConverged,      // within tolerance, within limits (and collision-free if so required)
   kJointLimits,    // stalled with joints held at their limits
   kSingular,       // stalled at a singular configuration (σ_min < singular_threshold)
-  kMaxIterations,  // still improving when the iteration budget ran out
+  kMaxIterations,  // out of iterations (or stalled with no joint at a limit, J not singular)
   kSelfCollision,  // reached the target only in self-collision
 };
 const char* IkStatusName(IkStatus status);
