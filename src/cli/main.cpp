@@ -4,11 +4,13 @@
 
 #include "cli/commands.h"
 #include "core/error.h"
+#include "core/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"cropsim: field-trial emulator for a fruit-picking robot"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", std::string(CROPSIM_VERSION) + " (" CROPSIM_GIT_REVISION ")");
+  app.set_version_flag(
+      "--version", std::string(cropsim::ProgramVersion()) + " (" + cropsim::GitRevision() + ")");
   cropsim::cli::AddRobotCommand(app);
   cropsim::cli::AddIkCommand(app);
   cropsim::cli::AddBenchCommand(app);

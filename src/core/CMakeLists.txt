@@ -1,6 +1,7 @@
 # The built-in arm's URDF is compiled in, so `cropsim` runs from anywhere.
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/robots/crops9.urdf CROPSIM_BUILTIN_URDF)
 configure_file(builtin_urdf.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_urdf.cpp @ONLY)
+configure_file(version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS robots/crops9.urdf)
 
 add_library(cropsim_core
@@ -10,6 +11,7 @@ add_library(cropsim_core
   random.cpp
   robot_model.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_urdf.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
 )
 add_library(cropsim::core ALIAS cropsim_core)
 target_include_directories(cropsim_core PUBLIC ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
@@ -17,7 +19,4 @@ target_link_libraries(cropsim_core
   PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
   PRIVATE urdfdom::urdfdom_model)
 target_compile_definitions(cropsim_core PUBLIC
-  CROPSIM_VERSION="${PROJECT_VERSION}"
-  CROPSIM_GIT_REVISION="${CROPSIM_GIT_REVISION}"
-  CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CROPSIM_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+  CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "core/version.h"
 
 namespace cropsim::experiment {
 
@@ -69,9 +70,9 @@ nlohmann::json MakeHeader(const Experiment& e, const Shard& shard) {
         {"host_name", host},
         {"num_cpus", std::thread::hardware_concurrency()},
         {"program", "cropsim"},
-        {"program_version", CROPSIM_VERSION},
-        {"git_revision", CROPSIM_GIT_REVISION},
-        {"build_type", CROPSIM_BUILD_TYPE}}},
+        {"program_version", ProgramVersion()},
+        {"git_revision", GitRevision()},
+        {"build_type", BuildType()}}},
       {"experiment",
        {{"name", e.name},
         {"source", e.source},
