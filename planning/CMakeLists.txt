@@ -1,1 +1,12 @@
-# planning: added by the planning issue
+# planning: workspace planners, 6-D completion, time scaling, redundant IK. Core only: no Bullet, no PCL.
+add_library(cropsim_planning
+  planar_path.cpp
+  navigation_function.cpp
+  scene.cpp
+  planner.cpp
+  tcp_path.cpp
+  paper_scenes.cpp
+  harvest.cpp
+)
+add_library(cropsim::planning ALIAS cropsim_planning)
+target_link_libraries(cropsim_planning PUBLIC cropsim::core)

@@ -1,0 +1,312 @@
+#include "planning/harvest.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace cropsim::planning {
+
+namespace {
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+bool PlannerConfig::IsValid(std::string* why) const {
+  std::ostringstream out;
+  const auto& h = heuristic;
+  std::string sub;
+  if (!std::isfinite(h.entry_radius_m) || h.entry_radius_m <= 0)
+    out << "heuristic.entry_radius_m = " << h.entry_radius_m << "; expected > 0";
+  else if (!std::isfinite(h.length_scale_m) || h.length_scale_m <= 0)
+    out << "heuristic.length_scale_m = " << h.length_scale_m << "; expected > 0";
+  else if (!std::isfinite(h.s_a) || !std::isfinite(h.s_e) || !(0 < h.s_a && h.s_a < h.s_e && h.s_e < 1))
+    out << "heuristic.s_a = " << h.s_a << ", heuristic.s_e = " << h.s_e
+        << "; expected 0 < s_a < s_e < 1";
+  else if (!navfn.descent.IsValid(&sub))
+    out << "navfn." << sub;
+  else if (!(navfn.stem_margin_m >= 0) || !(navfn.obstacle_margin_m >= 0) ||
+           !std::isfinite(navfn.stem_margin_m) || !std::isfinite(navfn.obstacle_margin_m))
+    out << "navfn.stem_margin_m = " << navfn.stem_margin_m << ", navfn.obstacle_margin_m = "
+        << navfn.obstacle_margin_m << "; expected finite values >= 0";
+  else if (!(navfn.resample_spacing_m > 0) || !std::isfinite(navfn.resample_spacing_m))
+    out << "navfn.resample_spacing_m = " << navfn.resample_spacing_m << "; expected > 0";
+  else if (!(limits.tcp_speed_max_m_s > 0) || !std::isfinite(limits.tcp_speed_max_m_s))
+    out << "limits.tcp_speed_max_m_s = " << limits.tcp_speed_max_m_s << "; expected > 0";
+  else if (!(limits.tcp_angular_speed_max_rad_s > 0) ||
+           !std::isfinite(limits.tcp_angular_speed_max_rad_s))
+    out << "limits.tcp_angular_speed_max_rad_s = " << limits.tcp_angular_speed_max_rad_s
+        << "; expected > 0";
+  else if (!(limits.min_duration_s > 0) || !std::isfinite(limits.min_duration_s))
+    out << "limits.min_duration_s = " << limits.min_duration_s << "; expected > 0";
+  else if (!(sample_rate_hz >= 1 && sample_rate_hz <= 1e5))
+    out << "sample_rate_hz = " << sample_rate_hz << "; expected [1, 100000]";
+  else if (max_time_scaling_rounds < 1)
+    out << "max_time_scaling_rounds = " << max_time_scaling_rounds << "; expected >= 1";
+  else if (!(joint_speed_margin >= 1 && joint_speed_margin <= 2))
+    out << "joint_speed_margin = " << joint_speed_margin << "; expected [1, 2]";
+  else if (!(max_position_error_m > 0) || !(max_orientation_error_rad > 0) ||
+           !(start_pose_tolerance_m > 0) || !(start_pose_tolerance_rad > 0))
+    out << "the error tolerances must be > 0";
+  else if (!ik.IsValid(&sub))
+    out << "ik: " << sub;
+  if (why) *why = out.str();
+  return out.str().empty();
+}
+
+PlannerConfig LoadPlannerConfig(YamlMap& map) {
+  PlannerConfig c;
+  std::string name = PlannerKindName(c.planner);
+  map.ReadEnum("planner", &name, {"straight", "heuristic", "navfn"});
+  c.planner = PlannerKindFromName(name);
+  if (auto h = map.Child("heuristic")) {
+    h->Read("entry_radius_m", &c.heuristic.entry_radius_m, 1e-4, 10);
+    h->Read("s_a", &c.heuristic.s_a, 0, 1);
+    h->Read("s_e", &c.heuristic.s_e, 0, 1);
+    h->Read("length_scale_m", &c.heuristic.length_scale_m, 1e-3, 100);
+    if (!(0 < c.heuristic.s_a && c.heuristic.s_a < c.heuristic.s_e && c.heuristic.s_e < 1))
+      h->Fail("s_a", "s_a = " + std::to_string(c.heuristic.s_a) + " and s_e = " +
+                         std::to_string(c.heuristic.s_e) + " must satisfy 0 < s_a < s_e < 1");
+    h->Finish();
+  }
+  if (auto n = map.Child("navfn")) {
+    auto& d = c.navfn.descent;
+    n->Read("kappa", &d.kappa, 1, 100);
+    n->Read("goal_tolerance_m", &d.goal_tolerance_m, 1e-9, 1);
+    n->Read("max_step_m", &d.max_step_m, 1e-6, 1);
+    n->Read("clearance_step_fraction", &d.clearance_step_fraction, 1e-3, 0.999);
+    n->Read("stall_step_m", &d.stall_step_m, 1e-12, 1e-2);
+    n->Read("max_iterations", &d.max_iterations, 1, 100000000);
+    n->Read("stem_margin_m", &c.navfn.stem_margin_m, 0, 1);
+    n->Read("obstacle_margin_m", &c.navfn.obstacle_margin_m, 0, 1);
+    n->Read("include_other_obstacles", &c.navfn.include_other_obstacles);
+    n->Read("resample_spacing_m", &c.navfn.resample_spacing_m, 1e-5, 1);
+    n->Finish();
+  }
+  if (auto l = map.Child("limits")) {
+    l->Read("tcp_speed_max_m_s", &c.limits.tcp_speed_max_m_s, 1e-4, 10);
+    l->Read("tcp_angular_speed_max_rad_s", &c.limits.tcp_angular_speed_max_rad_s, 1e-4, 100);
+    l->Read("min_duration_s", &c.limits.min_duration_s, 1e-3, 1000);
+    l->Finish();
+  }
+  map.Read("sample_rate_hz", &c.sample_rate_hz, 1, 1e5);
+  map.Read("max_time_scaling_rounds", &c.max_time_scaling_rounds, 1, 100);
+  map.Read("joint_speed_margin", &c.joint_speed_margin, 1, 2);
+  map.Read("max_position_error_m", &c.max_position_error_m, 1e-9, 1);
+  map.Read("max_orientation_error_rad", &c.max_orientation_error_rad, 1e-9, 3.2);
+  map.Read("start_pose_tolerance_m", &c.start_pose_tolerance_m, 1e-9, 1);
+  map.Read("start_pose_tolerance_rad", &c.start_pose_tolerance_rad, 1e-9, 3.2);
+  map.Finish();
+  std::string why;
+  if (!c.IsValid(&why)) throw InputError(map.file() + ": planner config: " + why);
+  return c;
+}
+
+std::unique_ptr<WorkspacePlanner> MakePlanner(const PlannerConfig& config) {
+  switch (config.planner) {
+    case PlannerKind::kStraight: return MakeStraightLinePlanner();
+    case PlannerKind::kHeuristic: return MakeHeuristicPlanner(config.heuristic);
+    case PlannerKind::kNavigationFunction: return MakeNavigationFunctionPlanner(config.navfn);
+  }
+  CROPSIM_CHECK(false, "unknown planner kind");
+}
+
+TcpReference MakeTcpReference(const TcpPath& path, const TimeScaling& timing) {
+  return [path, timing](double t, Eigen::Isometry3d* X_BT, Vector6d* twist) {
+    const double s = timing.s(t), s_dot = timing.s_dot(t);
+    Vector6d w, dw;
+    path.Evaluate(s, &w, &dw);
+    *X_BT = PoseFromW(w);
+    twist->head<3>() = dw.head<3>() * s_dot;
+    twist->tail<3>() = CardanRateToAngularVelocity(w[3], w[4], w[5]) * dw.tail<3>() * s_dot;
+  };
+}
+
+void ComputePathMetrics(const TcpPath& path, const PlanningScene& scene,
+                        double grasp_zone_radius_m, PlanMetrics* m) {
+  constexpr int kSamples = 4001;
+  const Eigen::Vector3d goal = scene.fruit.p_BC;
+  m->path_length_m = 0;
+  m->tcp_swept_area_m2 = 0;
+  m->min_stem_distance_before_grasp_m = std::numeric_limits<double>::infinity();
+  m->min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d prev = Eigen::Vector3d::Zero();
+  for (int i = 0; i < kSamples; ++i) {
+    Vector6d w;
+    path.Evaluate(static_cast<double>(i) / (kSamples - 1), &w);
+    const Eigen::Vector3d p = w.head<3>();
+    if (i > 0) {
+      m->path_length_m += (p - prev).norm();
+      // Triangle base–prev–p in the top view; the base B is at the origin.
+      m->tcp_swept_area_m2 += 0.5 * std::abs(prev.x() * p.y() - prev.y() * p.x());
+    }
+    prev = p;
+    if ((p - goal).norm() >= grasp_zone_radius_m)
+      m->min_stem_distance_before_grasp_m =
+          std::min(m->min_stem_distance_before_grasp_m, scene.stem.AxisDistance(p));
+    for (const auto& s : scene.other_stems)
+      m->min_obstacle_clearance_m = std::min(m->min_obstacle_clearance_m, s.AxisDistance(p) - s.radius_m);
+    for (const auto& f : scene.other_fruits)
+      m->min_obstacle_clearance_m = std::min(m->min_obstacle_clearance_m, (p - f.p_BC).norm() - f.radius_m);
+  }
+  m->min_stem_clearance_before_grasp_m = m->min_stem_distance_before_grasp_m - scene.stem.radius_m;
+}
+
+double GraspZoneRadius(const PlanningScene& scene, const PlannerConfig& config) {
+  const double r_g = (scene.fruit.p_BC.head<2>() - scene.StemCenter().head<2>()).norm();
+  return std::max(0.0, config.heuristic.entry_radius_m - r_g);
+}
+
+double ArmSweptArea(const RobotModel& model, const JointTrajectory& traj, double cell_m) {
+  // Capsule axes projected to the plane, every 20 ms, rasterised at cell_m.
+  struct Seg {
+    Eigen::Vector2d a, b;
+    double r;
+  };
+  std::vector<Seg> segs;
+  RobotData data(model);
+  const size_t stride = std::max<size_t>(1, static_cast<size_t>(std::lround(0.02 / traj.dt_s)));
+  for (size_t k = 0; k < traj.q.size(); k += stride) {
+    ForwardKinematics(model, traj.q[k], &data);
+    for (const auto& c : model.capsules) {
+      const auto& X = data.X_BF[static_cast<size_t>(c.frame)];
+      segs.push_back({(X * c.a_F).head<2>(), (X * c.b_F).head<2>(), c.radius_m});
+    }
+  }
+  if (segs.empty()) return 0;
+  Eigen::Vector2d lo = segs[0].a, hi = segs[0].a;
+  for (const auto& s : segs) {
+    lo = lo.cwiseMin(s.a.cwiseMin(s.b) - Eigen::Vector2d::Constant(s.r));
+    hi = hi.cwiseMax(s.a.cwiseMax(s.b) + Eigen::Vector2d::Constant(s.r));
+  }
+  const int nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / cell_m)) + 1;
+  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / cell_m)) + 1;
+  std::vector<uint8_t> grid(static_cast<size_t>(nx) * static_cast<size_t>(ny), 0);
+  for (const auto& s : segs) {
+    const Eigen::Vector2d smin = s.a.cwiseMin(s.b) - Eigen::Vector2d::Constant(s.r);
+    const Eigen::Vector2d smax = s.a.cwiseMax(s.b) + Eigen::Vector2d::Constant(s.r);
+    const Eigen::Vector2d ab = s.b - s.a;
+    const double len2 = ab.squaredNorm();
+    for (int ix = static_cast<int>((smin.x() - lo.x()) / cell_m); ix <= (smax.x() - lo.x()) / cell_m && ix < nx; ++ix) {
+      for (int iy = static_cast<int>((smin.y() - lo.y()) / cell_m); iy <= (smax.y() - lo.y()) / cell_m && iy < ny; ++iy) {
+        const Eigen::Vector2d c = lo + cell_m * Eigen::Vector2d(ix + 0.5, iy + 0.5);
+        const double t = len2 > 0 ? std::clamp((c - s.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+        if ((c - s.a - t * ab).norm() <= s.r) grid[static_cast<size_t>(ix) * ny + iy] = 1;
+      }
+    }
+  }
+  size_t n = 0;
+  for (uint8_t g : grid) n += g;
+  return static_cast<double>(n) * cell_m * cell_m;
+}
+
+PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
+                       const PlanningScene& scene, const PlannerConfig& config) {
+  const auto t_begin = std::chrono::steady_clock::now();
+  std::string why;
+  if (!config.IsValid(&why)) throw InputError("planner config: " + why);
+  why = ValidatePlanningScene(scene);
+  if (!why.empty()) throw InputError("planning scene: " + why);
+  if (q_start.size() != model.dof() || !q_start.allFinite())
+    throw InputError("q_start has " + std::to_string(q_start.size()) +
+                     " finite values expected " + std::to_string(model.dof()) + " (the joints of " +
+                     model.name + ")");
+  RobotData data(model);
+  ForwardKinematics(model, q_start, &data);
+  const Eigen::Isometry3d X_BT_start = PoseFromW(scene.w_start);
+  const double dp = (data.X_BT.translation() - X_BT_start.translation()).norm();
+  const double dr = RotationError(X_BT_start.linear(), data.X_BT.linear()).norm();
+  if (dp > config.start_pose_tolerance_m || dr > config.start_pose_tolerance_rad) {
+    std::ostringstream out;
+    out << "the TCP at q_start is " << dp << " m and " << dr
+        << " rad from the scene's tcp_start; expected within " << config.start_pose_tolerance_m
+        << " m and " << config.start_pose_tolerance_rad << " rad";
+    throw InputError(out.str());
+  }
+
+  PlanResult res;
+  const auto planner = MakePlanner(config);
+  res.planar = planner->Plan(MakePlanarProblem(scene));
+  res.metrics.planning_time_s = SecondsSince(t_begin);
+  res.status = res.planar.status;
+  res.message = res.planar.message;
+  if (res.status != PlannerStatus::kSuccess) {
+    res.feasibility.reason = std::string("planner: ") + PlannerStatusName(res.status);
+    res.metrics.total_time_s = SecondsSince(t_begin);
+    return res;
+  }
+  res.tcp_path = TcpPath(res.planar.path, scene.w_start, scene.fruit.p_BC.z(), res.planar.blend_end_s);
+
+  // Shortest T for the TCP limits; then stretch it by the worst joint-speed ratio of the IK
+  // solution and recheck (joint speeds scale roughly as 1/T).
+  double T = MinimumDurationForTcpLimits(res.tcp_path, config.limits);
+  const double dt = 1.0 / config.sample_rate_hz;
+  const Eigen::VectorXd v_max = model.VelocityLimits();
+  TrajectoryIkResult ik;
+  double ratio = 0;
+  int worst = -1;
+  for (int round = 0; round < config.max_time_scaling_rounds; ++round) {
+    res.timing.duration_s = T;
+    ik = TrackTcpReference(model, q_start, MakeTcpReference(res.tcp_path, res.timing), T, dt, config.ik);
+    res.metrics.time_scaling_rounds = round + 1;
+    ratio = 0;
+    worst = -1;
+    for (const auto& qd : ik.trajectory.qdot) {
+      for (int j = 0; j < qd.size(); ++j) {
+        if (v_max[j] <= 0) continue;
+        const double r = std::abs(qd[j]) / v_max[j];
+        if (r > ratio) {
+          ratio = r;
+          worst = j;
+        }
+      }
+    }
+    if (ratio <= 1) break;
+    T *= ratio * config.joint_speed_margin;
+  }
+  res.trajectory = std::move(ik.trajectory);
+
+  PlanMetrics& m = res.metrics;
+  ComputePathMetrics(res.tcp_path, scene, GraspZoneRadius(scene, config), &m);
+  m.duration_s = res.timing.duration_s;
+  m.max_joint_speed_ratio = ratio;
+  m.max_joint_speed_index = worst;
+  m.max_joint_speed = worst >= 0 ? ratio * v_max[worst] : 0;
+  m.max_position_error_m = ik.max_position_error_m;
+  m.max_orientation_error_rad = ik.max_orientation_error_rad;
+  m.min_self_distance_m = ik.min_self_distance_m;
+  for (int i = 0; i <= 2000; ++i) {
+    const double t = res.timing.duration_s * i / 2000.0;
+    m.max_tcp_speed_m_s = std::max(
+        m.max_tcp_speed_m_s, res.tcp_path.TwistPerUnitRate(res.timing.s(t)).head<3>().norm() * res.timing.s_dot(t));
+  }
+  m.arm_swept_area_m2 = ArmSweptArea(model, res.trajectory, 0.01);
+
+  Feasibility& f = res.feasibility;
+  f.within_joint_limits = !ik.any_joint_limit_violated;
+  f.self_collision_free = !ik.any_self_collision;
+  f.ik_residual_ok = ik.max_position_error_m <= config.max_position_error_m &&
+                     ik.max_orientation_error_rad <= config.max_orientation_error_rad;
+  f.joint_speeds_ok = ratio <= 1 + 1e-9;
+  std::ostringstream out;
+  if (!f.within_joint_limits) out << "joint limits violated";
+  else if (!f.self_collision_free)
+    out << "self-collision (min capsule distance " << ik.min_self_distance_m << " m)";
+  else if (!f.ik_residual_ok)
+    out << "IK residual " << ik.max_position_error_m << " m / " << ik.max_orientation_error_rad
+        << " rad exceeds " << config.max_position_error_m << " m / "
+        << config.max_orientation_error_rad << " rad (unreachable)";
+  else if (!f.joint_speeds_ok)
+    out << "joint " << model.joints[static_cast<size_t>(worst)].name << " at " << ratio
+        << " x its speed limit after " << m.time_scaling_rounds << " time-scaling rounds";
+  f.reason = out.str();
+  f.feasible = f.reason.empty();
+  m.total_time_s = SecondsSince(t_begin);
+  return res;
+}
+
+}  // namespace cropsim::planning

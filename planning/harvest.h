@@ -1,0 +1,106 @@
+#pragma once
+/// The planning stage of a trial in one call: scene → planar path → 6-D TCP path → time
+/// scaling → joint trajectory through the trajectory IK, with metrics and a feasibility
+/// verdict (algorithms.md §1–4).
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "core/robot_model.h"
+#include "core/trajectory.h"
+#include "planning/ik.h"
+#include "planning/planner.h"
+#include "planning/scene.h"
+#include "planning/tcp_path.h"
+
+namespace cropsim::planning {
+
+/// Plain configuration of the planning stage; LoadPlannerConfig reads it from YAML.
+struct PlannerConfig {
+  PlannerKind planner = PlannerKind::kHeuristic;
+  HeuristicParams heuristic;
+  NavfnPlannerParams navfn;
+  SpeedLimits limits;
+  double sample_rate_hz = 1000;          // joint trajectory rate [Hz]
+  int max_time_scaling_rounds = 6;       // T ← T · (worst joint-speed ratio) at most this often
+  double joint_speed_margin = 1.02;      // T is stretched by this factor beyond the ratio [-]
+  // Feasibility: the IK residual along the trajectory.
+  double max_position_error_m = 0.005;   // [m]
+  double max_orientation_error_rad = 0.05;  // [rad]
+  double start_pose_tolerance_m = 0.002;    // FK(q_start) vs the scene's start [m]
+  double start_pose_tolerance_rad = 0.02;   // [rad]
+  IkOptions ik;
+  bool IsValid(std::string* why) const;
+};
+
+/// Reads the keys of `map` (planner, heuristic{...}, navfn{...}, limits{...},
+/// sample_rate_hz, ...) over the defaults; strict: unknown keys are errors. Calls Finish().
+PlannerConfig LoadPlannerConfig(YamlMap& map);
+
+struct Feasibility {
+  bool feasible = false;
+  bool within_joint_limits = false;
+  bool self_collision_free = false;
+  bool ik_residual_ok = false;
+  bool joint_speeds_ok = false;
+  std::string reason;  // empty when feasible; else the first failed check with its values
+};
+
+struct PlanMetrics {
+  double path_length_m = 0;          // TCP path length in 3-D
+  double duration_s = 0;             // T
+  /// Smallest distance from the TCP to the target stem's axis while the TCP is outside the
+  /// grasp zone (a sphere about the fruit centre of radius r_e − r_g, the heuristic's final
+  /// approach): the paper's "avoids the plant area until the fruit is grasped" [m].
+  double min_stem_distance_before_grasp_m = 0;
+  double min_stem_clearance_before_grasp_m = 0;  // the same minus the stem radius [m]
+  double min_obstacle_clearance_m = 0;  // TCP to other stems/fruits' surfaces (+inf: none) [m]
+  /// Top-view area swept by the segment base–TCP, ∫ ½|p × dp| [m²].
+  double tcp_swept_area_m2 = 0;
+  /// Top-view area covered by the arm's capsules over the trajectory (1 cm raster) [m²].
+  double arm_swept_area_m2 = 0;
+  double max_tcp_speed_m_s = 0;
+  double max_joint_speed = 0;        // largest |q̇_i| [m/s or rad/s]
+  int max_joint_speed_index = -1;    // its joint
+  double max_joint_speed_ratio = 0;  // largest |q̇_i| / q̇_max,i [-]
+  double max_position_error_m = 0;   // IK residual
+  double max_orientation_error_rad = 0;
+  double min_self_distance_m = 0;
+  double planning_time_s = 0;        // workspace planner alone [s]
+  double total_time_s = 0;           // everything in PlanHarvest [s]
+  int time_scaling_rounds = 0;       // IK runs used
+};
+
+struct PlanResult {
+  PlannerStatus status = PlannerStatus::kSuccess;
+  std::string message;
+  PlanarPlan planar;        // the planner's output
+  TcpPath tcp_path;         // the 6-D path (valid when status is kSuccess)
+  TimeScaling timing;
+  JointTrajectory trajectory;  // q, q̇ and w_d at sample_rate_hz
+  PlanMetrics metrics;
+  Feasibility feasibility;
+};
+
+/// The metrics that need no robot: path length, stem distance and clearance before the grasp,
+/// obstacle clearance and the TCP swept area (about the base origin), from 4001 samples of s.
+void ComputePathMetrics(const TcpPath& path, const PlanningScene& scene,
+                        double grasp_zone_radius_m, PlanMetrics* metrics);
+/// r_e − r_g (≥ 0): the grasp zone radius used by the metrics.
+double GraspZoneRadius(const PlanningScene& scene, const PlannerConfig& config);
+/// Top-view area covered by the arm's capsules along a joint trajectory [m²].
+double ArmSweptArea(const RobotModel& model, const JointTrajectory& trajectory, double cell_m);
+
+std::unique_ptr<WorkspacePlanner> MakePlanner(const PlannerConfig& config);
+
+/// The TCP reference of a timed 6-D path, for TrackTcpReference.
+TcpReference MakeTcpReference(const TcpPath& path, const TimeScaling& timing);
+
+/// Plans for `scene` from joint configuration q_start (whose TCP must match the scene's
+/// start pose within the tolerances). Throws InputError on invalid config, scene or q_start;
+/// a planner failure is a status, an infeasible trajectory a Feasibility verdict.
+PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
+                       const PlanningScene& scene, const PlannerConfig& config);
+
+}  // namespace cropsim::planning
