@@ -1,5 +1,6 @@
 # planning: workspace planners, 6-D completion, time scaling, redundant IK. Core only: no Bullet, no PCL.
 add_library(cropsim_planning
+  ik.cpp
   planar_path.cpp
   navigation_function.cpp
   scene.cpp

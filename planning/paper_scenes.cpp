@@ -29,7 +29,7 @@ PlanningScene PaperGoalScene::SceneForGoal(int i) const {
 PaperGoalScene Figure4Scene() {
   PaperGoalScene s;
   const double deg = std::numbers::pi / 180;
-  for (double a : {10.0, 45.0, 90.0, 135.0, 180.0, -135.0, -90.0, -45.0}) s.goal_angles_rad.push_back(a * deg);
+  for (double a : {0.0, 45.0, 90.0, 135.0, 180.0, -135.0, -90.0, -45.0}) s.goal_angles_rad.push_back(a * deg);
   return s;
 }
 

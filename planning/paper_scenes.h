@@ -28,8 +28,8 @@ struct PaperGoalScene {
   PlanningScene SceneForGoal(int i) const;
 };
 
-/// Figures 4 and 6: eight goals, every 45° about the stem (the one straight behind the stem
-/// offset by 10° so that "the shorter way" is defined).
+/// Figures 4 and 6: eight goals, every 45° about the stem. The start is off the robot–stem
+/// line, so the goal straight behind the stem still has a unique shorter way round.
 PaperGoalScene Figure4Scene();
 
 /// Figure 5: a 2-D sphere world with three obstacles, its start, and κ.
