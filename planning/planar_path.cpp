@@ -180,13 +180,16 @@ std::vector<Eigen::Vector2d> PlanarPath::Sample(int n) const {
 }
 
 Eigen::Vector2d PlanarPath::GoalTangent() const {
-  const Eigen::Vector2d goal = Position(1.0);
-  constexpr int kSteps = 4096;
-  for (int i = kSteps - 1; i >= 0; --i) {
-    const Eigen::Vector2d chord = goal - Position(static_cast<double>(i) / kSteps);
-    if (chord.norm() > 1e-4) return chord.normalized();
+  if (const auto* h = heuristic()) {
+    // p'(1) = p''(1) = 0 on the radial piece: its direction is the chord from the entry point.
+    const Eigen::Vector2d chord = Position(1.0) - Position(h->s_e);
+    if (chord.norm() > 1e-12) return chord.normalized();
+    return -Eigen::Vector2d(std::cos(h->phi_s + h->delta_phi), std::sin(h->phi_s + h->delta_phi));
   }
-  return Eigen::Vector2d::UnitX();  // a path shorter than 0.1 mm has no direction
+  Eigen::Vector2d p, dp;
+  Evaluate(1.0, &p, &dp);
+  if (dp.norm() > 1e-12) return dp.normalized();
+  return Eigen::Vector2d::UnitX();  // a degenerate (zero-length) path has no direction
 }
 
 double PlanarPath::Length(int n) const {

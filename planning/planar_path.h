@@ -69,8 +69,8 @@ class PlanarPath {
   Eigen::Vector2d Position(double s) const;
   /// n ≥ 2 positions at uniform s.
   std::vector<Eigen::Vector2d> Sample(int n) const;
-  /// Unit direction of motion arriving at the goal: the chord from the last point more than
-  /// 0.1 mm before the goal (the derivative itself vanishes there for the heuristic curve).
+  /// Unit direction of motion arriving at the goal: p'(1) for a spline; for the heuristic
+  /// curve, whose p'(1) vanishes, the direction of its radial last piece (entry → goal).
   Eigen::Vector2d GoalTangent() const;
   /// Polyline length from n samples [m].
   double Length(int n = 2001) const;

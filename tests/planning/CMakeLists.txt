@@ -1,1 +1,5 @@
-# planning tests: added by the planning issue
+# planning tests
+cropsim_test(planning_tests
+  SOURCES heuristic_test.cpp navigation_function_test.cpp tcp_path_test.cpp scene_test.cpp
+          paper_claims_test.cpp harvest_test.cpp
+  LIBS cropsim::planning)

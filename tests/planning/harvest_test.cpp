@@ -1,0 +1,81 @@
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "planning/harvest.h"
+#include "planning/ik.h"
+
+namespace cropsim::planning {
+namespace {
+
+struct Loaded {
+  RobotModel model = BuiltInArm();
+  PlanningScene scene;
+  Eigen::VectorXd q_start;
+  explicit Loaded(const std::string& name) {
+    scene = LoadPlanningSceneFile(std::string(CROPSIM_SOURCE_DIR) + "/planning/scenes/" + name);
+    const IkResult ik = SolvePoseIk(model, PoseFromW(scene.w_start), model.MidConfiguration());
+    EXPECT_TRUE(ik.converged()) << IkStatusName(ik.status);
+    q_start = ik.q;
+  }
+};
+
+TEST(PlanHarvest, FrontFruitGivesAFeasibleJointTrajectoryAtTheRequestedRate) {
+  const Loaded l("front.yaml");
+  for (PlannerKind kind : {PlannerKind::kStraight, PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
+    PlannerConfig config;
+    config.planner = kind;
+    config.sample_rate_hz = 500;
+    const PlanResult r = PlanHarvest(l.model, l.q_start, l.scene, config);
+    ASSERT_EQ(r.status, PlannerStatus::kSuccess) << PlannerKindName(kind);
+    EXPECT_TRUE(r.feasibility.feasible) << PlannerKindName(kind) << ": " << r.feasibility.reason;
+    const JointTrajectory& tr = r.trajectory;
+    ASSERT_FALSE(tr.empty());
+    EXPECT_DOUBLE_EQ(tr.dt_s, 1.0 / 500);
+    EXPECT_NEAR(tr.t_s[1] - tr.t_s[0], 0.002, 1e-12);
+    EXPECT_GE(tr.duration_s(), r.timing.duration_s - 1e-9);
+    // Zero TCP velocity J q̇ at both ends (the null-space motion may still move the joints).
+    RobotData ends(l.model);
+    for (size_t k : {size_t{0}, tr.q.size() - 1}) {
+      ForwardKinematicsAndJacobian(l.model, tr.q[k], &ends);
+      EXPECT_LT((ends.J * tr.qdot[k]).head<3>().norm(), 2e-3) << PlannerKindName(kind) << " sample " << k;
+    }
+    // Joint speed limits respected, checked independently of the metric.
+    const Eigen::VectorXd v_max = l.model.VelocityLimits();
+    for (const auto& qd : tr.qdot)
+      for (int j = 0; j < qd.size(); ++j) ASSERT_LE(std::abs(qd[j]), v_max[j] * (1 + 1e-9)) << "joint " << j;
+    EXPECT_LE(r.metrics.max_joint_speed_ratio, 1.0);
+    EXPECT_LE(r.metrics.max_tcp_speed_m_s, config.limits.tcp_speed_max_m_s * (1 + 1e-6));
+    // The end of the trajectory reaches the fruit.
+    RobotData data(l.model);
+    ForwardKinematics(l.model, tr.q.back(), &data);
+    EXPECT_LT((data.X_BT.translation() - l.scene.fruit.p_BC).norm(), 0.005) << PlannerKindName(kind);
+    EXPECT_GT(r.metrics.arm_swept_area_m2, 0);
+    EXPECT_GT(r.metrics.path_length_m, (l.scene.fruit.p_BC - l.scene.w_start.head<3>()).norm() - 1e-9);
+  }
+}
+
+TEST(PlanHarvest, RejectsAStartConfigurationAwayFromTheScenesStartPose) {
+  const Loaded l("front.yaml");
+  Eigen::VectorXd q = l.q_start;
+  q[0] += 0.05;  // lift 5 cm
+  try {
+    PlanHarvest(l.model, q, l.scene, PlannerConfig{});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("from the scene's tcp_start"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PlanHarvest, ReportsAPlannerFailureAsAStatusWithoutATrajectory) {
+  const Loaded l("front.yaml");
+  PlannerConfig config;
+  config.planner = PlannerKind::kNavigationFunction;
+  config.navfn.descent.max_iterations = 3;
+  const PlanResult r = PlanHarvest(l.model, l.q_start, l.scene, config);
+  EXPECT_EQ(r.status, PlannerStatus::kNotConverged);
+  EXPECT_TRUE(r.trajectory.empty());
+  EXPECT_FALSE(r.feasibility.feasible);
+}
+
+}  // namespace
+}  // namespace cropsim::planning

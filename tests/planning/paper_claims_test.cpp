@@ -1,0 +1,77 @@
+// The paper's qualitative claims (algorithms.md §6), measured on the Figure 4/6 goals.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "planning/harvest.h"
+#include "planning/paper_scenes.h"
+
+namespace cropsim::planning {
+namespace {
+
+struct Measured {
+  PlanMetrics heuristic, navfn;
+};
+
+std::vector<Measured> MeasureFigureGoals() {
+  const PaperGoalScene fig = Figure4Scene();
+  PlannerConfig config;  // paper parameters: r_e = 0.1 m, s_a = 0.1, s_e = 0.8
+  std::vector<Measured> out;
+  for (size_t i = 0; i < fig.goal_angles_rad.size(); ++i) {
+    const PlanningScene scene = fig.SceneForGoal(static_cast<int>(i));
+    const PlanarProblem pr = MakePlanarProblem(scene);
+    Measured m;
+    for (PlannerKind kind : {PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
+      config.planner = kind;
+      const PlanarPlan plan = MakePlanner(config)->Plan(pr);
+      EXPECT_EQ(plan.status, PlannerStatus::kSuccess) << PlannerKindName(kind) << " goal " << i;
+      const TcpPath path(plan.path, scene.w_start, scene.fruit.p_BC.z(), plan.blend_end_s);
+      ComputePathMetrics(path, scene, GraspZoneRadius(scene, config),
+                         kind == PlannerKind::kHeuristic ? &m.heuristic : &m.navfn);
+    }
+    out.push_back(m);
+  }
+  return out;
+}
+
+TEST(PaperClaims, HeuristicKeepsTheEntryRadiusFromTheStemUntilTheGrasp) {
+  const double r_e = HeuristicParams{}.entry_radius_m;
+  const auto m = MeasureFigureGoals();
+  for (size_t i = 0; i < m.size(); ++i)
+    EXPECT_GE(m[i].heuristic.min_stem_distance_before_grasp_m, r_e - 1e-9) << "goal " << i;
+}
+
+TEST(PaperClaims, NavigationFunctionComesCloserToTheStemForAFruitBehindIt) {
+  const PaperGoalScene fig = Figure4Scene();
+  const auto m = MeasureFigureGoals();
+  const double r_e = HeuristicParams{}.entry_radius_m;
+  ASSERT_FALSE(fig.BehindGoals().empty());
+  for (int i : fig.BehindGoals()) {
+    EXPECT_LT(m[i].navfn.min_stem_distance_before_grasp_m, m[i].heuristic.min_stem_distance_before_grasp_m) << "goal " << i;
+    EXPECT_LT(m[i].navfn.min_stem_distance_before_grasp_m, r_e) << "goal " << i << " enters the plant area";
+  }
+}
+
+TEST(PaperClaims, HeuristicSweepsTheLargerArea) {
+  const PaperGoalScene fig = Figure4Scene();
+  const auto m = MeasureFigureGoals();
+  double sum_h = 0, sum_n = 0;
+  std::printf("goal  angle[deg]  heuristic: area[m2] stem-dist[m] length[m] | navfn: area[m2] stem-dist[m] length[m]\n");
+  for (size_t i = 0; i < m.size(); ++i) {
+    std::printf("%4zu  %9.0f  %18.5f %12.4f %9.4f | %14.5f %12.4f %9.4f\n", i,
+                fig.goal_angles_rad[i] * 180 / 3.14159265358979, m[i].heuristic.tcp_swept_area_m2,
+                m[i].heuristic.min_stem_distance_before_grasp_m, m[i].heuristic.path_length_m,
+                m[i].navfn.tcp_swept_area_m2, m[i].navfn.min_stem_distance_before_grasp_m,
+                m[i].navfn.path_length_m);
+    sum_h += m[i].heuristic.tcp_swept_area_m2;
+    sum_n += m[i].navfn.tcp_swept_area_m2;
+  }
+  std::printf("total swept area: heuristic %.5f m2, navfn %.5f m2\n", sum_h, sum_n);
+  RecordProperty("heuristic_swept_area_m2", std::to_string(sum_h));
+  RecordProperty("navfn_swept_area_m2", std::to_string(sum_n));
+  EXPECT_GT(sum_h, sum_n);
+  for (int i : fig.BehindGoals()) EXPECT_GT(m[i].heuristic.tcp_swept_area_m2, m[i].navfn.tcp_swept_area_m2) << "goal " << i;
+}
+
+}  // namespace
+}  // namespace cropsim::planning
