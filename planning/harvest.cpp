@@ -266,6 +266,10 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
       }
     }
     if (ratio <= 1) break;
+    // A slower motion cannot cure an unreachable path or a limit violation: stop stretching.
+    const bool tracked = ik.max_position_error_m <= config.max_position_error_m &&
+                         ik.max_orientation_error_rad <= config.max_orientation_error_rad;
+    if (!tracked || ik.any_joint_limit_violated) break;
     T *= ratio * config.joint_speed_margin;
   }
   res.trajectory = std::move(ik.trajectory);

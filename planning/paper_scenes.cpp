@@ -33,6 +33,29 @@ PaperGoalScene Figure4Scene() {
   return s;
 }
 
+std::vector<PaperGoalComparison> CompareOnPaperGoals(const PaperGoalScene& fig,
+                                                     const PlannerConfig& config) {
+  std::vector<PaperGoalComparison> out;
+  for (size_t i = 0; i < fig.goal_angles_rad.size(); ++i) {
+    const PlanningScene scene = fig.SceneForGoal(static_cast<int>(i));
+    const PlanarProblem problem = MakePlanarProblem(scene);
+    PaperGoalComparison c;
+    c.goal_angle_rad = fig.goal_angles_rad[i];
+    for (PlannerKind kind : {PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
+      PlannerConfig cfg = config;
+      cfg.planner = kind;
+      const bool h = kind == PlannerKind::kHeuristic;
+      PlanarPlan& plan = h ? c.heuristic : c.navfn;
+      plan = MakePlanner(cfg)->Plan(problem);
+      if (plan.status != PlannerStatus::kSuccess) continue;
+      const TcpPath path(plan.path, scene.w_start, scene.fruit.p_BC.z(), plan.blend_end_s);
+      ComputePathMetrics(path, scene, GraspZoneRadius(scene, cfg), h ? &c.heuristic_metrics : &c.navfn_metrics);
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
 Figure5Scene MakeFigure5Scene() {
   Figure5Scene f;
   f.world.dim = 2;

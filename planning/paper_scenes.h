@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "planning/harvest.h"
 #include "planning/navigation_function.h"
 #include "planning/scene.h"
 
@@ -31,6 +32,17 @@ struct PaperGoalScene {
 /// Figures 4 and 6: eight goals, every 45° about the stem. The start is off the robot–stem
 /// line, so the goal straight behind the stem still has a unique shorter way round.
 PaperGoalScene Figure4Scene();
+
+/// Both planners on one Figure 4/6 goal, with the metrics of algorithms.md §6.
+struct PaperGoalComparison {
+  double goal_angle_rad = 0;
+  PlanarPlan heuristic, navfn;
+  PlanMetrics heuristic_metrics, navfn_metrics;
+};
+/// Plans every goal of `scene` with the heuristic and the navigation-function planners of
+/// `config` and measures them (ComputePathMetrics, no robot).
+std::vector<PaperGoalComparison> CompareOnPaperGoals(const PaperGoalScene& scene,
+                                                     const PlannerConfig& config);
 
 /// Figure 5: a 2-D sphere world with three obstacles, its start, and κ.
 struct Figure5Scene {

@@ -4,5 +4,10 @@ add_executable(cropsim
   cmd_ik.cpp
   cmd_bench.cpp
   cmd_bench_ik.cpp
+  cmd_plan.cpp
+  cmd_figures.cpp
+  cmd_bench_plan.cpp
+  plan_json.cpp
+  plot.cpp
 )
 target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim_kdl_peer CLI11::CLI11)

@@ -6,8 +6,11 @@ namespace cropsim::cli {
 
 void AddRobotCommand(CLI::App& app);
 void AddIkCommand(CLI::App& app);
+void AddPlanCommand(CLI::App& app);
+void AddFiguresCommand(CLI::App& app);
 /// `bench` and its targets; each target file adds one sub-subcommand to `bench`.
 void AddBenchCommand(CLI::App& app);
 void AddBenchIkCommand(CLI::App& bench);
+void AddBenchPlanCommand(CLI::App& bench);
 
 }  // namespace cropsim::cli

@@ -11,6 +11,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string(CROPSIM_VERSION) + " (" CROPSIM_GIT_REVISION ")");
   cropsim::cli::AddRobotCommand(app);
   cropsim::cli::AddIkCommand(app);
+  cropsim::cli::AddPlanCommand(app);
+  cropsim::cli::AddFiguresCommand(app);
   cropsim::cli::AddBenchCommand(app);
   try {
     app.parse(argc, argv);

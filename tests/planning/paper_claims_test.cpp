@@ -13,23 +13,13 @@ struct Measured {
   PlanMetrics heuristic, navfn;
 };
 
+// Paper parameters: r_e = 0.1 m, s_a = 0.1, s_e = 0.8 (the defaults).
 std::vector<Measured> MeasureFigureGoals() {
-  const PaperGoalScene fig = Figure4Scene();
-  PlannerConfig config;  // paper parameters: r_e = 0.1 m, s_a = 0.1, s_e = 0.8
   std::vector<Measured> out;
-  for (size_t i = 0; i < fig.goal_angles_rad.size(); ++i) {
-    const PlanningScene scene = fig.SceneForGoal(static_cast<int>(i));
-    const PlanarProblem pr = MakePlanarProblem(scene);
-    Measured m;
-    for (PlannerKind kind : {PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
-      config.planner = kind;
-      const PlanarPlan plan = MakePlanner(config)->Plan(pr);
-      EXPECT_EQ(plan.status, PlannerStatus::kSuccess) << PlannerKindName(kind) << " goal " << i;
-      const TcpPath path(plan.path, scene.w_start, scene.fruit.p_BC.z(), plan.blend_end_s);
-      ComputePathMetrics(path, scene, GraspZoneRadius(scene, config),
-                         kind == PlannerKind::kHeuristic ? &m.heuristic : &m.navfn);
-    }
-    out.push_back(m);
+  for (const auto& c : CompareOnPaperGoals(Figure4Scene(), PlannerConfig{})) {
+    EXPECT_EQ(c.heuristic.status, PlannerStatus::kSuccess) << c.goal_angle_rad;
+    EXPECT_EQ(c.navfn.status, PlannerStatus::kSuccess) << c.goal_angle_rad;
+    out.push_back({c.heuristic_metrics, c.navfn_metrics});
   }
   return out;
 }

@@ -1,0 +1,165 @@
+// `cropsim bench plan`: per-path planning times — heuristic, navigation function (2-D with the
+// stem, 3-D with ten obstacles), and the joint trajectory through the trajectory IK for a 3 s
+// path at 1 kHz — against the targets, in one run.
+#include <algorithm>
+#include <chrono>
+#include <functional>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <numeric>
+#include <sstream>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "core/random.h"
+#include "planning/harvest.h"
+#include "planning/ik.h"
+#include "planning/paper_scenes.h"
+
+namespace cropsim::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct BenchPlanArgs {
+  double min_time_s = 0.3;  // per measurement
+  uint64_t seed = 1;
+};
+
+struct Timing {
+  std::vector<double> us;
+  double Median() const {
+    std::vector<double> s = us;
+    std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+    return s[s.size() / 2];
+  }
+  double Mean() const { return std::accumulate(us.begin(), us.end(), 0.0) / us.size(); }
+};
+
+// Calls f(i) for i = 0, 1, ... until min_time_s has passed (at least min_calls times).
+Timing Measure(const std::function<void(size_t)>& f, double min_time_s, size_t min_calls) {
+  Timing t;
+  const auto begin = Clock::now();
+  for (size_t i = 0; i < min_calls || std::chrono::duration<double>(Clock::now() - begin).count() < min_time_s; ++i) {
+    const auto a = Clock::now();
+    f(i);
+    t.us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+  }
+  return t;
+}
+
+void Print(const std::string& what, const Timing& t, double target_us, const std::string& note) {
+  std::cout << std::left << std::setw(44) << what << std::right << std::fixed << std::setprecision(2)
+            << std::setw(11) << t.Median() << std::setw(11) << t.Mean() << std::setw(9) << t.us.size()
+            << std::setw(11) << std::setprecision(0) << target_us << "   "
+            << (t.Median() <= target_us ? "ok" : "SLOWER") << "  " << note << "\n";
+}
+
+volatile double g_sink = 0;  // keeps results alive
+
+void Run(const BenchPlanArgs& a) {
+  using namespace planning;
+  std::cout << std::left << std::setw(44) << "per path" << std::right << std::setw(11) << "median us"
+            << std::setw(11) << "mean us" << std::setw(9) << "runs" << std::setw(11) << "target us"
+            << "\n";
+  const PaperGoalScene fig = Figure4Scene();
+  std::vector<PlanarProblem> problems;
+  std::vector<PlanningScene> scenes;
+  for (size_t i = 0; i < fig.goal_angles_rad.size(); ++i) {
+    scenes.push_back(fig.SceneForGoal(static_cast<int>(i)));
+    problems.push_back(MakePlanarProblem(scenes.back()));
+  }
+  const PlannerConfig config;
+
+  const auto heuristic = MakeHeuristicPlanner(config.heuristic);
+  Print("heuristic: planar path (Figure 4 goals)",
+        Measure([&](size_t i) { g_sink = heuristic->Plan(problems[i % problems.size()]).path.Position(0.5).x(); },
+                a.min_time_s, 1000),
+        20, "");
+  Print("heuristic: + 6-D completion + TCP time scaling",
+        Measure([&](size_t i) {
+          const PlanningScene& s = scenes[i % scenes.size()];
+          const PlanarPlan p = heuristic->Plan(problems[i % problems.size()]);
+          const TcpPath path(p.path, s.w_start, s.fruit.p_BC.z(), p.blend_end_s);
+          g_sink = MinimumDurationForTcpLimits(path, config.limits);
+        }, a.min_time_s, 100),
+        1000, "(no target; 2001 speed samples)");
+
+  const auto navfn = MakeNavigationFunctionPlanner(config.navfn);
+  int failed2 = 0;
+  const Timing t2 = Measure([&](size_t i) {
+    const PlanarPlan p = navfn->Plan(problems[i % problems.size()]);
+    failed2 += p.status != PlannerStatus::kSuccess;
+    g_sink = p.iterations;
+  }, a.min_time_s, 100);
+  Print("navfn 2-D, 1 obstacle (Figure 6 goals)", t2, 2000,
+        failed2 ? std::to_string(failed2) + " failed" : "all converged, path resampled");
+
+  // 3-D: ten disjoint obstacles in a 1 m ball, random start/goal pairs in free space.
+  Rng rng(a.seed);
+  SphereWorld w;
+  w.dim = 3;
+  w.bound_center = Eigen::Vector3d::Zero();
+  w.bound_radius_m = 1.0;
+  while (w.centers.size() < 10) {
+    const Eigen::Vector3d c(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.6, 0.6), rng.Uniform(-0.6, 0.6));
+    const double r = rng.Uniform(0.06, 0.14);
+    bool ok = c.norm() + r < 0.9;
+    for (size_t j = 0; j < w.centers.size(); ++j) ok = ok && (c - w.centers[j]).norm() > r + w.radii_m[j] + 0.05;
+    if (ok) {
+      w.centers.push_back(c);
+      w.radii_m.push_back(r);
+    }
+  }
+  std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> pairs;
+  while (pairs.size() < 64) {
+    Eigen::Vector3d s(rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8));
+    Eigen::Vector3d g(rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8));
+    w.goal = g;
+    if (SphereWorldClearance(w, s) > 0.02 && SphereWorldClearance(w, g) > 0.02 && (s - g).norm() > 0.5)
+      pairs.emplace_back(s, g);
+  }
+  NavigationFunctionOptions o3 = config.navfn.descent;
+  o3.kappa = 8;
+  int failed3 = 0;
+  const Timing t3 = Measure([&](size_t i) {
+    SphereWorld wi = w;
+    wi.goal = pairs[i % pairs.size()].second;
+    const DescentResult d = DescendNavigationFunction(wi, pairs[i % pairs.size()].first, o3);
+    failed3 += d.status != DescentStatus::kConverged;
+    const Eigen::MatrixXd r = ResampleByArcLength(d.points, 200);
+    g_sink = r(0, 0);
+  }, a.min_time_s, 64);
+  Print("navfn 3-D, 10 obstacles (kappa 8, 64 pairs)", t3, 10000,
+        std::to_string(t3.us.size() - static_cast<size_t>(failed3)) + "/" + std::to_string(t3.us.size()) + " converged");
+
+  // Joint trajectory: the heuristic path of the sample front scene, timed to 3 s, at 1 kHz.
+  const RobotModel model = BuiltInArm();
+  const PlanningScene& s = scenes[4];  // the goal in front of the stem
+  const IkResult start = SolvePoseIk(model, PoseFromW(s.w_start), model.MidConfiguration());
+  if (!start.converged()) throw std::runtime_error("bench plan: start pose IK failed");
+  const PlanarPlan p = heuristic->Plan(problems[4]);
+  const TcpPath path(p.path, s.w_start, s.fruit.p_BC.z(), p.blend_end_s);
+  const TimeScaling timing{3.0};
+  const TcpReference ref = MakeTcpReference(path, timing);
+  TrajectoryIkResult last;
+  const Timing tj = Measure([&](size_t) { last = TrackTcpReference(model, start.q, ref, 3.0, 1e-3, config.ik); },
+                            a.min_time_s, 5);
+  std::ostringstream note;
+  note << last.trajectory.t_s.size() << " samples, residual " << std::setprecision(2)
+       << last.max_position_error_m * 1e3 << " mm, " << (last.feasible() ? "feasible" : "infeasible");
+  Print("joint trajectory via IK (3 s path, 1 kHz)", tj, 10000, note.str());
+}
+
+}  // namespace
+
+void AddBenchPlanCommand(CLI::App& bench) {
+  auto args = std::make_shared<BenchPlanArgs>();
+  auto* cmd = bench.add_subcommand("plan", "Per-path times of the planners and the trajectory IK");
+  cmd->add_option("--min-time", args->min_time_s, "seconds per measurement")->capture_default_str();
+  cmd->add_option("--seed", args->seed, "seed of the 3-D obstacle world")->capture_default_str();
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace cropsim::cli
