@@ -49,18 +49,24 @@ Timing Measure(const std::function<void(size_t)>& f, double min_time_s, size_t m
   return t;
 }
 
+// target_us ≤ 0: no target, the figure is for information.
 void Print(const std::string& what, const Timing& t, double target_us, const std::string& note) {
-  std::cout << std::left << std::setw(44) << what << std::right << std::fixed << std::setprecision(2)
-            << std::setw(11) << t.Median() << std::setw(11) << t.Mean() << std::setw(9) << t.us.size()
-            << std::setw(11) << std::setprecision(0) << target_us << "   "
-            << (t.Median() <= target_us ? "ok" : "SLOWER") << "  " << note << "\n";
+  std::cout << std::left << std::setw(48) << what << std::right << std::fixed << std::setprecision(2)
+            << std::setw(11) << t.Median() << std::setw(11) << t.Mean() << std::setw(9) << t.us.size();
+  if (target_us > 0) {
+    std::cout << std::setw(11) << std::setprecision(0) << target_us << "   "
+              << (t.Median() <= target_us ? "ok    " : "SLOWER");
+  } else {
+    std::cout << std::setw(11) << "-" << "         ";
+  }
+  std::cout << "  " << note << "\n";
 }
 
 volatile double g_sink = 0;  // keeps results alive
 
 void Run(const BenchPlanArgs& a) {
   using namespace planning;
-  std::cout << std::left << std::setw(44) << "per path" << std::right << std::setw(11) << "median us"
+  std::cout << std::left << std::setw(48) << "per path" << std::right << std::setw(11) << "median us"
             << std::setw(11) << "mean us" << std::setw(9) << "runs" << std::setw(11) << "target us"
             << "\n";
   const PaperGoalScene fig = Figure4Scene();
@@ -84,7 +90,7 @@ void Run(const BenchPlanArgs& a) {
           const TcpPath path(p.path, s.w_start, s.fruit.p_BC.z(), p.blend_end_s);
           g_sink = MinimumDurationForTcpLimits(path, config.limits);
         }, a.min_time_s, 100),
-        1000, "(no target; 2001 speed samples)");
+        0, "2001 speed samples");
 
   const auto navfn = MakeNavigationFunctionPlanner(config.navfn);
   int failed2 = 0;
@@ -143,13 +149,27 @@ void Run(const BenchPlanArgs& a) {
   const TcpPath path(p.path, s.w_start, s.fruit.p_BC.z(), p.blend_end_s);
   const TimeScaling timing{3.0};
   const TcpReference ref = MakeTcpReference(path, timing);
-  TrajectoryIkResult last;
-  const Timing tj = Measure([&](size_t) { last = TrackTcpReference(model, start.q, ref, 3.0, 1e-3, config.ik); },
-                            a.min_time_s, 5);
-  std::ostringstream note;
-  note << last.trajectory.t_s.size() << " samples, residual " << std::setprecision(2)
-       << last.max_position_error_m * 1e3 << " mm, " << (last.feasible() ? "feasible" : "infeasible");
-  Print("joint trajectory via IK (3 s path, 1 kHz)", tj, 10000, note.str());
+  Print("TCP reference w_d(t), twist (per call)",
+        Measure([&](size_t i) {
+          Eigen::Isometry3d X;
+          Vector6d tw;
+          ref(3.0 * static_cast<double>(i % 1000) / 1000, &X, &tw);
+          g_sink = tw[0];
+        }, 0.05, 1000),
+        0, "");
+  for (IkIntegrator integrator : {IkIntegrator::kRungeKutta4, IkIntegrator::kEuler}) {
+    IkOptions ik = config.ik;
+    ik.integrator = integrator;
+    TrajectoryIkResult last;
+    const Timing tj = Measure([&](size_t) { last = TrackTcpReference(model, start.q, ref, 3.0, 1e-3, ik); },
+                              a.min_time_s, 5);
+    std::ostringstream note;
+    note << last.trajectory.t_s.size() << " samples, residual " << std::setprecision(4)
+         << last.max_position_error_m * 1e3 << " mm, " << (last.feasible() ? "feasible" : "infeasible");
+    Print(std::string("joint trajectory via IK (3 s, 1 kHz, ") +
+              (integrator == IkIntegrator::kEuler ? "Euler)" : "RK4, default)"),
+          tj, 10000, note.str());
+  }
 }
 
 }  // namespace

@@ -72,7 +72,10 @@ def fig5(d, out):
     path = np.asarray(d["path"])
     fig = plt.figure(figsize=(13, 5.8))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    ax3.plot_surface(X, Y, phi, cmap="viridis", rstride=2, cstride=2, linewidth=0, antialiased=True)
+    b = d["bound"]
+    outside = (X - b["center"][0]) ** 2 + (Y - b["center"][1]) ** 2 > b["radius"] ** 2
+    ax3.plot_surface(X, Y, np.where(outside, np.nan, phi), cmap="viridis", rstride=2, cstride=2,
+                     linewidth=0, antialiased=True, vmin=0, vmax=1)
     ax3.set_xlabel("x [m]")
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel(r"$\varphi$")
@@ -83,7 +86,6 @@ def fig5(d, out):
     levels = np.unique(np.concatenate([np.linspace(0.02, 0.9, 15), 1 - np.geomspace(0.08, 1e-4, 10)]))
     cs = ax.contour(X, Y, phi, levels=levels, cmap="viridis", linewidths=0.8)
     fig.colorbar(cs, ax=ax, label=r"$\varphi$")
-    b = d["bound"]
     ax.add_patch(Circle(tuple(b["center"]), b["radius"], fill=False, color="black", lw=1.0, label="bounding sphere"))
     for i, o in enumerate(d["obstacles"]):
         ax.add_patch(Circle(tuple(o["center"]), o["radius"], fill=False, color="green", lw=2,
