@@ -24,15 +24,17 @@ bool PlannerConfig::IsValid(std::string* why) const {
     out << "heuristic.entry_radius_m = " << h.entry_radius_m << "; expected > 0";
   else if (!std::isfinite(h.length_scale_m) || h.length_scale_m <= 0)
     out << "heuristic.length_scale_m = " << h.length_scale_m << "; expected > 0";
-  else if (!std::isfinite(h.s_a) || !std::isfinite(h.s_e) || !(0 < h.s_a && h.s_a < h.s_e && h.s_e < 1))
+  else if (!std::isfinite(h.s_a) || !std::isfinite(h.s_e) ||
+           !(0 < h.s_a && h.s_a < h.s_e && h.s_e < 1))
     out << "heuristic.s_a = " << h.s_a << ", heuristic.s_e = " << h.s_e
         << "; expected 0 < s_a < s_e < 1";
   else if (!navfn.descent.IsValid(&sub))
     out << "navfn." << sub;
   else if (!(navfn.stem_margin_m >= 0) || !(navfn.obstacle_margin_m >= 0) ||
            !std::isfinite(navfn.stem_margin_m) || !std::isfinite(navfn.obstacle_margin_m))
-    out << "navfn.stem_margin_m = " << navfn.stem_margin_m << ", navfn.obstacle_margin_m = "
-        << navfn.obstacle_margin_m << "; expected finite values >= 0";
+    out << "navfn.stem_margin_m = " << navfn.stem_margin_m
+        << ", navfn.obstacle_margin_m = " << navfn.obstacle_margin_m
+        << "; expected finite values >= 0";
   else if (!(navfn.resample_spacing_m > 0) || !std::isfinite(navfn.resample_spacing_m))
     out << "navfn.resample_spacing_m = " << navfn.resample_spacing_m << "; expected > 0";
   else if (!(limits.tcp_speed_max_m_s > 0) || !std::isfinite(limits.tcp_speed_max_m_s))
@@ -108,9 +110,12 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
 
 std::unique_ptr<WorkspacePlanner> MakePlanner(const PlannerConfig& config) {
   switch (config.planner) {
-    case PlannerKind::kStraight: return MakeStraightLinePlanner();
-    case PlannerKind::kHeuristic: return MakeHeuristicPlanner(config.heuristic);
-    case PlannerKind::kNavigationFunction: return MakeNavigationFunctionPlanner(config.navfn);
+    case PlannerKind::kStraight:
+      return MakeStraightLinePlanner();
+    case PlannerKind::kHeuristic:
+      return MakeHeuristicPlanner(config.heuristic);
+    case PlannerKind::kNavigationFunction:
+      return MakeNavigationFunctionPlanner(config.navfn);
   }
   CROPSIM_CHECK(false, "unknown planner kind");
 }
@@ -126,8 +131,8 @@ TcpReference MakeTcpReference(const TcpPath& path, const TimeScaling& timing) {
   };
 }
 
-void ComputePathMetrics(const TcpPath& path, const PlanningScene& scene,
-                        double grasp_zone_radius_m, PlanMetrics* m) {
+void ComputePathMetrics(const TcpPath& path, const PlanningScene& scene, double grasp_zone_radius_m,
+                        PlanMetrics* m) {
   constexpr int kSamples = 4001;
   const Eigen::Vector3d goal = scene.fruit.p_BC;
   m->path_length_m = 0;
@@ -149,9 +154,11 @@ void ComputePathMetrics(const TcpPath& path, const PlanningScene& scene,
       m->min_stem_distance_before_grasp_m =
           std::min(m->min_stem_distance_before_grasp_m, scene.stem.AxisDistance(p));
     for (const auto& s : scene.other_stems)
-      m->min_obstacle_clearance_m = std::min(m->min_obstacle_clearance_m, s.AxisDistance(p) - s.radius_m);
+      m->min_obstacle_clearance_m =
+          std::min(m->min_obstacle_clearance_m, s.AxisDistance(p) - s.radius_m);
     for (const auto& f : scene.other_fruits)
-      m->min_obstacle_clearance_m = std::min(m->min_obstacle_clearance_m, (p - f.p_BC).norm() - f.radius_m);
+      m->min_obstacle_clearance_m =
+          std::min(m->min_obstacle_clearance_m, (p - f.p_BC).norm() - f.radius_m);
   }
   m->min_stem_clearance_before_grasp_m = m->min_stem_distance_before_grasp_m - scene.stem.radius_m;
 }
@@ -191,8 +198,10 @@ double ArmSweptArea(const RobotModel& model, const JointTrajectory& traj, double
     const Eigen::Vector2d smax = s.a.cwiseMax(s.b) + Eigen::Vector2d::Constant(s.r);
     const Eigen::Vector2d ab = s.b - s.a;
     const double len2 = ab.squaredNorm();
-    for (int ix = static_cast<int>((smin.x() - lo.x()) / cell_m); ix <= (smax.x() - lo.x()) / cell_m && ix < nx; ++ix) {
-      for (int iy = static_cast<int>((smin.y() - lo.y()) / cell_m); iy <= (smax.y() - lo.y()) / cell_m && iy < ny; ++iy) {
+    for (int ix = static_cast<int>((smin.x() - lo.x()) / cell_m);
+         ix <= (smax.x() - lo.x()) / cell_m && ix < nx; ++ix) {
+      for (int iy = static_cast<int>((smin.y() - lo.y()) / cell_m);
+           iy <= (smax.y() - lo.y()) / cell_m && iy < ny; ++iy) {
         const Eigen::Vector2d c = lo + cell_m * Eigen::Vector2d(ix + 0.5, iy + 0.5);
         const double t = len2 > 0 ? std::clamp((c - s.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
         if ((c - s.a - t * ab).norm() <= s.r) grid[static_cast<size_t>(ix) * ny + iy] = 1;
@@ -212,9 +221,8 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   why = ValidatePlanningScene(scene);
   if (!why.empty()) throw InputError("planning scene: " + why);
   if (q_start.size() != model.dof() || !q_start.allFinite())
-    throw InputError("q_start has " + std::to_string(q_start.size()) +
-                     " finite values expected " + std::to_string(model.dof()) + " (the joints of " +
-                     model.name + ")");
+    throw InputError("q_start has " + std::to_string(q_start.size()) + " finite values expected " +
+                     std::to_string(model.dof()) + " (the joints of " + model.name + ")");
   RobotData data(model);
   ForwardKinematics(model, q_start, &data);
   const Eigen::Isometry3d X_BT_start = PoseFromW(scene.w_start);
@@ -239,7 +247,8 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
     res.metrics.total_time_s = SecondsSince(t_begin);
     return res;
   }
-  res.tcp_path = TcpPath(res.planar.path, scene.w_start, scene.fruit.p_BC.z(), res.planar.blend_end_s);
+  res.tcp_path =
+      TcpPath(res.planar.path, scene.w_start, scene.fruit.p_BC.z(), res.planar.blend_end_s);
 
   // Shortest T for the TCP limits; then stretch it by the worst joint-speed ratio of the IK
   // solution and recheck (joint speeds scale roughly as 1/T).
@@ -251,7 +260,8 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   int worst = -1;
   for (int round = 0; round < config.max_time_scaling_rounds; ++round) {
     res.timing.duration_s = T;
-    ik = TrackTcpReference(model, q_start, MakeTcpReference(res.tcp_path, res.timing), T, dt, config.ik);
+    ik = TrackTcpReference(model, q_start, MakeTcpReference(res.tcp_path, res.timing), T, dt,
+                           config.ik);
     res.metrics.time_scaling_rounds = round + 1;
     ratio = 0;
     worst = -1;
@@ -286,7 +296,8 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   for (int i = 0; i <= 2000; ++i) {
     const double t = res.timing.duration_s * i / 2000.0;
     m.max_tcp_speed_m_s = std::max(
-        m.max_tcp_speed_m_s, res.tcp_path.TwistPerUnitRate(res.timing.s(t)).head<3>().norm() * res.timing.s_dot(t));
+        m.max_tcp_speed_m_s,
+        res.tcp_path.TwistPerUnitRate(res.timing.s(t)).head<3>().norm() * res.timing.s_dot(t));
   }
   m.arm_swept_area_m2 = ArmSweptArea(model, res.trajectory, 0.01);
 
@@ -297,7 +308,8 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
                      ik.max_orientation_error_rad <= config.max_orientation_error_rad;
   f.joint_speeds_ok = ratio <= 1 + 1e-9;
   std::ostringstream out;
-  if (!f.within_joint_limits) out << "joint limits violated";
+  if (!f.within_joint_limits)
+    out << "joint limits violated";
   else if (!f.self_collision_free)
     out << "self-collision (min capsule distance " << ik.min_self_distance_m << " m)";
   else if (!f.ik_residual_ok)

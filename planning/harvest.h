@@ -22,11 +22,11 @@ struct PlannerConfig {
   HeuristicParams heuristic;
   NavfnPlannerParams navfn;
   SpeedLimits limits;
-  double sample_rate_hz = 1000;          // joint trajectory rate [Hz]
-  int max_time_scaling_rounds = 6;       // T ← T · (worst joint-speed ratio) at most this often
-  double joint_speed_margin = 1.02;      // T is stretched by this factor beyond the ratio [-]
+  double sample_rate_hz = 1000;      // joint trajectory rate [Hz]
+  int max_time_scaling_rounds = 6;   // T ← T · (worst joint-speed ratio) at most this often
+  double joint_speed_margin = 1.02;  // T is stretched by this factor beyond the ratio [-]
   // Feasibility: the IK residual along the trajectory.
-  double max_position_error_m = 0.005;   // [m]
+  double max_position_error_m = 0.005;      // [m]
   double max_orientation_error_rad = 0.05;  // [rad]
   double start_pose_tolerance_m = 0.002;    // FK(q_start) vs the scene's start [m]
   double start_pose_tolerance_rad = 0.02;   // [rad]
@@ -48,8 +48,8 @@ struct Feasibility {
 };
 
 struct PlanMetrics {
-  double path_length_m = 0;          // TCP path length in 3-D
-  double duration_s = 0;             // T
+  double path_length_m = 0;  // TCP path length in 3-D
+  double duration_s = 0;     // T
   /// Smallest distance from the TCP to the target stem's axis while the TCP is outside the
   /// grasp zone (a sphere about the fruit centre of radius r_e − r_g, the heuristic's final
   /// approach): the paper's "avoids the plant area until the fruit is grasped" [m].
@@ -67,16 +67,16 @@ struct PlanMetrics {
   double max_position_error_m = 0;   // IK residual
   double max_orientation_error_rad = 0;
   double min_self_distance_m = 0;
-  double planning_time_s = 0;        // workspace planner alone [s]
-  double total_time_s = 0;           // everything in PlanHarvest [s]
-  int time_scaling_rounds = 0;       // IK runs used
+  double planning_time_s = 0;   // workspace planner alone [s]
+  double total_time_s = 0;      // everything in PlanHarvest [s]
+  int time_scaling_rounds = 0;  // IK runs used
 };
 
 struct PlanResult {
   PlannerStatus status = PlannerStatus::kSuccess;
   std::string message;
-  PlanarPlan planar;        // the planner's output
-  TcpPath tcp_path;         // the 6-D path (valid when status is kSuccess)
+  PlanarPlan planar;  // the planner's output
+  TcpPath tcp_path;   // the 6-D path (valid when status is kSuccess)
   TimeScaling timing;
   JointTrajectory trajectory;  // q, q̇ and w_d at sample_rate_hz
   PlanMetrics metrics;
@@ -85,8 +85,8 @@ struct PlanResult {
 
 /// The metrics that need no robot: path length, stem distance and clearance before the grasp,
 /// obstacle clearance and the TCP swept area (about the base origin), from 4001 samples of s.
-void ComputePathMetrics(const TcpPath& path, const PlanningScene& scene,
-                        double grasp_zone_radius_m, PlanMetrics* metrics);
+void ComputePathMetrics(const TcpPath& path, const PlanningScene& scene, double grasp_zone_radius_m,
+                        PlanMetrics* metrics);
 /// r_e − r_g (≥ 0): the grasp zone radius used by the metrics.
 double GraspZoneRadius(const PlanningScene& scene, const PlannerConfig& config);
 /// Top-view area covered by the arm's capsules along a joint trajectory [m²].

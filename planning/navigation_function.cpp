@@ -11,16 +11,20 @@ namespace cropsim::planning {
 
 const char* DescentStatusName(DescentStatus status) {
   switch (status) {
-    case DescentStatus::kConverged: return "converged";
-    case DescentStatus::kLocalMinimum: return "local_minimum";
-    case DescentStatus::kMaxIterations: return "max_iterations";
+    case DescentStatus::kConverged:
+      return "converged";
+    case DescentStatus::kLocalMinimum:
+      return "local_minimum";
+    case DescentStatus::kMaxIterations:
+      return "max_iterations";
   }
   return "?";
 }
 
 bool NavigationFunctionOptions::IsValid(std::string* why) const {
   std::ostringstream out;
-  if (!std::isfinite(kappa) || kappa < 1) out << "kappa = " << kappa << "; expected >= 1";
+  if (!std::isfinite(kappa) || kappa < 1)
+    out << "kappa = " << kappa << "; expected >= 1";
   else if (!std::isfinite(goal_tolerance_m) || goal_tolerance_m <= 0)
     out << "goal_tolerance_m = " << goal_tolerance_m << "; expected > 0";
   else if (!std::isfinite(max_step_m) || max_step_m <= 0)
@@ -164,17 +168,19 @@ std::string ValidateSphereWorld(const SphereWorld& world) {
     return "navigation function: goal or bound centre has the wrong dimension";
   if (world.centers.size() != world.radii_m.size())
     return "navigation function: obstacle centres and radii differ in number";
-  if (!world.goal.allFinite()) return "navigation function: goal " + Vec(world.goal) + " is not finite";
+  if (!world.goal.allFinite())
+    return "navigation function: goal " + Vec(world.goal) + " is not finite";
   if (!world.bound_center.allFinite() || !std::isfinite(world.bound_radius_m) ||
       world.bound_radius_m <= 0) {
-    out << "navigation function: bounding sphere centre " << Vec(world.bound_center)
-        << " radius " << world.bound_radius_m << "; expected finite values and radius > 0";
+    out << "navigation function: bounding sphere centre " << Vec(world.bound_center) << " radius "
+        << world.bound_radius_m << "; expected finite values and radius > 0";
     return out.str();
   }
   for (size_t i = 0; i < world.centers.size(); ++i) {
     const auto& c = world.centers[i];
     const double r = world.radii_m[i];
-    if (c.size() != n) return "navigation function: obstacle " + std::to_string(i) + " has the wrong dimension";
+    if (c.size() != n)
+      return "navigation function: obstacle " + std::to_string(i) + " has the wrong dimension";
     if (!c.allFinite() || !std::isfinite(r) || r <= 0) {
       out << "navigation function: obstacle " << i << " centre " << Vec(c) << " radius " << r
           << "; expected finite values and radius > 0";
@@ -191,8 +197,8 @@ std::string ValidateSphereWorld(const SphereWorld& world) {
       if (d <= r + world.radii_m[j]) {
         out << "navigation function: obstacles " << j << " (centre " << Vec(world.centers[j])
             << ", radius " << world.radii_m[j] << " m) and " << i << " (centre " << Vec(c)
-            << ", radius " << r << " m) overlap: centre distance " << d
-            << " m <= sum of radii " << r + world.radii_m[j] << " m";
+            << ", radius " << r << " m) overlap: centre distance " << d << " m <= sum of radii "
+            << r + world.radii_m[j] << " m";
         return out.str();
       }
     }

@@ -12,12 +12,12 @@ namespace cropsim::planning {
 
 /// A sphere world: the bounding sphere and disjoint obstacle spheres, all of dimension `dim`.
 struct SphereWorld {
-  int dim = 2;                             // 2 or 3
-  Eigen::VectorXd goal;                    // x_g [m]
-  Eigen::VectorXd bound_center;            // x_0 [m]
-  double bound_radius_m = 1;               // r_0 [m]
-  std::vector<Eigen::VectorXd> centers;    // x_i [m]
-  std::vector<double> radii_m;             // r_i [m]
+  int dim = 2;                           // 2 or 3
+  Eigen::VectorXd goal;                  // x_g [m]
+  Eigen::VectorXd bound_center;          // x_0 [m]
+  double bound_radius_m = 1;             // r_0 [m]
+  std::vector<Eigen::VectorXd> centers;  // x_i [m]
+  std::vector<double> radii_m;           // r_i [m]
 };
 
 /// Empty when the world is valid; otherwise why: wrong dimensions, NaN, non-positive radii,
@@ -33,9 +33,9 @@ double NavigationPotential(const SphereWorld& world, double kappa, const Eigen::
 double SphereWorldClearance(const SphereWorld& world, const Eigen::VectorXd& x);
 
 struct NavigationFunctionOptions {
-  double kappa = 4.0;               // κ [-]; practical values 2–10
-  double goal_tolerance_m = 1e-3;   // converged when this close to the goal [m]
-  double max_step_m = 0.01;         // longest descent step [m]
+  double kappa = 4.0;                    // κ [-]; practical values 2–10
+  double goal_tolerance_m = 1e-3;        // converged when this close to the goal [m]
+  double max_step_m = 0.01;              // longest descent step [m]
   double clearance_step_fraction = 0.5;  // step ≤ this fraction of the clearance [-]
   // A stall: the step is halved whenever the direction turns back (d_k·d_{k−1} < 0); once it
   // is below this length away from the goal, the descent sits in a local minimum [m].
@@ -49,10 +49,10 @@ const char* DescentStatusName(DescentStatus status);
 
 struct DescentResult {
   DescentStatus status = DescentStatus::kMaxIterations;
-  Eigen::MatrixXd points;           // dim × K iterates, start first [m]
+  Eigen::MatrixXd points;  // dim × K iterates, start first [m]
   int iterations = 0;
-  double final_distance_m = 0;      // to the goal
-  double min_clearance_m = 0;       // smallest clearance along the iterates
+  double final_distance_m = 0;  // to the goal
+  double min_clearance_m = 0;   // smallest clearance along the iterates
 };
 
 /// Descends from `start` along −(β∇γ − (γ/κ)∇β)/‖·‖ with the clearance-limited step.

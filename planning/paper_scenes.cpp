@@ -29,7 +29,8 @@ PlanningScene PaperGoalScene::SceneForGoal(int i) const {
 PaperGoalScene Figure4Scene() {
   PaperGoalScene s;
   const double deg = std::numbers::pi / 180;
-  for (double a : {0.0, 45.0, 90.0, 135.0, 180.0, -135.0, -90.0, -45.0}) s.goal_angles_rad.push_back(a * deg);
+  for (double a : {0.0, 45.0, 90.0, 135.0, 180.0, -135.0, -90.0, -45.0})
+    s.goal_angles_rad.push_back(a * deg);
   return s;
 }
 
@@ -49,7 +50,8 @@ std::vector<PaperGoalComparison> CompareOnPaperGoals(const PaperGoalScene& fig,
       plan = MakePlanner(cfg)->Plan(problem);
       if (plan.status != PlannerStatus::kSuccess) continue;
       const TcpPath path(plan.path, scene.w_start, scene.fruit.p_BC.z(), plan.blend_end_s);
-      ComputePathMetrics(path, scene, GraspZoneRadius(scene, cfg), h ? &c.heuristic_metrics : &c.navfn_metrics);
+      ComputePathMetrics(path, scene, GraspZoneRadius(scene, cfg),
+                         h ? &c.heuristic_metrics : &c.navfn_metrics);
     }
     out.push_back(std::move(c));
   }
@@ -62,7 +64,8 @@ Figure5Scene MakeFigure5Scene() {
   f.world.goal = Eigen::Vector2d(0.55, 0.35);
   f.world.bound_center = Eigen::Vector2d(0.0, 0.0);
   f.world.bound_radius_m = 1.0;
-  f.world.centers = {Eigen::Vector2d(-0.1, 0.3), Eigen::Vector2d(0.3, -0.25), Eigen::Vector2d(0.35, 0.5)};
+  f.world.centers = {Eigen::Vector2d(-0.1, 0.3), Eigen::Vector2d(0.3, -0.25),
+                     Eigen::Vector2d(0.35, 0.5)};
   f.world.radii_m = {0.2, 0.15, 0.12};
   f.start = Eigen::Vector2d(-0.6, -0.3);
   f.kappa = 4;

@@ -15,7 +15,7 @@
 namespace cropsim::planning {
 
 struct PaperGoalScene {
-  Eigen::Vector3d p_start = Eigen::Vector3d(0.55, -0.15, 0.9);  // TCP start [m]
+  Eigen::Vector3d p_start = Eigen::Vector3d(0.55, -0.15, 0.9);    // TCP start [m]
   Eigen::Vector3d stem_center = Eigen::Vector3d(0.95, 0.0, 0.9);  // stem centre r_st [m]
   double stem_radius_m = 0.006;
   double fruit_radius_m = 0.04;

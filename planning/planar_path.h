@@ -34,11 +34,11 @@ struct HeuristicParams {
 ///   φ = φ_s on [0, s_a], a zero-rate quintic to φ_s + Δφ on [s_a, s_e], constant after.
 struct HeuristicCurve {
   Eigen::Vector2d center = Eigen::Vector2d::Zero();  // stem centre c [m]
-  double r_s = 0, r_g = 0, r_e = 0;  // start, goal and entry radii [m]
-  double phi_s = 0, delta_phi = 0;   // start angle and signed shorter turn Δφ ∈ (−π, π] [rad]
+  double r_s = 0, r_g = 0, r_e = 0;                  // start, goal and entry radii [m]
+  double phi_s = 0, delta_phi = 0;  // start angle and signed shorter turn Δφ ∈ (−π, π] [rad]
   double s_a = 0, s_e = 0;
-  double L = 1, a = 0, b = 0;        // exponential piece: r = L e^(−a s) + b
-  Quintic r_bar;                     // r̄ in u = (s − s_e)/(1 − s_e)
+  double L = 1, a = 0, b = 0;  // exponential piece: r = L e^(−a s) + b
+  Quintic r_bar;               // r̄ in u = (s − s_e)/(1 − s_e)
   /// r(s), φ(s) and their first two derivatives in s.
   void Polar(double s, double r[3], double phi[3]) const;
 };

@@ -10,9 +10,12 @@ namespace cropsim::planning {
 
 const char* PlannerKindName(PlannerKind kind) {
   switch (kind) {
-    case PlannerKind::kStraight: return "straight";
-    case PlannerKind::kHeuristic: return "heuristic";
-    case PlannerKind::kNavigationFunction: return "navfn";
+    case PlannerKind::kStraight:
+      return "straight";
+    case PlannerKind::kHeuristic:
+      return "heuristic";
+    case PlannerKind::kNavigationFunction:
+      return "navfn";
   }
   return "?";
 }
@@ -26,9 +29,12 @@ PlannerKind PlannerKindFromName(const std::string& name) {
 
 const char* PlannerStatusName(PlannerStatus status) {
   switch (status) {
-    case PlannerStatus::kSuccess: return "success";
-    case PlannerStatus::kNotConverged: return "not_converged";
-    case PlannerStatus::kLocalMinimum: return "local_minimum";
+    case PlannerStatus::kSuccess:
+      return "success";
+    case PlannerStatus::kNotConverged:
+      return "not_converged";
+    case PlannerStatus::kLocalMinimum:
+      return "local_minimum";
   }
   return "?";
 }
@@ -39,7 +45,8 @@ PlanarProblem MakePlanarProblem(const PlanningScene& scene) {
   p.start = scene.w_start.head<2>();
   p.goal = scene.fruit.p_BC.head<2>();
   p.stem = {scene.StemCenter().head<2>(), scene.stem.radius_m};
-  for (const auto& s : scene.other_stems) p.obstacles.push_back({s.AxisPointAtHeight(z).head<2>(), s.radius_m});
+  for (const auto& s : scene.other_stems)
+    p.obstacles.push_back({s.AxisPointAtHeight(z).head<2>(), s.radius_m});
   for (const auto& f : scene.other_fruits) {
     const double dz = f.p_BC.z() - z;
     if (std::abs(dz) < f.radius_m)
@@ -76,8 +83,8 @@ void CheckProblem(const PlanarProblem& p, const char* planner) {
   }
   const double start_d = (p.start - p.stem.center).norm();
   if (start_d <= p.stem.radius_m) {
-    out << who << "the start " << P2(p.start) << " is inside the stem (centre "
-        << P2(p.stem.center) << ", radius " << p.stem.radius_m << " m)";
+    out << who << "the start " << P2(p.start) << " is inside the stem (centre " << P2(p.stem.center)
+        << ", radius " << p.stem.radius_m << " m)";
     throw InputError(out.str());
   }
   for (size_t i = 0; i < p.obstacles.size(); ++i) {
@@ -108,7 +115,8 @@ class HeuristicPlanner final : public WorkspacePlanner {
   PlanarPlan Plan(const PlanarProblem& problem) const override {
     CheckProblem(problem, "heuristic");
     PlanarPlan plan;
-    plan.path = PlanarPath(MakeHeuristicCurve(problem.start, problem.goal, problem.stem.center, params_));
+    plan.path =
+        PlanarPath(MakeHeuristicCurve(problem.start, problem.goal, problem.stem.center, params_));
     plan.blend_end_s = params_.s_e;
     return plan;
   }
@@ -137,7 +145,7 @@ class NavigationFunctionPlanner final : public WorkspacePlanner {
           << d.iterations << " iterations, " << d.final_distance_m << " m from the goal (kappa "
           << params_.descent.kappa << ")";
       plan.status = d.status == DescentStatus::kLocalMinimum ? PlannerStatus::kLocalMinimum
-                                                              : PlannerStatus::kNotConverged;
+                                                             : PlannerStatus::kNotConverged;
       plan.message = out.str();
       return plan;
     }
@@ -147,7 +155,8 @@ class NavigationFunctionPlanner final : public WorkspacePlanner {
     pts.col(pts.cols() - 1) = problem.goal;
     double length = 0;
     for (Eigen::Index i = 1; i < pts.cols(); ++i) length += (pts.col(i) - pts.col(i - 1)).norm();
-    const int n = std::clamp(static_cast<int>(std::ceil(length / params_.resample_spacing_m)) + 1, 4, 2000);
+    const int n =
+        std::clamp(static_cast<int>(std::ceil(length / params_.resample_spacing_m)) + 1, 4, 2000);
     const Eigen::MatrixXd r = ResampleByArcLength(pts, n);
     std::vector<Eigen::Vector2d> knots(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) knots[static_cast<size_t>(i)] = r.col(i);

@@ -44,16 +44,16 @@ PlanarProblem MakePlanarProblem(const PlanningScene& scene);
 /// other obstacles are included only on request (the paper used the stem alone).
 struct NavfnPlannerParams {
   NavigationFunctionOptions descent;
-  double stem_margin_m = 0.02;       // added to the stem radius for the obstacle [m]
-  double obstacle_margin_m = 0.0;    // added to other obstacles' radii [m]
+  double stem_margin_m = 0.02;     // added to the stem radius for the obstacle [m]
+  double obstacle_margin_m = 0.0;  // added to other obstacles' radii [m]
   bool include_other_obstacles = false;
-  double resample_spacing_m = 0.005; // arc-length spacing of the path's spline knots [m]
+  double resample_spacing_m = 0.005;  // arc-length spacing of the path's spline knots [m]
 };
 
 struct PlanarPlan {
   PlannerStatus status = PlannerStatus::kSuccess;
-  std::string message;   // why it stopped, for non-success
-  PlanarPath path;       // empty unless status is kSuccess
+  std::string message;  // why it stopped, for non-success
+  PlanarPath path;      // empty unless status is kSuccess
   /// s at which the 6-D completion's blends finish: s_e for the heuristic, 1 otherwise.
   double blend_end_s = 1;
   Eigen::MatrixXd raw_points;  // navfn: the descent iterates (2 × K) [m]; else empty

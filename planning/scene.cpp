@@ -20,9 +20,9 @@ PlanarBounds PlanningScene::EffectiveBounds() const {
   if (bounds.radius_m > 0) return bounds;
   PlanarBounds b;
   b.center = StemCenter().head<2>();
-  b.radius_m = std::max((w_start.head<2>() - b.center).norm(),
-                        (fruit.p_BC.head<2>() - b.center).norm()) +
-               0.25;
+  b.radius_m =
+      std::max((w_start.head<2>() - b.center).norm(), (fruit.p_BC.head<2>() - b.center).norm()) +
+      0.25;
   return b;
 }
 
@@ -103,8 +103,7 @@ std::string ValidatePlanningScene(const PlanningScene& scene) {
     const double d = (scene.other_fruits[i].p_BC - start).norm();
     if (d <= scene.other_fruits[i].radius_m) {
       out << "the start (TCP " << V3(start) << ") is inside obstacle other_fruits[" << i
-          << "]: " << d << " m from its centre, radius " << scene.other_fruits[i].radius_m
-          << " m";
+          << "]: " << d << " m from its centre, radius " << scene.other_fruits[i].radius_m << " m";
       return out.str();
     }
   }
@@ -146,7 +145,8 @@ CylinderObstacle ReadCylinder(YamlMap m) {
     const Eigen::Vector3d d = ReadVec3(m, "direction", true);
     if (d.norm() < 1e-9) m.Fail("direction", "must not be the zero vector");
     if (std::abs(d.normalized().z()) < 0.2)
-      m.Fail("direction", "is within 12 degrees of horizontal; a stem must cross the fruit's height");
+      m.Fail("direction",
+             "is within 12 degrees of horizontal; a stem must cross the fruit's height");
     c.direction = d.normalized();
   }
   if (!m.Has("radius_m")) m.Fail("radius_m", "is required [m]");
@@ -167,7 +167,8 @@ PlanningScene LoadPlanningScene(YamlMap& map) {
   if (!fruit) map.Fail("fruit", "is required: {center_m: [x, y, z], radius_m: r}");
   s.fruit = ReadSphere(*fruit);
   auto stem = map.Child("stem");
-  if (!stem) map.Fail("stem", "is required: {point_m: [x, y, z], direction: [dx, dy, dz], radius_m: r}");
+  if (!stem)
+    map.Fail("stem", "is required: {point_m: [x, y, z], direction: [dx, dy, dz], radius_m: r}");
   s.stem = ReadCylinder(*stem);
   for (auto& c : map.ChildList("other_stems")) s.other_stems.push_back(ReadCylinder(c));
   for (auto& c : map.ChildList("other_fruits")) s.other_fruits.push_back(ReadSphere(c));

@@ -18,7 +18,7 @@ struct SphereObstacle {
 
 /// An infinite cylinder: a point on the axis, the unit axis direction and the radius.
 struct CylinderObstacle {
-  Eigen::Vector3d p_BA = Eigen::Vector3d::Zero();  // a point on the axis [m]
+  Eigen::Vector3d p_BA = Eigen::Vector3d::Zero();        // a point on the axis [m]
   Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  // unit axis direction [-]
   double radius_m = 0.006;
   /// The axis point at height z (the stem centre of algorithms.md §2 for a tilted stem).

@@ -48,9 +48,7 @@ Eigen::Matrix3d CardanRateToAngularVelocity(double alpha, double beta, double ga
   (void)alpha;
   const double cb = std::cos(beta), sb = std::sin(beta), cg = std::cos(gamma), sg = std::sin(gamma);
   Eigen::Matrix3d E;
-  E << cg * cb, -sg, 0,
-       sg * cb, cg, 0,
-       -sb, 0, 1;
+  E << cg * cb, -sg, 0, sg * cb, cg, 0, -sb, 0, 1;
   return E;
 }
 
@@ -64,7 +62,9 @@ Vector6d TcpPath::TwistPerUnitRate(double s) const {
 }
 
 double TimeScaling::s(double t) const { return QuinticBlend(t / duration_s); }
-double TimeScaling::s_dot(double t) const { return QuinticBlendDerivative(t / duration_s) / duration_s; }
+double TimeScaling::s_dot(double t) const {
+  return QuinticBlendDerivative(t / duration_s) / duration_s;
+}
 double TimeScaling::s_ddot(double t) const {
   return QuinticBlendSecondDerivative(t / duration_s) / (duration_s * duration_s);
 }

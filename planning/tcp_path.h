@@ -22,7 +22,8 @@ class TcpPath {
   TcpPath(PlanarPath planar, const Vector6d& w_start, double z_goal, double blend_end_s);
 
   /// w(s), dw/ds, d²w/ds² (pointers may be null).
-  void Evaluate(double s, Vector6d* w, Vector6d* dw_ds = nullptr, Vector6d* d2w_ds2 = nullptr) const;
+  void Evaluate(double s, Vector6d* w, Vector6d* dw_ds = nullptr,
+                Vector6d* d2w_ds2 = nullptr) const;
   /// The TCP twist (v; ω) in B per unit ṡ at s: v = dp/ds, ω from the Cardan rates.
   Vector6d TwistPerUnitRate(double s) const;
   const PlanarPath& planar() const { return planar_; }

@@ -41,7 +41,9 @@ struct Timing {
 Timing Measure(const std::function<void(size_t)>& f, double min_time_s, size_t min_calls) {
   Timing t;
   const auto begin = Clock::now();
-  for (size_t i = 0; i < min_calls || std::chrono::duration<double>(Clock::now() - begin).count() < min_time_s; ++i) {
+  for (size_t i = 0;
+       i < min_calls || std::chrono::duration<double>(Clock::now() - begin).count() < min_time_s;
+       ++i) {
     const auto a = Clock::now();
     f(i);
     t.us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
@@ -51,13 +53,15 @@ Timing Measure(const std::function<void(size_t)>& f, double min_time_s, size_t m
 
 // target_us ≤ 0: no target, the figure is for information.
 void Print(const std::string& what, const Timing& t, double target_us, const std::string& note) {
-  std::cout << std::left << std::setw(48) << what << std::right << std::fixed << std::setprecision(2)
-            << std::setw(11) << t.Median() << std::setw(11) << t.Mean() << std::setw(9) << t.us.size();
+  std::cout << std::left << std::setw(48) << what << std::right << std::fixed
+            << std::setprecision(2) << std::setw(11) << t.Median() << std::setw(11) << t.Mean()
+            << std::setw(9) << t.us.size();
   if (target_us > 0) {
     std::cout << std::setw(11) << std::setprecision(0) << target_us << "   "
               << (t.Median() <= target_us ? "ok    " : "SLOWER");
   } else {
-    std::cout << std::setw(11) << "-" << "         ";
+    std::cout << std::setw(11) << "-"
+              << "         ";
   }
   std::cout << "  " << note << "\n";
 }
@@ -66,8 +70,9 @@ volatile double g_sink = 0;  // keeps results alive
 
 void Run(const BenchPlanArgs& a) {
   using namespace planning;
-  std::cout << std::left << std::setw(48) << "per path" << std::right << std::setw(11) << "median us"
-            << std::setw(11) << "mean us" << std::setw(9) << "runs" << std::setw(11) << "target us"
+  std::cout << std::left << std::setw(48) << "per path" << std::right << std::setw(11)
+            << "median us" << std::setw(11) << "mean us" << std::setw(9) << "runs" << std::setw(11)
+            << "target us"
             << "\n";
   const PaperGoalScene fig = Figure4Scene();
   std::vector<PlanarProblem> problems;
@@ -80,25 +85,32 @@ void Run(const BenchPlanArgs& a) {
 
   const auto heuristic = MakeHeuristicPlanner(config.heuristic);
   Print("heuristic: planar path (Figure 4 goals)",
-        Measure([&](size_t i) { g_sink = heuristic->Plan(problems[i % problems.size()]).path.Position(0.5).x(); },
-                a.min_time_s, 1000),
+        Measure(
+            [&](size_t i) {
+              g_sink = heuristic->Plan(problems[i % problems.size()]).path.Position(0.5).x();
+            },
+            a.min_time_s, 1000),
         20, "");
   Print("heuristic: + 6-D completion + TCP time scaling",
-        Measure([&](size_t i) {
-          const PlanningScene& s = scenes[i % scenes.size()];
-          const PlanarPlan p = heuristic->Plan(problems[i % problems.size()]);
-          const TcpPath path(p.path, s.w_start, s.fruit.p_BC.z(), p.blend_end_s);
-          g_sink = MinimumDurationForTcpLimits(path, config.limits);
-        }, a.min_time_s, 100),
+        Measure(
+            [&](size_t i) {
+              const PlanningScene& s = scenes[i % scenes.size()];
+              const PlanarPlan p = heuristic->Plan(problems[i % problems.size()]);
+              const TcpPath path(p.path, s.w_start, s.fruit.p_BC.z(), p.blend_end_s);
+              g_sink = MinimumDurationForTcpLimits(path, config.limits);
+            },
+            a.min_time_s, 100),
         0, "2001 speed samples");
 
   const auto navfn = MakeNavigationFunctionPlanner(config.navfn);
   int failed2 = 0;
-  const Timing t2 = Measure([&](size_t i) {
-    const PlanarPlan p = navfn->Plan(problems[i % problems.size()]);
-    failed2 += p.status != PlannerStatus::kSuccess;
-    g_sink = p.iterations;
-  }, a.min_time_s, 100);
+  const Timing t2 = Measure(
+      [&](size_t i) {
+        const PlanarPlan p = navfn->Plan(problems[i % problems.size()]);
+        failed2 += p.status != PlannerStatus::kSuccess;
+        g_sink = p.iterations;
+      },
+      a.min_time_s, 100);
   Print("navfn 2-D, 1 obstacle (Figure 6 goals)", t2, 2000,
         failed2 ? std::to_string(failed2) + " failed" : "all converged, path resampled");
 
@@ -112,7 +124,8 @@ void Run(const BenchPlanArgs& a) {
     const Eigen::Vector3d c(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.6, 0.6), rng.Uniform(-0.6, 0.6));
     const double r = rng.Uniform(0.06, 0.14);
     bool ok = c.norm() + r < 0.9;
-    for (size_t j = 0; j < w.centers.size(); ++j) ok = ok && (c - w.centers[j]).norm() > r + w.radii_m[j] + 0.05;
+    for (size_t j = 0; j < w.centers.size(); ++j)
+      ok = ok && (c - w.centers[j]).norm() > r + w.radii_m[j] + 0.05;
     if (ok) {
       w.centers.push_back(c);
       w.radii_m.push_back(r);
@@ -123,22 +136,26 @@ void Run(const BenchPlanArgs& a) {
     Eigen::Vector3d s(rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8));
     Eigen::Vector3d g(rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8), rng.Uniform(-0.8, 0.8));
     w.goal = g;
-    if (SphereWorldClearance(w, s) > 0.02 && SphereWorldClearance(w, g) > 0.02 && (s - g).norm() > 0.5)
+    if (SphereWorldClearance(w, s) > 0.02 && SphereWorldClearance(w, g) > 0.02 &&
+        (s - g).norm() > 0.5)
       pairs.emplace_back(s, g);
   }
   NavigationFunctionOptions o3 = config.navfn.descent;
   o3.kappa = 8;
   int failed3 = 0;
-  const Timing t3 = Measure([&](size_t i) {
-    SphereWorld wi = w;
-    wi.goal = pairs[i % pairs.size()].second;
-    const DescentResult d = DescendNavigationFunction(wi, pairs[i % pairs.size()].first, o3);
-    failed3 += d.status != DescentStatus::kConverged;
-    const Eigen::MatrixXd r = ResampleByArcLength(d.points, 200);
-    g_sink = r(0, 0);
-  }, a.min_time_s, 64);
+  const Timing t3 = Measure(
+      [&](size_t i) {
+        SphereWorld wi = w;
+        wi.goal = pairs[i % pairs.size()].second;
+        const DescentResult d = DescendNavigationFunction(wi, pairs[i % pairs.size()].first, o3);
+        failed3 += d.status != DescentStatus::kConverged;
+        const Eigen::MatrixXd r = ResampleByArcLength(d.points, 200);
+        g_sink = r(0, 0);
+      },
+      a.min_time_s, 64);
   Print("navfn 3-D, 10 obstacles (kappa 8, 64 pairs)", t3, 10000,
-        std::to_string(t3.us.size() - static_cast<size_t>(failed3)) + "/" + std::to_string(t3.us.size()) + " converged");
+        std::to_string(t3.us.size() - static_cast<size_t>(failed3)) + "/" +
+            std::to_string(t3.us.size()) + " converged");
 
   // Joint trajectory: the heuristic path of the sample front scene, timed to 3 s, at 1 kHz.
   const RobotModel model = BuiltInArm();
@@ -150,22 +167,26 @@ void Run(const BenchPlanArgs& a) {
   const TimeScaling timing{3.0};
   const TcpReference ref = MakeTcpReference(path, timing);
   Print("TCP reference w_d(t), twist (per call)",
-        Measure([&](size_t i) {
-          Eigen::Isometry3d X;
-          Vector6d tw;
-          ref(3.0 * static_cast<double>(i % 1000) / 1000, &X, &tw);
-          g_sink = tw[0];
-        }, 0.05, 1000),
+        Measure(
+            [&](size_t i) {
+              Eigen::Isometry3d X;
+              Vector6d tw;
+              ref(3.0 * static_cast<double>(i % 1000) / 1000, &X, &tw);
+              g_sink = tw[0];
+            },
+            0.05, 1000),
         0, "");
   for (IkIntegrator integrator : {IkIntegrator::kRungeKutta4, IkIntegrator::kEuler}) {
     IkOptions ik = config.ik;
     ik.integrator = integrator;
     TrajectoryIkResult last;
-    const Timing tj = Measure([&](size_t) { last = TrackTcpReference(model, start.q, ref, 3.0, 1e-3, ik); },
-                              a.min_time_s, 5);
+    const Timing tj =
+        Measure([&](size_t) { last = TrackTcpReference(model, start.q, ref, 3.0, 1e-3, ik); },
+                a.min_time_s, 5);
     std::ostringstream note;
     note << last.trajectory.t_s.size() << " samples, residual " << std::setprecision(4)
-         << last.max_position_error_m * 1e3 << " mm, " << (last.feasible() ? "feasible" : "infeasible");
+         << last.max_position_error_m * 1e3 << " mm, "
+         << (last.feasible() ? "feasible" : "infeasible");
     Print(std::string("joint trajectory via IK (3 s, 1 kHz, ") +
               (integrator == IkIntegrator::kEuler ? "Euler)" : "RK4, default)"),
           tj, 10000, note.str());

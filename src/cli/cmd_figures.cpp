@@ -24,7 +24,8 @@ json GoalFigure(const planning::PaperGoalScene& fig,
                 const planning::PlannerConfig& config) {
   json j;
   j["start"] = {fig.p_start.x(), fig.p_start.y()};
-  j["stem"] = {{"center", {fig.stem_center.x(), fig.stem_center.y()}}, {"radius", fig.stem_radius_m}};
+  j["stem"] = {{"center", {fig.stem_center.x(), fig.stem_center.y()}},
+               {"radius", fig.stem_radius_m}};
   j["entry_radius_m"] = config.heuristic.entry_radius_m;
   j["s_a"] = config.heuristic.s_a;
   j["s_e"] = config.heuristic.s_e;
@@ -47,8 +48,11 @@ json GoalFigure(const planning::PaperGoalScene& fig,
     const auto p = fig.SceneForGoal(static_cast<int>(i)).fruit.p_BC;
     j["goals"].push_back({p.x(), p.y()});
     const planning::PlanarPlan& plan = heuristic ? cmp[i].heuristic : cmp[i].navfn;
-    j["paths"].push_back(plan.status == planning::PlannerStatus::kSuccess ? PlanarPathToJson(plan.path, 401) : json::array());
-    j["swept_area_m2"].push_back(heuristic ? cmp[i].heuristic_metrics.tcp_swept_area_m2 : cmp[i].navfn_metrics.tcp_swept_area_m2);
+    j["paths"].push_back(plan.status == planning::PlannerStatus::kSuccess
+                             ? PlanarPathToJson(plan.path, 401)
+                             : json::array());
+    j["swept_area_m2"].push_back(heuristic ? cmp[i].heuristic_metrics.tcp_swept_area_m2
+                                           : cmp[i].navfn_metrics.tcp_swept_area_m2);
   }
   return j;
 }
@@ -61,14 +65,17 @@ json Figure5() {
   json j;
   j["kappa"] = f.kappa;
   j["status"] = planning::DescentStatusName(d.status);
-  j["bound"] = {{"center", {f.world.bound_center[0], f.world.bound_center[1]}}, {"radius", f.world.bound_radius_m}};
+  j["bound"] = {{"center", {f.world.bound_center[0], f.world.bound_center[1]}},
+                {"radius", f.world.bound_radius_m}};
   j["obstacles"] = json::array();
   for (size_t i = 0; i < f.world.centers.size(); ++i)
-    j["obstacles"].push_back({{"center", {f.world.centers[i][0], f.world.centers[i][1]}}, {"radius", f.world.radii_m[i]}});
+    j["obstacles"].push_back({{"center", {f.world.centers[i][0], f.world.centers[i][1]}},
+                              {"radius", f.world.radii_m[i]}});
   j["start"] = {f.start.x(), f.start.y()};
   j["goal"] = {f.world.goal[0], f.world.goal[1]};
   json path = json::array();
-  for (Eigen::Index i = 0; i < d.points.cols(); ++i) path.push_back({d.points(0, i), d.points(1, i)});
+  for (Eigen::Index i = 0; i < d.points.cols(); ++i)
+    path.push_back({d.points(0, i), d.points(1, i)});
   j["path"] = path;
   // φ on a grid over the bounding circle; 1 outside free space (its limit on the boundaries).
   constexpr int kN = 241;
@@ -80,7 +87,9 @@ json Figure5() {
     json row = json::array();
     for (int ix = 0; ix < kN; ++ix) {
       const Eigen::Vector2d x(xs[ix].get<double>(), ys[iy].get<double>());
-      row.push_back(planning::SphereWorldClearance(f.world, x) > 0 ? planning::NavigationPotential(f.world, f.kappa, x) : 1.0);
+      row.push_back(planning::SphereWorldClearance(f.world, x) > 0
+                        ? planning::NavigationPotential(f.world, f.kappa, x)
+                        : 1.0);
     }
     phi.push_back(row);
   }
@@ -96,7 +105,8 @@ void Run(const std::string& out) {
 
   const std::string f4 = WriteJson(out, "fig4_heuristic.json", GoalFigure(fig, cmp, true, config));
   const std::string f5 = WriteJson(out, "fig5_navigation_function.json", Figure5());
-  const std::string f6 = WriteJson(out, "fig6_navfn_paths.json", GoalFigure(fig, cmp, false, config));
+  const std::string f6 =
+      WriteJson(out, "fig6_navfn_paths.json", GoalFigure(fig, cmp, false, config));
   const std::filesystem::path dir(out);
   RunPlotScript("planning.py", {"fig4", f4, (dir / "fig4_heuristic.png").string()});
   RunPlotScript("planning.py", {"fig5", f5, (dir / "fig5_navigation_function.png").string()});
@@ -107,22 +117,25 @@ void Run(const std::string& out) {
             << " m, s_a = " << config.heuristic.s_a << ", s_e = " << config.heuristic.s_e
             << "; navfn kappa = " << config.navfn.descent.kappa << ", stem obstacle radius "
             << fig.stem_radius_m + config.navfn.stem_margin_m << " m)\n";
-  std::cout << " goal  angle   | heuristic: stem dist  swept area  length | navfn: stem dist  swept area  length\n";
-  std::cout << "       [deg]   |            [m]        [m^2]       [m]    |        [m]        [m^2]       [m]\n";
+  std::cout << " goal  angle   | heuristic: stem dist  swept area  length | navfn: stem dist  "
+               "swept area  length\n";
+  std::cout << "       [deg]   |            [m]        [m^2]       [m]    |        [m]        "
+               "[m^2]       [m]\n";
   double sum_h = 0, sum_n = 0;
   for (size_t i = 0; i < cmp.size(); ++i) {
     const auto& h = cmp[i].heuristic_metrics;
     const auto& n = cmp[i].navfn_metrics;
     std::cout << std::fixed << std::setw(5) << i << std::setw(8) << std::setprecision(0)
               << cmp[i].goal_angle_rad * 180 / std::numbers::pi << "   |" << std::setprecision(4)
-              << std::setw(20) << h.min_stem_distance_before_grasp_m << std::setw(12) << h.tcp_swept_area_m2
-              << std::setw(8) << h.path_length_m << "  |" << std::setw(16) << n.min_stem_distance_before_grasp_m
-              << std::setw(12) << n.tcp_swept_area_m2 << std::setw(8) << n.path_length_m << "\n";
+              << std::setw(20) << h.min_stem_distance_before_grasp_m << std::setw(12)
+              << h.tcp_swept_area_m2 << std::setw(8) << h.path_length_m << "  |" << std::setw(16)
+              << n.min_stem_distance_before_grasp_m << std::setw(12) << n.tcp_swept_area_m2
+              << std::setw(8) << n.path_length_m << "\n";
     sum_h += h.tcp_swept_area_m2;
     sum_n += n.tcp_swept_area_m2;
   }
-  std::cout << "total TCP swept area (top view, about the base): heuristic " << sum_h << " m^2, navfn "
-            << sum_n << " m^2\n";
+  std::cout << "total TCP swept area (top view, about the base): heuristic " << sum_h
+            << " m^2, navfn " << sum_n << " m^2\n";
   std::cout << "wrote " << (dir / "fig4_heuristic.png").string() << ", "
             << (dir / "fig5_navigation_function.png").string() << ", "
             << (dir / "fig6_navfn_paths.png").string() << " (and their .json data)\n";
@@ -132,7 +145,8 @@ void Run(const std::string& out) {
 
 void AddFiguresCommand(CLI::App& app) {
   auto out = std::make_shared<std::string>("figures");
-  auto* cmd = app.add_subcommand("figures", "Regenerate the paper's planning figures (4, 5, 6) as PNGs");
+  auto* cmd =
+      app.add_subcommand("figures", "Regenerate the paper's planning figures (4, 5, 6) as PNGs");
   cmd->add_option("--out", *out, "output directory")->capture_default_str();
   cmd->callback([out] { Run(*out); });
 }

@@ -47,8 +47,8 @@ void WriteCsv(const std::string& file, const planning::PlanResult& r, const Robo
 }
 
 nlohmann::json ResultToJson(const planning::PlanResult& r, const RobotModel& model,
-                            const planning::PlanningScene& scene, const planning::PlannerConfig& config,
-                            const std::string& scene_file) {
+                            const planning::PlanningScene& scene,
+                            const planning::PlannerConfig& config, const std::string& scene_file) {
   using nlohmann::json;
   json j;
   j["scene_file"] = scene_file;
@@ -64,12 +64,15 @@ nlohmann::json ResultToJson(const planning::PlanResult& r, const RobotModel& mod
                   {"duration_s", m.duration_s},
                   {"min_stem_distance_before_grasp_m", m.min_stem_distance_before_grasp_m},
                   {"min_stem_clearance_before_grasp_m", m.min_stem_clearance_before_grasp_m},
-                  {"min_obstacle_clearance_m", std::isfinite(m.min_obstacle_clearance_m) ? json(m.min_obstacle_clearance_m) : json(nullptr)},
+                  {"min_obstacle_clearance_m", std::isfinite(m.min_obstacle_clearance_m)
+                                                   ? json(m.min_obstacle_clearance_m)
+                                                   : json(nullptr)},
                   {"tcp_swept_area_m2", m.tcp_swept_area_m2},
                   {"arm_swept_area_m2", m.arm_swept_area_m2},
                   {"max_tcp_speed_m_s", m.max_tcp_speed_m_s},
                   {"max_joint_speed", m.max_joint_speed},
-                  {"max_joint_speed_joint", m.max_joint_speed_index >= 0 ? model.joints[m.max_joint_speed_index].name : ""},
+                  {"max_joint_speed_joint",
+                   m.max_joint_speed_index >= 0 ? model.joints[m.max_joint_speed_index].name : ""},
                   {"max_joint_speed_ratio", m.max_joint_speed_ratio},
                   {"max_position_error_m", m.max_position_error_m},
                   {"max_orientation_error_rad", m.max_orientation_error_rad},
@@ -78,9 +81,12 @@ nlohmann::json ResultToJson(const planning::PlanResult& r, const RobotModel& mod
                   {"total_time_s", m.total_time_s},
                   {"time_scaling_rounds", m.time_scaling_rounds}};
   const auto& f = r.feasibility;
-  j["feasibility"] = {{"feasible", f.feasible}, {"within_joint_limits", f.within_joint_limits},
-                      {"self_collision_free", f.self_collision_free}, {"ik_residual_ok", f.ik_residual_ok},
-                      {"joint_speeds_ok", f.joint_speeds_ok}, {"reason", f.reason}};
+  j["feasibility"] = {{"feasible", f.feasible},
+                      {"within_joint_limits", f.within_joint_limits},
+                      {"self_collision_free", f.self_collision_free},
+                      {"ik_residual_ok", f.ik_residual_ok},
+                      {"joint_speeds_ok", f.joint_speeds_ok},
+                      {"reason", f.reason}};
   if (r.planar.raw_points.size() > 0) {
     json raw = json::array();
     for (Eigen::Index i = 0; i < r.planar.raw_points.cols(); ++i)
@@ -91,9 +97,9 @@ nlohmann::json ResultToJson(const planning::PlanResult& r, const RobotModel& mod
   j["planar_path"] = PlanarPathToJson(r.planar.path, 401);
   // Samples, column-wise: s, t, w and q at the trajectory rate.
   const auto& tr = r.trajectory;
-  json cols = {{"s", json::array()}, {"t", json::array()}, {"x", json::array()}, {"y", json::array()},
-               {"z", json::array()}, {"alpha", json::array()}, {"beta", json::array()},
-               {"gamma", json::array()}, {"q", json::array()}};
+  json cols = {{"s", json::array()},    {"t", json::array()},     {"x", json::array()},
+               {"y", json::array()},    {"z", json::array()},     {"alpha", json::array()},
+               {"beta", json::array()}, {"gamma", json::array()}, {"q", json::array()}};
   static const char* kW[] = {"x", "y", "z", "alpha", "beta", "gamma"};
   for (size_t k = 0; k < tr.t_s.size(); ++k) {
     const double s = r.timing.s(std::min(tr.t_s[k], r.timing.duration_s));
@@ -114,8 +120,10 @@ nlohmann::json ResultToJson(const planning::PlanResult& r, const RobotModel& mod
     const size_t k = (tr.q.size() - 1) * static_cast<size_t>(i) / 5;
     ForwardKinematics(model, tr.q[k], &data);
     json pose = json::array();
-    for (const auto& X : data.X_BF) pose.push_back({X.translation().x(), X.translation().y(), X.translation().z()});
-    pose.push_back({data.X_BT.translation().x(), data.X_BT.translation().y(), data.X_BT.translation().z()});
+    for (const auto& X : data.X_BF)
+      pose.push_back({X.translation().x(), X.translation().y(), X.translation().z()});
+    pose.push_back(
+        {data.X_BT.translation().x(), data.X_BT.translation().y(), data.X_BT.translation().z()});
     arm.push_back({{"t", tr.t_s[k]}, {"points", pose}});
   }
   j["arm_snapshots"] = arm;
@@ -137,9 +145,11 @@ void PrintSummary(const planning::PlanResult& r, const RobotModel& model,
   std::cout << "  duration:                            " << m.duration_s << " s (TCP limit "
             << config.limits.tcp_speed_max_m_s << " m/s, " << m.time_scaling_rounds
             << " time-scaling round(s), " << r.trajectory.t_s.size() << " samples at "
-            << std::setprecision(0) << config.sample_rate_hz << " Hz)\n" << std::setprecision(4);
+            << std::setprecision(0) << config.sample_rate_hz << " Hz)\n"
+            << std::setprecision(4);
   std::cout << "  min distance to stem axis pre-grasp: " << m.min_stem_distance_before_grasp_m
-            << " m (clearance to the stem surface " << m.min_stem_clearance_before_grasp_m << " m)\n";
+            << " m (clearance to the stem surface " << m.min_stem_clearance_before_grasp_m
+            << " m)\n";
   if (std::isfinite(m.min_obstacle_clearance_m))
     std::cout << "  min clearance to other obstacles:    " << m.min_obstacle_clearance_m << " m\n";
   std::cout << "  swept area (top view):               TCP " << m.tcp_swept_area_m2 << " m^2, arm "
@@ -153,11 +163,14 @@ void PrintSummary(const planning::PlanResult& r, const RobotModel& model,
   }
   std::cout << "  max TCP speed:                       " << m.max_tcp_speed_m_s << " m/s\n";
   std::cout << "  IK residual:                         " << m.max_position_error_m * 1e3 << " mm, "
-            << m.max_orientation_error_rad << " rad; min self-distance " << m.min_self_distance_m << " m\n";
+            << m.max_orientation_error_rad << " rad; min self-distance " << m.min_self_distance_m
+            << " m\n";
   std::cout << "  feasibility:                         "
-            << (r.feasibility.feasible ? "feasible" : "INFEASIBLE: " + r.feasibility.reason) << "\n";
-  std::cout << std::setprecision(1) << "  planning time:                       "
-            << m.planning_time_s * 1e6 << " us (workspace planner), " << m.total_time_s * 1e3
+            << (r.feasibility.feasible ? "feasible" : "INFEASIBLE: " + r.feasibility.reason)
+            << "\n";
+  std::cout << std::setprecision(1)
+            << "  planning time:                       " << m.planning_time_s * 1e6
+            << " us (workspace planner), " << m.total_time_s * 1e3
             << " ms total (with time scaling and IK)\n";
 }
 
@@ -181,7 +194,8 @@ void Run(const PlanArgs& a) {
   if (!q_file.empty()) {
     q_start = Eigen::Map<const Eigen::VectorXd>(q_file.data(), q_file.size());
   } else {
-    const planning::IkResult ik = planning::SolvePoseIk(model, PoseFromW(scene.w_start), model.MidConfiguration(), config.ik);
+    const planning::IkResult ik =
+        planning::SolvePoseIk(model, PoseFromW(scene.w_start), model.MidConfiguration(), config.ik);
     if (!ik.converged())
       throw InputError(a.scene + ": tcp_start is not reachable by the arm (pose IK: " +
                        planning::IkStatusName(ik.status) + ", residual " +
@@ -192,7 +206,8 @@ void Run(const PlanArgs& a) {
   PrintSummary(r, model, config, a.scene);
 
   std::filesystem::create_directories(a.out);
-  const std::string json_file = WriteJson(a.out, "path.json", ResultToJson(r, model, scene, config, a.scene));
+  const std::string json_file =
+      WriteJson(a.out, "path.json", ResultToJson(r, model, scene, config, a.scene));
   std::cout << "wrote " << json_file;
   if (r.status == planning::PlannerStatus::kSuccess) {
     const std::string csv = (std::filesystem::path(a.out) / "path.csv").string();
@@ -211,11 +226,15 @@ void Run(const PlanArgs& a) {
 
 void AddPlanCommand(CLI::App& app) {
   auto args = std::make_shared<PlanArgs>();
-  auto* cmd = app.add_subcommand("plan", "Plan a harvest motion for a scene: path, timing, joint trajectory");
-  cmd->add_option("--scene", args->scene, "scene YAML (see planning/scenes/)")->required()->check(CLI::ExistingFile);
+  auto* cmd = app.add_subcommand(
+      "plan", "Plan a harvest motion for a scene: path, timing, joint trajectory");
+  cmd->add_option("--scene", args->scene, "scene YAML (see planning/scenes/)")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("--planner", args->planner, "heuristic | navfn | straight (overrides --config)")
       ->check(CLI::IsMember({"heuristic", "navfn", "straight"}));
-  cmd->add_option("--config", args->config, "planner config YAML (PlannerConfig keys)")->check(CLI::ExistingFile);
+  cmd->add_option("--config", args->config, "planner config YAML (PlannerConfig keys)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--rate", args->rate_hz, "joint trajectory sample rate [Hz] (default 1000)");
   cmd->add_option("--out", args->out, "output directory")->capture_default_str();
   cmd->add_flag("--no-plot", args->no_plot, "skip the top-view PNG");

@@ -18,7 +18,8 @@ nlohmann::json SceneToJson(const planning::PlanningScene& scene) {
   j["obstacles"] = nlohmann::json::array();
   for (const auto& o : pr.obstacles)
     j["obstacles"].push_back({{"center", {o.center.x(), o.center.y()}}, {"radius", o.radius_m}});
-  j["bounds"] = {{"center", {pr.bounds.center.x(), pr.bounds.center.y()}}, {"radius", pr.bounds.radius_m}};
+  j["bounds"] = {{"center", {pr.bounds.center.x(), pr.bounds.center.y()}},
+                 {"radius", pr.bounds.radius_m}};
   return j;
 }
 

@@ -21,7 +21,8 @@ struct Loaded {
 
 TEST(PlanHarvest, FrontFruitGivesAFeasibleJointTrajectoryAtTheRequestedRate) {
   const Loaded l("front.yaml");
-  for (PlannerKind kind : {PlannerKind::kStraight, PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
+  for (PlannerKind kind :
+       {PlannerKind::kStraight, PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
     PlannerConfig config;
     config.planner = kind;
     config.sample_rate_hz = 500;
@@ -37,20 +38,24 @@ TEST(PlanHarvest, FrontFruitGivesAFeasibleJointTrajectoryAtTheRequestedRate) {
     RobotData ends(l.model);
     for (size_t k : {size_t{0}, tr.q.size() - 1}) {
       ForwardKinematicsAndJacobian(l.model, tr.q[k], &ends);
-      EXPECT_LT((ends.J * tr.qdot[k]).head<3>().norm(), 2e-3) << PlannerKindName(kind) << " sample " << k;
+      EXPECT_LT((ends.J * tr.qdot[k]).head<3>().norm(), 2e-3)
+          << PlannerKindName(kind) << " sample " << k;
     }
     // Joint speed limits respected, checked independently of the metric.
     const Eigen::VectorXd v_max = l.model.VelocityLimits();
     for (const auto& qd : tr.qdot)
-      for (int j = 0; j < qd.size(); ++j) ASSERT_LE(std::abs(qd[j]), v_max[j] * (1 + 1e-9)) << "joint " << j;
+      for (int j = 0; j < qd.size(); ++j)
+        ASSERT_LE(std::abs(qd[j]), v_max[j] * (1 + 1e-9)) << "joint " << j;
     EXPECT_LE(r.metrics.max_joint_speed_ratio, 1.0);
     EXPECT_LE(r.metrics.max_tcp_speed_m_s, config.limits.tcp_speed_max_m_s * (1 + 1e-6));
     // The end of the trajectory reaches the fruit.
     RobotData data(l.model);
     ForwardKinematics(l.model, tr.q.back(), &data);
-    EXPECT_LT((data.X_BT.translation() - l.scene.fruit.p_BC).norm(), 0.005) << PlannerKindName(kind);
+    EXPECT_LT((data.X_BT.translation() - l.scene.fruit.p_BC).norm(), 0.005)
+        << PlannerKindName(kind);
     EXPECT_GT(r.metrics.arm_swept_area_m2, 0);
-    EXPECT_GT(r.metrics.path_length_m, (l.scene.fruit.p_BC - l.scene.w_start.head<3>()).norm() - 1e-9);
+    EXPECT_GT(r.metrics.path_length_m,
+              (l.scene.fruit.p_BC - l.scene.w_start.head<3>()).norm() - 1e-9);
   }
 }
 
@@ -62,7 +67,8 @@ TEST(PlanHarvest, RejectsAStartConfigurationAwayFromTheScenesStartPose) {
     PlanHarvest(l.model, q, l.scene, PlannerConfig{});
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("from the scene's tcp_start"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("from the scene's tcp_start"), std::string::npos)
+        << e.what();
   }
 }
 

@@ -15,11 +15,15 @@ constexpr double kPi = std::numbers::pi;
 struct StemScene {
   Eigen::Vector2d start{0.55, -0.15}, stem{0.95, 0.0}, goal;
   HeuristicParams params;
-  explicit StemScene(double goal_angle_rad) { goal = stem + 0.06 * Eigen::Vector2d(std::cos(goal_angle_rad), std::sin(goal_angle_rad)); }
+  explicit StemScene(double goal_angle_rad) {
+    goal = stem + 0.06 * Eigen::Vector2d(std::cos(goal_angle_rad), std::sin(goal_angle_rad));
+  }
   PlanarPath Path() const { return PlanarPath(MakeHeuristicCurve(start, goal, stem, params)); }
 };
 
-double Radius(const PlanarPath& path, const Eigen::Vector2d& c, double s) { return (path.Position(s) - c).norm(); }
+double Radius(const PlanarPath& path, const Eigen::Vector2d& c, double s) {
+  return (path.Position(s) - c).norm();
+}
 
 TEST(HeuristicPlanner, MeetsTheBoundaryValuesOfTheRadiusAndEndsAtTheGoal) {
   for (double angle : {0.0, 0.7, 2.0, kPi, -2.5}) {
@@ -30,7 +34,8 @@ TEST(HeuristicPlanner, MeetsTheBoundaryValuesOfTheRadiusAndEndsAtTheGoal) {
     EXPECT_NEAR(Radius(path, su.stem, su.params.s_e), su.params.entry_radius_m, 1e-12);
     EXPECT_NEAR((path.Position(1) - su.goal).norm(), 0, 1e-12);
     // The entry point (r_e, φ_g): on the ray from the stem centre through the goal.
-    const Eigen::Vector2d entry = su.stem + su.params.entry_radius_m * (su.goal - su.stem).normalized();
+    const Eigen::Vector2d entry =
+        su.stem + su.params.entry_radius_m * (su.goal - su.stem).normalized();
     EXPECT_NEAR((path.Position(su.params.s_e) - entry).norm(), 0, 1e-12) << angle;
   }
 }
@@ -91,8 +96,10 @@ TEST(HeuristicPlanner, GoesRoundTheShorterWayForAGoalBehindTheStem) {
   // The start is at ≈ −159° about the stem; the goal straight behind it (0°) is 159° away
   // anticlockwise and 201° clockwise.
   const StemScene su_behind(0.0);
-  const double phi_s = std::atan2(su_behind.start.y() - su_behind.stem.y(), su_behind.start.x() - su_behind.stem.x());
-  const HeuristicCurve h = MakeHeuristicCurve(su_behind.start, su_behind.goal, su_behind.stem, su_behind.params);
+  const double phi_s = std::atan2(su_behind.start.y() - su_behind.stem.y(),
+                                  su_behind.start.x() - su_behind.stem.x());
+  const HeuristicCurve h =
+      MakeHeuristicCurve(su_behind.start, su_behind.goal, su_behind.stem, su_behind.params);
   EXPECT_NEAR(h.delta_phi, -phi_s, 1e-12);
   EXPECT_GT(h.delta_phi, 0);
   // Anticlockwise from −159° to 0° passes −90°: round the −y side of the stem.
@@ -107,11 +114,16 @@ TEST(HeuristicPlanner, GoesRoundTheShorterWayForAGoalBehindTheStem) {
   EXPECT_LT(max_y, 0.01) << "never crosses to the +y side";
   // A goal at 135°: 294° anticlockwise or 66° clockwise → clockwise (negative Δφ).
   const StemScene su_side(135 * kPi / 180);
-  EXPECT_LT(MakeHeuristicCurve(su_side.start, su_side.goal, su_side.stem, su_side.params).delta_phi, 0);
-  EXPECT_LE(std::abs(MakeHeuristicCurve(su_side.start, su_side.goal, su_side.stem, su_side.params).delta_phi), kPi);
+  EXPECT_LT(MakeHeuristicCurve(su_side.start, su_side.goal, su_side.stem, su_side.params).delta_phi,
+            0);
+  EXPECT_LE(
+      std::abs(
+          MakeHeuristicCurve(su_side.start, su_side.goal, su_side.stem, su_side.params).delta_phi),
+      kPi);
 }
 
-std::string ErrorOf(const HeuristicParams& p, Eigen::Vector2d start = {0.55, -0.15}, Eigen::Vector2d goal = {0.89, 0.0}) {
+std::string ErrorOf(const HeuristicParams& p, Eigen::Vector2d start = {0.55, -0.15},
+                    Eigen::Vector2d goal = {0.89, 0.0}) {
   try {
     MakeHeuristicCurve(start, goal, {0.95, 0.0}, p);
   } catch (const InputError& e) {
@@ -147,7 +159,8 @@ TEST(HeuristicPlanner, PlannerRejectsAGoalInsideTheStem) {
     MakeHeuristicPlanner({})->Plan(pr);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("goal (0.953, 0) is inside the stem"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("goal (0.953, 0) is inside the stem"), std::string::npos)
+        << e.what();
   }
 }
 

@@ -19,10 +19,12 @@ SphereWorld RandomWorld(int dim, int n, Rng* rng) {
   w.bound_center = Eigen::VectorXd::Zero(dim);
   w.bound_radius_m = 1.0;
   while (static_cast<int>(w.centers.size()) < n) {
-    const Eigen::VectorXd c = Eigen::VectorXd::NullaryExpr(dim, [&] { return rng->Uniform(-0.7, 0.7); });
+    const Eigen::VectorXd c =
+        Eigen::VectorXd::NullaryExpr(dim, [&] { return rng->Uniform(-0.7, 0.7); });
     const double r = rng->Uniform(0.05, 0.18);
     bool ok = c.norm() + r < 0.95;
-    for (size_t j = 0; j < w.centers.size(); ++j) ok = ok && (c - w.centers[j]).norm() > r + w.radii_m[j] + 0.05;
+    for (size_t j = 0; j < w.centers.size(); ++j)
+      ok = ok && (c - w.centers[j]).norm() > r + w.radii_m[j] + 0.05;
     if (!ok) continue;
     w.centers.push_back(c);
     w.radii_m.push_back(r);
@@ -32,7 +34,8 @@ SphereWorld RandomWorld(int dim, int n, Rng* rng) {
 
 Eigen::VectorXd RandomFreePoint(const SphereWorld& w, double min_clearance, Rng* rng) {
   for (;;) {
-    const Eigen::VectorXd x = Eigen::VectorXd::NullaryExpr(w.dim, [&] { return rng->Uniform(-1, 1); });
+    const Eigen::VectorXd x =
+        Eigen::VectorXd::NullaryExpr(w.dim, [&] { return rng->Uniform(-1, 1); });
     if (SphereWorldClearance(w, x) > min_clearance) return x;
   }
 }
@@ -55,7 +58,8 @@ TEST(NavigationFunction, GradientMatchesCentralDifferences) {
             Eigen::VectorXd xp = x, xm = x;
             xp[i] += h;
             xm[i] -= h;
-            fd[i] = (NavigationPotential(w, kappa, xp) - NavigationPotential(w, kappa, xm)) / (2 * h);
+            fd[i] =
+                (NavigationPotential(w, kappa, xp) - NavigationPotential(w, kappa, xm)) / (2 * h);
           }
           EXPECT_LT((g - fd).norm(), 1e-6 * std::max(1.0, g.norm()))
               << "dim " << dim << " n " << n << " kappa " << kappa << " x " << x.transpose()
@@ -79,12 +83,14 @@ TEST(NavigationFunction, IsZeroAtTheGoalAndApproachesOneOnEveryBoundary) {
     const double eps = 1e-12;
     for (size_t i = 0; i < w.centers.size(); ++i) {
       for (double a = 0; a < 6.28; a += 0.7) {
-        const Eigen::Vector2d x = w.centers[i] + (w.radii_m[i] + eps) * Eigen::Vector2d(std::cos(a), std::sin(a));
+        const Eigen::Vector2d x =
+            w.centers[i] + (w.radii_m[i] + eps) * Eigen::Vector2d(std::cos(a), std::sin(a));
         EXPECT_NEAR(NavigationPotential(w, kappa, x), 1.0, 1e-6) << "obstacle " << i;
       }
     }
     for (double a = 0; a < 6.28; a += 0.7) {
-      const Eigen::Vector2d x = (w.bound_radius_m - eps) * Eigen::Vector2d(std::cos(a), std::sin(a));
+      const Eigen::Vector2d x =
+          (w.bound_radius_m - eps) * Eigen::Vector2d(std::cos(a), std::sin(a));
       EXPECT_NEAR(NavigationPotential(w, kappa, x), 1.0, 1e-6) << "outer boundary";
     }
     // Strictly between in the interior.
@@ -122,7 +128,8 @@ TEST(NavigationFunction, ConvergesFromAGridOfStartsAndGoalsWithoutEnteringObstac
           EXPECT_LE(r.final_distance_m, o.goal_tolerance_m);
           EXPECT_GT(r.min_clearance_m, 0);
           for (Eigen::Index k = 0; k < r.points.cols(); ++k)
-            ASSERT_GT(SphereWorldClearance(w, r.points.col(k)), 0) << "iterate " << k << " in an obstacle";
+            ASSERT_GT(SphereWorldClearance(w, r.points.col(k)), 0)
+                << "iterate " << k << " in an obstacle";
           ++runs;
         }
       }
@@ -144,7 +151,9 @@ TEST(NavigationFunction, ReportsALocalMinimumForSmallKappaInsteadOfSuccess) {
   const Eigen::VectorXd end = r.points.col(r.points.cols() - 1);
   const double phi_end = NavigationPotential(f.world, o.kappa, end);
   for (double a = 0; a < 6.28; a += 0.5)
-    EXPECT_GE(NavigationPotential(f.world, o.kappa, end + 1e-3 * Eigen::Vector2d(std::cos(a), std::sin(a))), phi_end - 1e-9);
+    EXPECT_GE(NavigationPotential(f.world, o.kappa,
+                                  end + 1e-3 * Eigen::Vector2d(std::cos(a), std::sin(a))),
+              phi_end - 1e-9);
   // The planner turns it into a status, not a path.
   PlanarProblem pr;
   pr.start = f.start;
@@ -154,7 +163,8 @@ TEST(NavigationFunction, ReportsALocalMinimumForSmallKappaInsteadOfSuccess) {
   NavfnPlannerParams p;
   p.descent.kappa = 2;
   p.stem_margin_m = 0.01;
-  pr.obstacles = {{f.world.centers[1], f.world.radii_m[1]}, {f.world.centers[2], f.world.radii_m[2]}};
+  pr.obstacles = {{f.world.centers[1], f.world.radii_m[1]},
+                  {f.world.centers[2], f.world.radii_m[2]}};
   p.include_other_obstacles = true;
   const PlanarPlan plan = MakeNavigationFunctionPlanner(p)->Plan(pr);
   EXPECT_EQ(plan.status, PlannerStatus::kLocalMinimum);
@@ -194,7 +204,8 @@ TEST(NavigationFunctionPlanner, ResamplesTheDescentIntoASmoothArcLengthPath) {
       EXPECT_LT((d - prev_d).norm(), 0.05 * len);
     }
     prev_d = d;
-    EXPECT_GT((p0 - pr.stem.center).norm(), pr.stem.radius_m + p.stem_margin_m - 1e-4) << "inside the stem obstacle";
+    EXPECT_GT((p0 - pr.stem.center).norm(), pr.stem.radius_m + p.stem_margin_m - 1e-4)
+        << "inside the stem obstacle";
   }
 }
 
@@ -214,7 +225,10 @@ TEST(NavigationFunction, RejectsOverlappingObstaclesAndStartsInsideThem) {
   w.centers = {Eigen::Vector2d(0, 0), Eigen::Vector2d(0.15, 0)};
   w.radii_m = {0.1, 0.1};
   std::string msg = DescentError(w, Eigen::Vector2d(-0.5, 0));
-  EXPECT_NE(msg.find("obstacles 0 (centre (0, 0), radius 0.1 m) and 1 (centre (0.15, 0), radius 0.1 m) overlap"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("obstacles 0 (centre (0, 0), radius 0.1 m) and 1 (centre (0.15, 0), radius "
+                     "0.1 m) overlap"),
+            std::string::npos)
+      << msg;
   w.centers[1] = Eigen::Vector2d(0.3, 0.3);
   msg = DescentError(w, Eigen::Vector2d(0.05, 0.0));
   EXPECT_NE(msg.find("start (0.05, 0) is not in free space"), std::string::npos) << msg;

@@ -37,8 +37,11 @@ TEST(PaperClaims, NavigationFunctionComesCloserToTheStemForAFruitBehindIt) {
   const double r_e = HeuristicParams{}.entry_radius_m;
   ASSERT_FALSE(fig.BehindGoals().empty());
   for (int i : fig.BehindGoals()) {
-    EXPECT_LT(m[i].navfn.min_stem_distance_before_grasp_m, m[i].heuristic.min_stem_distance_before_grasp_m) << "goal " << i;
-    EXPECT_LT(m[i].navfn.min_stem_distance_before_grasp_m, r_e) << "goal " << i << " enters the plant area";
+    EXPECT_LT(m[i].navfn.min_stem_distance_before_grasp_m,
+              m[i].heuristic.min_stem_distance_before_grasp_m)
+        << "goal " << i;
+    EXPECT_LT(m[i].navfn.min_stem_distance_before_grasp_m, r_e)
+        << "goal " << i << " enters the plant area";
   }
 }
 
@@ -46,7 +49,9 @@ TEST(PaperClaims, HeuristicSweepsTheLargerArea) {
   const PaperGoalScene fig = Figure4Scene();
   const auto m = MeasureFigureGoals();
   double sum_h = 0, sum_n = 0;
-  std::printf("goal  angle[deg]  heuristic: area[m2] stem-dist[m] length[m] | navfn: area[m2] stem-dist[m] length[m]\n");
+  std::printf(
+      "goal  angle[deg]  heuristic: area[m2] stem-dist[m] length[m] | navfn: area[m2] stem-dist[m] "
+      "length[m]\n");
   for (size_t i = 0; i < m.size(); ++i) {
     std::printf("%4zu  %9.0f  %18.5f %12.4f %9.4f | %14.5f %12.4f %9.4f\n", i,
                 fig.goal_angles_rad[i] * 180 / 3.14159265358979, m[i].heuristic.tcp_swept_area_m2,
@@ -60,7 +65,8 @@ TEST(PaperClaims, HeuristicSweepsTheLargerArea) {
   RecordProperty("heuristic_swept_area_m2", std::to_string(sum_h));
   RecordProperty("navfn_swept_area_m2", std::to_string(sum_n));
   EXPECT_GT(sum_h, sum_n);
-  for (int i : fig.BehindGoals()) EXPECT_GT(m[i].heuristic.tcp_swept_area_m2, m[i].navfn.tcp_swept_area_m2) << "goal " << i;
+  for (int i : fig.BehindGoals())
+    EXPECT_GT(m[i].heuristic.tcp_swept_area_m2, m[i].navfn.tcp_swept_area_m2) << "goal " << i;
 }
 
 }  // namespace

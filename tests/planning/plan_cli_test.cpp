@@ -19,7 +19,8 @@ struct CliRun {
 };
 
 CliRun Cropsim(const std::string& args) {
-  const fs::path log = fs::temp_directory_path() / ("cropsim_plan_cli_" + std::to_string(::getpid()) + ".log");
+  const fs::path log =
+      fs::temp_directory_path() / ("cropsim_plan_cli_" + std::to_string(::getpid()) + ".log");
   const std::string cmd = std::string(CROPSIM_BINARY) + " " + args + " > " + log.string() + " 2>&1";
   CliRun r;
   const int status = std::system(cmd.c_str());
@@ -42,7 +43,8 @@ const std::string kScenes = std::string(CROPSIM_SOURCE_DIR) + "/planning/scenes/
 
 TEST(CropsimPlan, WritesCsvJsonAndTopViewAndPrintsTheSummary) {
   const fs::path out = TempDir("cropsim_plan");
-  const CliRun r = Cropsim("plan --scene " + kScenes + "front.yaml --planner navfn --rate 200 --out " + out.string());
+  const CliRun r = Cropsim("plan --scene " + kScenes +
+                           "front.yaml --planner navfn --rate 200 --out " + out.string());
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* key : {"path length", "duration", "min distance to stem axis", "max joint speed",
                           "feasibility:", "feasible", "planning time"})
@@ -83,12 +85,16 @@ TEST(CropsimPlan, WritesCsvJsonAndTopViewAndPrintsTheSummary) {
 TEST(CropsimPlan, BadSceneIsAnInputErrorNamingTheKey) {
   const fs::path dir = TempDir("cropsim_plan_bad");
   fs::create_directories(dir);
-  std::ofstream(dir / "s.yaml") << "tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]\nfruit: {center_m: [0.95, 0.02, 0.9], radius_m: 0.04}\n"
+  std::ofstream(dir / "s.yaml") << "tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]\nfruit: {center_m: [0.95, "
+                                   "0.02, 0.9], radius_m: 0.04}\n"
                                    "stem: {point_m: [0.95, 0.02, 0], radius_m: 0.006}\n";
-  const CliRun r = Cropsim("plan --scene " + (dir / "s.yaml").string() + " --planner heuristic --out " + (dir / "o").string());
+  const CliRun r = Cropsim("plan --scene " + (dir / "s.yaml").string() +
+                           " --planner heuristic --out " + (dir / "o").string());
   EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("s.yaml: inconsistent scene: the goal (fruit centre (0.95, 0.02, 0.9)) is inside the stem"),
-            std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("s.yaml: inconsistent scene: the goal (fruit centre (0.95, 0.02, 0.9)) "
+                          "is inside the stem"),
+            std::string::npos)
+      << r.output;
   fs::remove_all(dir);
 }
 
@@ -96,7 +102,8 @@ TEST(CropsimFigures, WritesThePapersPlanningFigures) {
   const fs::path out = TempDir("cropsim_figures");
   const CliRun r = Cropsim("figures --out " + out.string());
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* f : {"fig4_heuristic.png", "fig5_navigation_function.png", "fig6_navfn_paths.png"}) {
+  for (const char* f :
+       {"fig4_heuristic.png", "fig5_navigation_function.png", "fig6_navfn_paths.png"}) {
     ASSERT_TRUE(fs::exists(out / f)) << f;
     EXPECT_GT(fs::file_size(out / f), 20000u) << f;
   }

@@ -51,7 +51,8 @@ TEST(PlanningScene, LoadsEveryFieldAndNormalisesTheStemDirection) {
 
 TEST(PlanningScene, SampleScenesLoad) {
   for (const char* name : {"front.yaml", "behind.yaml"}) {
-    const PlanningScene s = LoadPlanningSceneFile(std::string(CROPSIM_SOURCE_DIR) + "/planning/scenes/" + name);
+    const PlanningScene s =
+        LoadPlanningSceneFile(std::string(CROPSIM_SOURCE_DIR) + "/planning/scenes/" + name);
     EXPECT_TRUE(ValidatePlanningScene(s).empty()) << name;
   }
 }
@@ -63,12 +64,16 @@ TEST(PlanningScene, RejectsUnknownKeysBadValuesAndNaNNamingTheKey) {
   EXPECT_NE(msg.find("'tcp_start'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("not finite"), std::string::npos) << msg;
   msg = ErrorOf([] {
-    Load("tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]\nfruit: {center_m: [0.89, 0.03, 0.95], radius_m: -1}\n");
+    Load(
+        "tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]\nfruit: {center_m: [0.89, 0.03, 0.95], radius_m: "
+        "-1}\n");
   });
   EXPECT_NE(msg.find("'fruit.radius_m'"), std::string::npos) << msg;
   msg = ErrorOf([] {
-    Load("tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]\nfruit: {center_m: [0.89, 0.03, 0.95], radius_m: 0.04}\n"
-         "stem: {point_m: [0.95, 0.02, 0.0], direction: [1, 0, 0.1], radius_m: 0.006}\n");
+    Load(
+        "tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]\nfruit: {center_m: [0.89, 0.03, 0.95], radius_m: "
+        "0.04}\n"
+        "stem: {point_m: [0.95, 0.02, 0.0], direction: [1, 0, 0.1], radius_m: 0.006}\n");
   });
   EXPECT_NE(msg.find("'stem.direction'"), std::string::npos) << msg;
   msg = ErrorOf([] { Load("tcp_start: [0.6, -0.1, 0.9]\n"); });
@@ -82,11 +87,15 @@ TEST(PlanningScene, RejectsAGoalInsideTheStemAndAStartInsideAnObstacle) {
   text.replace(text.find("[0.89, 0.03, 0.95]"), 18, "[0.95, 0.21, 0.95]");
   std::string msg = ErrorOf([&] { Load(text); });
   EXPECT_NE(msg.find("scene.yaml"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("goal (fruit centre (0.95, 0.21, 0.95)) is inside the stem"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("goal (fruit centre (0.95, 0.21, 0.95)) is inside the stem"),
+            std::string::npos)
+      << msg;
   text = kScene;
   text.replace(text.find("[0.6, -0.1, 0.9, 0, 0, 0]"), 25, "[0.905, 0.335, 1.1, 0, 0, 0]");
   msg = ErrorOf([&] { Load(text); });
-  EXPECT_NE(msg.find("start (TCP (0.905, 0.335, 1.1)) is inside obstacle other_fruits[0]"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("start (TCP (0.905, 0.335, 1.1)) is inside obstacle other_fruits[0]"),
+            std::string::npos)
+      << msg;
 }
 
 TEST(PlannerConfig, LoadsOverDefaultsAndRejectsBadValuesNamingTheKey) {

@@ -20,7 +20,7 @@ struct Fixture {
     scene.w_start << 0.55, -0.15, 0.7, 0.3, -0.2, 0.4;  // tilted start, lower than the fruit
     const PlanarProblem pr = MakePlanarProblem(scene);
     std::unique_ptr<WorkspacePlanner> planner =
-        kind == PlannerKind::kHeuristic ? MakeHeuristicPlanner({})
+        kind == PlannerKind::kHeuristic  ? MakeHeuristicPlanner({})
         : kind == PlannerKind::kStraight ? MakeStraightLinePlanner()
                                          : MakeNavigationFunctionPlanner({});
     plan = planner->Plan(pr);
@@ -29,7 +29,8 @@ struct Fixture {
 };
 
 TEST(TcpPath, StartsAtTheStartPoseAndEndsLevelAtTheGoalHeadingAlongTheTangent) {
-  for (PlannerKind kind : {PlannerKind::kStraight, PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
+  for (PlannerKind kind :
+       {PlannerKind::kStraight, PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
     for (int goal : {0, 3, 6}) {
       const Fixture f(kind, goal);
       Vector6d w0, w1;
@@ -43,7 +44,8 @@ TEST(TcpPath, StartsAtTheStartPoseAndEndsLevelAtTheGoalHeadingAlongTheTangent) {
       // (a long one for the heuristic, whose last piece is straight and has p'(1) = p''(1) = 0).
       const double h = kind == PlannerKind::kHeuristic ? 0.05 : 1e-6;
       const Eigen::Vector2d chord = f.plan.path.Position(1) - f.plan.path.Position(1 - h);
-      EXPECT_NEAR(WrapAngle(w1[5] - std::atan2(chord.y(), chord.x())), 0, 1e-5) << PlannerKindName(kind) << " goal " << goal;
+      EXPECT_NEAR(WrapAngle(w1[5] - std::atan2(chord.y(), chord.x())), 0, 1e-5)
+          << PlannerKindName(kind) << " goal " << goal;
       // The tool's approach axis (+x of the TCP) points along it.
       const Eigen::Vector3d approach = PoseFromW(w1).linear().col(0);
       EXPECT_NEAR(approach.head<2>().normalized().dot(chord.normalized()), 1, 1e-9);
@@ -78,7 +80,8 @@ TEST(TcpPath, DerivativesMatchFiniteDifferencesAndTheTwistMatchesTheRotationRate
     EXPECT_LT(((wp - wm) / (2 * h) - dw).norm(), 1e-6) << s;
     EXPECT_LT(((wp - 2 * w + wm) / (h * h) - d2w).norm(), 1e-2) << s;
     // ω from R(s+h) R(s−h)ᵀ.
-    const Eigen::Vector3d omega_fd = RotationError(PoseFromW(wp).linear(), PoseFromW(wm).linear()) / (2 * h);
+    const Eigen::Vector3d omega_fd =
+        RotationError(PoseFromW(wp).linear(), PoseFromW(wm).linear()) / (2 * h);
     EXPECT_LT((f.path.TwistPerUnitRate(s).tail<3>() - omega_fd).norm(), 1e-6) << s;
   }
 }
@@ -97,7 +100,8 @@ TEST(TimeScaling, HasZeroVelocityAndAccelerationAtBothEnds) {
 }
 
 TEST(TimeScaling, MinimumDurationIsTheShortestThatRespectsTheTcpLimits) {
-  for (PlannerKind kind : {PlannerKind::kStraight, PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
+  for (PlannerKind kind :
+       {PlannerKind::kStraight, PlannerKind::kHeuristic, PlannerKind::kNavigationFunction}) {
     const Fixture f(kind, 1);
     SpeedLimits lim;
     lim.tcp_speed_max_m_s = 0.2;
