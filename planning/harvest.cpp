@@ -218,8 +218,6 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   const auto t_begin = std::chrono::steady_clock::now();
   std::string why;
   if (!config.IsValid(&why)) throw InputError("planner config: " + why);
-  why = ValidatePlanningScene(scene);
-  if (!why.empty()) throw InputError("planning scene: " + why);
   if (q_start.size() != model.dof() || !q_start.allFinite())
     throw InputError("q_start has " + std::to_string(q_start.size()) + " finite values expected " +
                      std::to_string(model.dof()) + " (the joints of " + model.name + ")");
@@ -237,8 +235,19 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   }
 
   PlanResult res;
+  // A scene the planner cannot work in is an outcome (it may come from perception).
+  why = ValidatePlanningScene(scene);
   const auto planner = MakePlanner(config);
-  res.planar = planner->Plan(MakePlanarProblem(scene));
+  const PlanarProblem problem = MakePlanarProblem(scene);
+  if (why.empty()) why = planner->Validate(problem);
+  if (!why.empty()) {
+    res.status = PlannerStatus::kInvalidInput;
+    res.message = why;
+    res.feasibility.reason = "invalid input: " + why;
+    res.metrics.total_time_s = SecondsSince(t_begin);
+    return res;
+  }
+  res.planar = planner->Plan(problem);
   res.metrics.planning_time_s = SecondsSince(t_begin);
   res.status = res.planar.status;
   res.message = res.planar.message;

@@ -98,8 +98,10 @@ std::unique_ptr<WorkspacePlanner> MakePlanner(const PlannerConfig& config);
 TcpReference MakeTcpReference(const TcpPath& path, const TimeScaling& timing);
 
 /// Plans for `scene` from joint configuration q_start (whose TCP must match the scene's
-/// start pose within the tolerances). Throws InputError on invalid config, scene or q_start;
-/// a planner failure is a status, an infeasible trajectory a Feasibility verdict.
+/// start pose within the tolerances). Throws InputError on an invalid config or q_start; a
+/// scene the planner cannot plan in is status kInvalidInput with the reason in `message`
+/// (scenes may come from perception); a planner failure is a status; an infeasible trajectory
+/// is a Feasibility verdict.
 PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
                        const PlanningScene& scene, const PlannerConfig& config);
 

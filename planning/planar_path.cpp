@@ -48,31 +48,40 @@ std::string Num(double v) {
 }
 }  // namespace
 
-HeuristicCurve MakeHeuristicCurve(const Eigen::Vector2d& p_s, const Eigen::Vector2d& p_g,
-                                  const Eigen::Vector2d& c, const HeuristicParams& params) {
-  const auto finite = [](const Eigen::Vector2d& v) { return v.allFinite(); };
-  if (!finite(p_s) || !finite(p_g) || !finite(c))
-    throw InputError("heuristic planner: start, goal or stem centre is not finite (NaN or inf)");
+std::string ValidateHeuristicInput(const Eigen::Vector2d& p_s, const Eigen::Vector2d& p_g,
+                                   const Eigen::Vector2d& c, const HeuristicParams& params) {
+  if (!p_s.allFinite() || !p_g.allFinite() || !c.allFinite())
+    return "heuristic planner: start, goal or stem centre is not finite (NaN or inf)";
   const double r_e = params.entry_radius_m, s_a = params.s_a, s_e = params.s_e;
   const double L = params.length_scale_m;
   if (!std::isfinite(r_e) || r_e <= 0)
-    throw InputError("heuristic planner: entry_radius_m = " + Num(r_e) + "; expected > 0");
+    return "heuristic planner: entry_radius_m = " + Num(r_e) + "; expected > 0";
   if (!std::isfinite(L) || L <= 0)
-    throw InputError("heuristic planner: length_scale_m = " + Num(L) + "; expected > 0");
+    return "heuristic planner: length_scale_m = " + Num(L) + "; expected > 0";
   if (!std::isfinite(s_a) || !std::isfinite(s_e) || !(0 < s_a && s_a < s_e && s_e < 1))
-    throw InputError("heuristic planner: s_a = " + Num(s_a) + ", s_e = " + Num(s_e) +
-                     "; expected 0 < s_a < s_e < 1");
+    return "heuristic planner: s_a = " + Num(s_a) + ", s_e = " + Num(s_e) +
+           "; expected 0 < s_a < s_e < 1";
+  const double r_s = (p_s - c).norm();
+  if (r_s < 1e-9 || (p_g - c).norm() < 1e-9)
+    return "heuristic planner: the start or the goal is on the stem centre";
+  if (r_s >= r_e + L)
+    return "heuristic planner: start radius r_s = " + Num(r_s) +
+           " m about the stem is not below r_e + L = " + Num(r_e + L) +
+           " m; the exponential radius piece is undefined";
+  return "";
+}
+
+HeuristicCurve MakeHeuristicCurve(const Eigen::Vector2d& p_s, const Eigen::Vector2d& p_g,
+                                  const Eigen::Vector2d& c, const HeuristicParams& params) {
+  const std::string why = ValidateHeuristicInput(p_s, p_g, c, params);
+  if (!why.empty()) throw InputError(why);
+  const double r_e = params.entry_radius_m, s_a = params.s_a, s_e = params.s_e;
+  const double L = params.length_scale_m;
   HeuristicCurve h;
   h.center = c;
   h.r_s = (p_s - c).norm();
   h.r_g = (p_g - c).norm();
   h.r_e = r_e;
-  if (h.r_s < 1e-9 || h.r_g < 1e-9)
-    throw InputError("heuristic planner: the start or the goal is on the stem centre");
-  if (h.r_s >= r_e + L)
-    throw InputError("heuristic planner: start radius r_s = " + Num(h.r_s) +
-                     " m about the stem is not below r_e + L = " + Num(r_e + L) +
-                     " m; the exponential radius piece is undefined");
   h.phi_s = std::atan2(p_s.y() - c.y(), p_s.x() - c.x());
   const double phi_g = std::atan2(p_g.y() - c.y(), p_g.x() - c.x());
   h.delta_phi = WrapAngle(phi_g - h.phi_s);  // (−π, π]: the shorter way round

@@ -4,6 +4,7 @@
 /// (algorithms.md §2) and a natural cubic spline on uniform knots (navigation function after
 /// arc-length resampling, straight line).
 #include <Eigen/Core>
+#include <string>
 #include <variant>
 #include <vector>
 
@@ -43,9 +44,13 @@ struct HeuristicCurve {
   void Polar(double s, double r[3], double phi[3]) const;
 };
 
-/// Builds the heuristic curve from start p_s, goal p_g and stem centre c (all in the plane).
-/// Throws InputError when the parameters are invalid (0 < s_a < s_e < 1, r_e > 0, L > 0,
-/// finite values), when r_s ≥ r_e + L, or when start or goal coincide with the stem centre.
+/// Empty when the heuristic curve exists for these inputs; otherwise why, naming the value:
+/// invalid parameters (0 < s_a < s_e < 1, r_e > 0, L > 0, finite), r_s ≥ r_e + L, or a start
+/// or goal on the stem centre.
+std::string ValidateHeuristicInput(const Eigen::Vector2d& p_s, const Eigen::Vector2d& p_g,
+                                   const Eigen::Vector2d& c, const HeuristicParams& params);
+/// Builds the heuristic curve from start p_s, goal p_g and stem centre c (all in the plane);
+/// throws InputError with ValidateHeuristicInput's message on invalid input.
 HeuristicCurve MakeHeuristicCurve(const Eigen::Vector2d& p_s, const Eigen::Vector2d& p_g,
                                   const Eigen::Vector2d& c, const HeuristicParams& params);
 

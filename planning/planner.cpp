@@ -29,6 +29,8 @@ PlannerKind PlannerKindFromName(const std::string& name) {
 
 const char* PlannerStatusName(PlannerStatus status) {
   switch (status) {
+    case PlannerStatus::kInvalidInput:
+      return "invalid_input";
     case PlannerStatus::kSuccess:
       return "success";
     case PlannerStatus::kNotConverged:
@@ -65,43 +67,51 @@ std::string P2(const Eigen::Vector2d& v) {
   return out.str();
 }
 
-// Checks common to all planners; throws InputError naming the value.
-void CheckProblem(const PlanarProblem& p, const char* planner) {
+// Checks common to all planners: empty, or what is wrong, naming the value.
+std::string CheckProblem(const PlanarProblem& p, const char* planner) {
   const std::string who = std::string(planner) + " planner: ";
   if (!p.start.allFinite() || !p.goal.allFinite() || !p.stem.center.allFinite() ||
       !std::isfinite(p.stem.radius_m))
-    throw InputError(who + "start " + P2(p.start) + ", goal " + P2(p.goal) + " or stem " +
-                     P2(p.stem.center) + " is not finite (NaN or inf)");
-  if ((p.goal - p.start).norm() < 1e-6)
-    throw InputError(who + "start and goal coincide at " + P2(p.goal));
+    return who + "start " + P2(p.start) + ", goal " + P2(p.goal) + " or stem " + P2(p.stem.center) +
+           " is not finite (NaN or inf)";
+  if ((p.goal - p.start).norm() < 1e-6) return who + "start and goal coincide at " + P2(p.goal);
   std::ostringstream out;
   const double goal_d = (p.goal - p.stem.center).norm();
   if (goal_d <= p.stem.radius_m) {
     out << who << "the goal " << P2(p.goal) << " is inside the stem (centre " << P2(p.stem.center)
         << ", radius " << p.stem.radius_m << " m): distance " << goal_d << " m";
-    throw InputError(out.str());
+    return out.str();
   }
   const double start_d = (p.start - p.stem.center).norm();
   if (start_d <= p.stem.radius_m) {
     out << who << "the start " << P2(p.start) << " is inside the stem (centre " << P2(p.stem.center)
         << ", radius " << p.stem.radius_m << " m)";
-    throw InputError(out.str());
+    return out.str();
   }
   for (size_t i = 0; i < p.obstacles.size(); ++i) {
     const auto& o = p.obstacles[i];
     if ((p.start - o.center).norm() <= o.radius_m) {
       out << who << "the start " << P2(p.start) << " is inside obstacle " << i << " (centre "
           << P2(o.center) << ", radius " << o.radius_m << " m)";
-      throw InputError(out.str());
+      return out.str();
     }
   }
+  return "";
+}
+
+void ThrowIfInvalid(const WorkspacePlanner& planner, const PlanarProblem& problem) {
+  const std::string why = planner.Validate(problem);
+  if (!why.empty()) throw InputError(why);
 }
 
 class StraightLinePlanner final : public WorkspacePlanner {
  public:
   PlannerKind kind() const override { return PlannerKind::kStraight; }
+  std::string Validate(const PlanarProblem& problem) const override {
+    return CheckProblem(problem, "straight");
+  }
   PlanarPlan Plan(const PlanarProblem& problem) const override {
-    CheckProblem(problem, "straight");
+    ThrowIfInvalid(*this, problem);
     PlanarPlan plan;
     plan.path = PlanarPath(CubicSplineCurve::Through({problem.start, problem.goal}));
     return plan;
@@ -112,8 +122,13 @@ class HeuristicPlanner final : public WorkspacePlanner {
  public:
   explicit HeuristicPlanner(const HeuristicParams& p) : params_(p) {}
   PlannerKind kind() const override { return PlannerKind::kHeuristic; }
+  std::string Validate(const PlanarProblem& problem) const override {
+    const std::string why = CheckProblem(problem, "heuristic");
+    if (!why.empty()) return why;
+    return ValidateHeuristicInput(problem.start, problem.goal, problem.stem.center, params_);
+  }
   PlanarPlan Plan(const PlanarProblem& problem) const override {
-    CheckProblem(problem, "heuristic");
+    ThrowIfInvalid(*this, problem);
     PlanarPlan plan;
     plan.path =
         PlanarPath(MakeHeuristicCurve(problem.start, problem.goal, problem.stem.center, params_));
@@ -129,11 +144,29 @@ class NavigationFunctionPlanner final : public WorkspacePlanner {
  public:
   explicit NavigationFunctionPlanner(const NavfnPlannerParams& p) : params_(p) {}
   PlannerKind kind() const override { return PlannerKind::kNavigationFunction; }
-  PlanarPlan Plan(const PlanarProblem& problem) const override {
-    CheckProblem(problem, "navfn");
+  std::string Validate(const PlanarProblem& problem) const override {
+    std::string why = CheckProblem(problem, "navfn");
+    if (!why.empty()) return why;
+    if (!params_.descent.IsValid(&why)) return "navfn planner: " + why;
     if (!std::isfinite(params_.resample_spacing_m) || params_.resample_spacing_m <= 0)
-      throw InputError("navfn planner: resample_spacing_m = " +
-                       std::to_string(params_.resample_spacing_m) + "; expected > 0");
+      return "navfn planner: resample_spacing_m = " + std::to_string(params_.resample_spacing_m) +
+             "; expected > 0";
+    if (!std::isfinite(params_.stem_margin_m) || params_.stem_margin_m < 0 ||
+        !std::isfinite(params_.obstacle_margin_m) || params_.obstacle_margin_m < 0)
+      return "navfn planner: stem_margin_m = " + std::to_string(params_.stem_margin_m) +
+             ", obstacle_margin_m = " + std::to_string(params_.obstacle_margin_m) +
+             "; expected finite values >= 0";
+    const SphereWorld world = MakePlanarSphereWorld(problem, params_);
+    why = ValidateSphereWorld(world);
+    if (!why.empty()) return why;
+    if (SphereWorldClearance(world, problem.start) <= 0)
+      return "navfn planner: the start " + P2(problem.start) +
+             " is not in free space (inside the stem obstacle of radius stem + stem_margin_m, "
+             "another obstacle, or outside the bounds)";
+    return "";
+  }
+  PlanarPlan Plan(const PlanarProblem& problem) const override {
+    ThrowIfInvalid(*this, problem);
     const SphereWorld world = MakePlanarSphereWorld(problem, params_);
     const DescentResult d = DescendNavigationFunction(world, problem.start, params_.descent);
     PlanarPlan plan;
@@ -171,11 +204,6 @@ class NavigationFunctionPlanner final : public WorkspacePlanner {
 }  // namespace
 
 SphereWorld MakePlanarSphereWorld(const PlanarProblem& problem, const NavfnPlannerParams& params) {
-  if (!std::isfinite(params.stem_margin_m) || params.stem_margin_m < 0 ||
-      !std::isfinite(params.obstacle_margin_m) || params.obstacle_margin_m < 0)
-    throw InputError("navfn planner: stem_margin_m = " + std::to_string(params.stem_margin_m) +
-                     ", obstacle_margin_m = " + std::to_string(params.obstacle_margin_m) +
-                     "; expected finite values >= 0");
   SphereWorld w;
   w.dim = 2;
   w.goal = problem.goal;

@@ -19,7 +19,9 @@ const char* PlannerKindName(PlannerKind kind);
 /// Inverse of PlannerKindName; throws InputError naming the value and the choices.
 PlannerKind PlannerKindFromName(const std::string& name);
 
-enum class PlannerStatus { kSuccess, kNotConverged, kLocalMinimum };
+/// kInvalidInput is only returned by PlanHarvest, for a scene that the planner cannot plan
+/// in (e.g. a perceived stem through the fruit centre); the planners themselves throw.
+enum class PlannerStatus { kSuccess, kNotConverged, kLocalMinimum, kInvalidInput };
 const char* PlannerStatusName(PlannerStatus status);
 
 struct Circle {
@@ -64,8 +66,10 @@ class WorkspacePlanner {
  public:
   virtual ~WorkspacePlanner() = default;
   virtual PlannerKind kind() const = 0;
-  /// Throws InputError on invalid input (NaN, start/goal in the stem or an obstacle,
-  /// overlapping obstacles, invalid parameters).
+  /// Empty if Plan() accepts the problem; otherwise why, naming the value (NaN, start or goal
+  /// in the stem or an obstacle, overlapping obstacles, invalid parameters, r_s ≥ r_e + L).
+  virtual std::string Validate(const PlanarProblem& problem) const = 0;
+  /// Throws InputError with Validate()'s message on invalid input.
   virtual PlanarPlan Plan(const PlanarProblem& problem) const = 0;
 };
 

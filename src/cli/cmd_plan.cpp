@@ -203,6 +203,8 @@ void Run(const PlanArgs& a) {
     q_start = ik.q;
   }
   const planning::PlanResult r = planning::PlanHarvest(model, q_start, scene, config);
+  if (r.status == planning::PlannerStatus::kInvalidInput)
+    throw InputError(a.scene + ": " + r.message);
   PrintSummary(r, model, config, a.scene);
 
   std::filesystem::create_directories(a.out);

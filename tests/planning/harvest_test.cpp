@@ -85,3 +85,49 @@ TEST(PlanHarvest, ReportsAPlannerFailureAsAStatusWithoutATrajectory) {
 
 }  // namespace
 }  // namespace cropsim::planning
+
+namespace cropsim::planning {
+namespace {
+
+TEST(PlanHarvest, ASceneThePlannerCannotWorkInIsAStatusNotAnException) {
+  const Loaded l("front.yaml");
+  PlanningScene scene = l.scene;
+  // The fruit centre 2 cm from the stem axis: inside navfn's stem obstacle (6 mm + 2 cm).
+  scene.fruit.p_BC = scene.StemCenter() + Eigen::Vector3d(-0.02, 0, 0);
+  PlannerConfig config;
+  config.planner = PlannerKind::kNavigationFunction;
+  const PlanResult r = PlanHarvest(l.model, l.q_start, scene, config);
+  EXPECT_EQ(r.status, PlannerStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("is not in free space"), std::string::npos) << r.message;
+  EXPECT_FALSE(r.feasibility.feasible);
+  // The heuristic planner has no such obstacle and plans it.
+  config.planner = PlannerKind::kHeuristic;
+  EXPECT_EQ(PlanHarvest(l.model, l.q_start, scene, config).status, PlannerStatus::kSuccess);
+  // A goal inside the stem itself is invalid for every planner.
+  scene.fruit.p_BC = scene.StemCenter() + Eigen::Vector3d(0.003, 0, 0);
+  const PlanResult inside = PlanHarvest(l.model, l.q_start, scene, config);
+  EXPECT_EQ(inside.status, PlannerStatus::kInvalidInput);
+  EXPECT_NE(inside.message.find("inside the stem"), std::string::npos) << inside.message;
+}
+
+// Paper §4: "due to the goal pose resulting with the heuristic planning the number of reachable
+// fruits decrease" — the behind-the-stem sample fruit, radially approached from behind, is out
+// of the arm's reach, while the navigation function's approach is feasible.
+TEST(PlanHarvest, BehindTheStemTheHeuristicGoalPoseIsUnreachableButNavfnIsFeasible) {
+  const Loaded l("behind.yaml");
+  PlannerConfig config;
+  config.sample_rate_hz = 250;
+  config.planner = PlannerKind::kHeuristic;
+  const PlanResult h = PlanHarvest(l.model, l.q_start, l.scene, config);
+  config.planner = PlannerKind::kNavigationFunction;
+  const PlanResult n = PlanHarvest(l.model, l.q_start, l.scene, config);
+  ASSERT_EQ(h.status, PlannerStatus::kSuccess);
+  ASSERT_EQ(n.status, PlannerStatus::kSuccess);
+  EXPECT_FALSE(h.feasibility.feasible);
+  EXPECT_TRUE(n.feasibility.feasible) << n.feasibility.reason;
+  EXPECT_GE(h.metrics.min_stem_distance_before_grasp_m, config.heuristic.entry_radius_m - 1e-9);
+  EXPECT_LT(n.metrics.min_stem_distance_before_grasp_m, config.heuristic.entry_radius_m);
+}
+
+}  // namespace
+}  // namespace cropsim::planning
