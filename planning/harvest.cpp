@@ -56,6 +56,9 @@ bool PlannerConfig::IsValid(std::string* why) const {
     out << "the error tolerances must be > 0";
   else if (!ik.IsValid(&sub))
     out << "ik: " << sub;
+  else if (std::max(ik.gain_position, ik.gain_orientation) >= sample_rate_hz)
+    out << "ik gains " << ik.gain_position << ", " << ik.gain_orientation
+        << " 1/s need sample_rate_hz above them (K dt < 1); sample_rate_hz = " << sample_rate_hz;
   if (why) *why = out.str();
   return out.str().empty();
 }
@@ -94,6 +97,23 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
     l->Read("tcp_angular_speed_max_rad_s", &c.limits.tcp_angular_speed_max_rad_s, 1e-4, 100);
     l->Read("min_duration_s", &c.limits.min_duration_s, 1e-3, 1000);
     l->Finish();
+  }
+  if (auto k = map.Child("ik")) {  // the trajectory IK's options (planning/ik.h IkOptions)
+    IkOptions& o = c.ik;
+    k->Read("damping_max", &o.damping_max, 0, 10);
+    k->Read("singular_threshold", &o.singular_threshold, 0, 10);
+    k->Read("gain_position", &o.gain_position, 0, 1e4);
+    k->Read("gain_orientation", &o.gain_orientation, 0, 1e4);
+    k->Read("null_space_gain", &o.null_space_gain, 0, 1e3);
+    k->Read("weight_joint_limits", &o.weight_joint_limits, 0, 1e3);
+    k->Read("weight_self_collision", &o.weight_self_collision, 0, 1e3);
+    k->Read("self_collision_margin_m", &o.self_collision_margin_m, 0, 1);
+    std::string integrator = o.integrator == IkIntegrator::kEuler ? "euler" : "rk4";
+    k->ReadEnum("integrator", &integrator, {"euler", "rk4"});
+    o.integrator = integrator == "euler" ? IkIntegrator::kEuler : IkIntegrator::kRungeKutta4;
+    k->Read("max_restarts", &o.max_restarts, 0, 10000);
+    k->Read("seed", &o.seed);
+    k->Finish();
   }
   map.Read("sample_rate_hz", &c.sample_rate_hz, 1, 1e5);
   map.Read("max_time_scaling_rounds", &c.max_time_scaling_rounds, 1, 100);

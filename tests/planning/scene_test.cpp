@@ -101,7 +101,7 @@ TEST(PlanningScene, RejectsAGoalInsideTheStemAndAStartInsideAnObstacle) {
 TEST(PlannerConfig, LoadsOverDefaultsAndRejectsBadValuesNamingTheKey) {
   YamlMap m = YamlMap::LoadString(
       "planner: navfn\nheuristic: {entry_radius_m: 0.12}\nnavfn: {kappa: 6, stem_margin_m: 0.03}\n"
-      "limits: {tcp_speed_max_m_s: 0.3}\nsample_rate_hz: 500\n",
+      "limits: {tcp_speed_max_m_s: 0.3}\nsample_rate_hz: 500\nik: {integrator: euler, gain_position: 30}\n",
       "plan.yaml");
   const PlannerConfig c = LoadPlannerConfig(m);
   EXPECT_EQ(c.planner, PlannerKind::kNavigationFunction);
@@ -111,6 +111,9 @@ TEST(PlannerConfig, LoadsOverDefaultsAndRejectsBadValuesNamingTheKey) {
   EXPECT_EQ(c.navfn.stem_margin_m, 0.03);
   EXPECT_EQ(c.limits.tcp_speed_max_m_s, 0.3);
   EXPECT_EQ(c.sample_rate_hz, 500);
+  EXPECT_EQ(c.ik.integrator, IkIntegrator::kEuler);
+  EXPECT_EQ(c.ik.gain_position, 30);
+  EXPECT_EQ(c.ik.gain_orientation, IkOptions{}.gain_orientation);
   const auto load = [](const std::string& text) {
     YamlMap mm = YamlMap::LoadString(text, "plan.yaml");
     LoadPlannerConfig(mm);
