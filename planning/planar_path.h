@@ -33,6 +33,8 @@ struct HeuristicParams {
 /// The heuristic planner's curve in polar coordinates (r, φ) about the stem centre c:
 ///   r(s) = L e^(−a s) + b on [0, s_e], a quintic r̄ on [s_e, 1] (C² at s_e);
 ///   φ = φ_s on [0, s_a], a zero-rate quintic to φ_s + Δφ on [s_a, s_e], constant after.
+/// r is monotonic on [0, s_e]: from a start outside the entry circle it never enters it
+/// before s_e (from a start inside, it grows to r_e).
 struct HeuristicCurve {
   Eigen::Vector2d center = Eigen::Vector2d::Zero();  // stem centre c [m]
   double r_s = 0, r_g = 0, r_e = 0;                  // start, goal and entry radii [m]

@@ -101,7 +101,8 @@ TEST(PlanningScene, RejectsAGoalInsideTheStemAndAStartInsideAnObstacle) {
 TEST(PlannerConfig, LoadsOverDefaultsAndRejectsBadValuesNamingTheKey) {
   YamlMap m = YamlMap::LoadString(
       "planner: navfn\nheuristic: {entry_radius_m: 0.12}\nnavfn: {kappa: 6, stem_margin_m: 0.03}\n"
-      "limits: {tcp_speed_max_m_s: 0.3}\nsample_rate_hz: 500\nik: {integrator: euler, gain_position: 30}\n",
+      "limits: {tcp_speed_max_m_s: 0.3}\nsample_rate_hz: 500\nik: {integrator: euler, "
+      "gain_position: 30}\n",
       "plan.yaml");
   const PlannerConfig c = LoadPlannerConfig(m);
   EXPECT_EQ(c.planner, PlannerKind::kNavigationFunction);
