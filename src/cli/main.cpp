@@ -13,6 +13,8 @@ int main(int argc, char** argv) {
       "--version", std::string(cropsim::ProgramVersion()) + " (" + cropsim::GitRevision() + ")");
   cropsim::cli::AddRobotCommand(app);
   cropsim::cli::AddIkCommand(app);
+  cropsim::cli::AddPlanCommand(app);
+  cropsim::cli::AddFiguresCommand(app);
   cropsim::cli::AddBenchCommand(app);
   try {
     app.parse(argc, argv);

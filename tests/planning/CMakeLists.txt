@@ -3,3 +3,9 @@ cropsim_test(ik_tests
   LIBS cropsim::planning)
 target_compile_definitions(ik_tests PRIVATE
   CROPSIM_SHARED_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+
+cropsim_test(planning_tests
+  SOURCES heuristic_test.cpp navigation_function_test.cpp tcp_path_test.cpp scene_test.cpp
+          paper_claims_test.cpp harvest_test.cpp plan_cli_test.cpp
+  LIBS cropsim::planning)
+add_dependencies(planning_tests cropsim)
