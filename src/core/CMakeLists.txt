@@ -8,6 +8,8 @@ add_library(cropsim_core
   error.cpp
   geometry.cpp
   random.cpp
+  scenario.cpp
+  scene.cpp
   robot_model.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_urdf.cpp
 )

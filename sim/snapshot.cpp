@@ -1,0 +1,150 @@
+#include "sim/snapshot.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+
+namespace cropsim::sim {
+namespace {
+
+constexpr int kPanel = 620;  // panel size [px]
+constexpr int kHeader = 40;
+
+/// Orthographic view: world axes (u, v) of the panel, with bounds.
+struct View {
+  int u_axis = 0, v_axis = 1;          // world coordinate shown right / up
+  double u0 = 0, v0 = 0, scale = 400;  // panel centre in world, [px/m]
+  int x_offset = 0;
+  cv::Point Px(const Eigen::Vector3d& p) const {
+    return {x_offset + static_cast<int>(std::lround(kPanel / 2 + (p[u_axis] - u0) * scale)),
+            kHeader + static_cast<int>(std::lround(kPanel / 2 - (p[v_axis] - v0) * scale))};
+  }
+  int Len(double m) const { return std::max(1, static_cast<int>(std::lround(m * scale))); }
+};
+
+const cv::Scalar kStem(40, 110, 30), kLeaf(90, 190, 120), kFruit(40, 40, 210), kTarget(0, 140, 255),
+    kPath(0, 0, 255), kEstimate(200, 60, 0), kText(20, 20, 20);
+
+void DrawScene(cv::Mat& img, const View& v, const SnapshotInput& in) {
+  const SceneSpec& scene = *in.scene;
+  for (int p = 0; p < static_cast<int>(scene.plants.size()); ++p) {
+    const PlantSpec& plant = scene.plants[p];
+    for (const auto& leaf : plant.leaves) {
+      const Eigen::Vector3d u(std::cos(leaf.azimuth_rad), std::sin(leaf.azimuth_rad), 0);
+      const Eigen::Vector3d x = std::cos(leaf.pitch_down_rad) * u -
+                                std::sin(leaf.pitch_down_rad) * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d y(-u.y(), u.x(), 0);
+      const Eigen::Vector3d a = leaf.p_W_attach, b = a + leaf.petiole_length_m * x;
+      const Eigen::Vector3d c = b + leaf.blade_length_m * x;
+      cv::line(img, v.Px(a), v.Px(b), kLeaf, 1, cv::LINE_AA);
+      const double hw = 0.5 * leaf.blade_width_m;
+      std::vector<cv::Point> poly = {v.Px(b), v.Px(0.5 * (b + c) + hw * y), v.Px(c),
+                                     v.Px(0.5 * (b + c) - hw * y)};
+      cv::fillConvexPoly(img, poly, kLeaf, cv::LINE_AA);
+    }
+    for (const auto& s : plant.stem)
+      cv::line(img, v.Px(s.p_W_bottom), v.Px(s.p_W_top), kStem, v.Len(2 * s.radius_m) + 1,
+               cv::LINE_AA);
+    for (double z : plant.wire_pin_z_m)
+      cv::drawMarker(img, v.Px(scene.StemAxisAt(p, z)), kStem, cv::MARKER_TILTED_CROSS, 8, 1);
+    for (int f = 0; f < static_cast<int>(plant.fruits.size()); ++f) {
+      const FruitSpec& fruit = plant.fruits[f];
+      const bool target = in.target.plant == p && in.target.fruit == f;
+      const Eigen::Vector3d top = fruit.p_W_center + Eigen::Vector3d(0, 0, 0.5 * fruit.length_m);
+      cv::line(img, v.Px(top), v.Px(fruit.p_W_attach), kStem, 2, cv::LINE_AA);
+      const double ru = 0.5 * (v.v_axis == 2 ? fruit.diameter_m : fruit.diameter_m);
+      const double rv = 0.5 * (v.v_axis == 2 ? fruit.length_m : fruit.diameter_m);
+      cv::ellipse(img, v.Px(fruit.p_W_center), cv::Size(v.Len(ru), v.Len(rv)), 0, 0, 360,
+                  target ? kTarget : kFruit, cv::FILLED, cv::LINE_AA);
+      if (target) cv::drawMarker(img, v.Px(fruit.p_W_center), kText, cv::MARKER_DIAMOND, 10, 2);
+    }
+  }
+}
+
+void DrawArm(cv::Mat& img, const View& v, const SnapshotInput& in) {
+  const RobotModel& robot = *in.robot;
+  RobotData data(robot);
+  const int n = static_cast<int>(in.arm_configurations.size());
+  for (int k = 0; k < n; ++k) {
+    ForwardKinematics(robot, in.arm_configurations[k], &data);
+    const double shade = n > 1 ? static_cast<double>(k) / (n - 1) : 1.0;
+    const int g = static_cast<int>(200 - 120 * shade);
+    const cv::Scalar grey(g, g, g);
+    for (const auto& c : robot.capsules) {
+      if (c.frame == 0 && k > 0) continue;  // the base once
+      const Eigen::Isometry3d X_WF = in.scene->X_WB * data.X_BF[c.frame];
+      cv::line(img, v.Px(X_WF * c.a_F), v.Px(X_WF * c.b_F), grey, v.Len(2 * c.radius_m),
+               cv::LINE_AA);
+    }
+    const Eigen::Vector3d p_WT = in.scene->X_WB * data.X_BT.translation();
+    cv::circle(img, v.Px(p_WT), 3, kText, cv::FILLED, cv::LINE_AA);
+  }
+}
+
+void DrawPanel(cv::Mat& img, const View& v, const SnapshotInput& in, const std::string& label) {
+  cv::rectangle(img, cv::Rect(v.x_offset, kHeader, kPanel, kPanel), cv::Scalar(250, 250, 250),
+                cv::FILLED);
+  // A 10 cm grid.
+  for (double g = -5; g <= 5; g += 0.1) {
+    Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = Eigen::Vector3d::Zero();
+    a[v.u_axis] = b[v.u_axis] = g;
+    a[v.v_axis] = -5;
+    b[v.v_axis] = 5;
+    cv::line(img, v.Px(a), v.Px(b), cv::Scalar(232, 232, 232), 1);
+    std::swap(a[v.u_axis], a[v.v_axis]);
+    std::swap(b[v.u_axis], b[v.v_axis]);
+    a[v.v_axis] = b[v.v_axis] = g;
+    a[v.u_axis] = -5;
+    b[v.u_axis] = 5;
+    cv::line(img, v.Px(a), v.Px(b), cv::Scalar(232, 232, 232), 1);
+  }
+  DrawScene(img, v, in);
+  DrawArm(img, v, in);
+  for (size_t i = 1; i < in.p_W_tcp_path.size(); ++i)
+    cv::line(img, v.Px(in.p_W_tcp_path[i - 1]), v.Px(in.p_W_tcp_path[i]), kPath, 2, cv::LINE_AA);
+  if (in.p_W_stem_estimate)
+    cv::drawMarker(img, v.Px(*in.p_W_stem_estimate), kEstimate, cv::MARKER_CROSS, 14, 2);
+  cv::putText(img, label, cv::Point(v.x_offset + 8, kHeader + 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              kText, 1, cv::LINE_AA);
+}
+
+}  // namespace
+
+void WriteSnapshot(const SnapshotInput& in, const std::string& png_file) {
+  CROPSIM_CHECK(in.scene && in.robot, "snapshot needs a scene and a robot");
+  const SceneSpec& scene = *in.scene;
+  // Frame the target plant (or the first) and the robot base.
+  const int p = in.target.valid() ? in.target.plant : 0;
+  Eigen::Vector3d focus = scene.X_WB.translation();
+  double top = 2.0;
+  if (!scene.plants.empty()) {
+    focus = 0.5 * (focus + scene.StemAxisAt(p, 0));
+    top = std::max(1.0, scene.plants[p].height_m());
+  }
+  const double span_x =
+      std::abs(scene.plants.empty() ? 1.0
+                                    : scene.StemAxisAt(p, 0).x() - scene.X_WB.translation().x()) +
+      0.8;
+  View topv, side;
+  topv.scale = side.scale = kPanel / std::max({span_x, 1.2, std::min(top, 2.2) + 0.2});
+  topv.u_axis = 0;
+  topv.v_axis = 1;
+  topv.u0 = focus.x();
+  topv.v0 = focus.y();
+  side.u_axis = 0;
+  side.v_axis = 2;
+  side.u0 = focus.x();
+  side.v0 = 0.5 * std::min(top, 2.2);
+  side.x_offset = kPanel + 10;
+  cv::Mat img(kPanel + kHeader + 10, 2 * kPanel + 10, CV_8UC3, cv::Scalar(255, 255, 255));
+  DrawPanel(img, topv, in, "top view: x right, y up (10 cm grid)");
+  DrawPanel(img, side, in, "side view: x right, z up (10 cm grid)");
+  cv::putText(img, in.title, cv::Point(8, 26), cv::FONT_HERSHEY_SIMPLEX, 0.6, kText, 1,
+              cv::LINE_AA);
+  if (!cv::imwrite(png_file, img)) throw InputError(png_file + ": cannot write the snapshot PNG");
+}
+
+}  // namespace cropsim::sim

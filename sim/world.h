@@ -1,0 +1,115 @@
+#pragma once
+/// The Bullet world of one trial (double precision, Bullet types kept inside world.cpp):
+/// compliant plants built from a SceneSpec (rigid stem segments, leaves and fruits on sprung,
+/// damped btGeneric6DofSpring2Constraint joints, the stem pinned to its support wire), and
+/// the arm as a fixed-base btMultiBody built from a RobotModel with one joint servo per joint.
+///
+/// One owner per world; a World is not shared between threads, but many Worlds may run at
+/// once on different threads (each owns its solver, broadphase and dispatcher).
+#include <Eigen/Geometry>
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "core/robot_model.h"
+#include "core/scene.h"
+
+namespace cropsim::sim {
+
+struct WorldOptions {
+  double rate_hz = 240;  // physics step rate [Hz]
+  int solver_iterations = 10;
+  double motor_kp = 0.3;               // servo: fraction of the position error removed per step [-]
+  double grip_force_N = 60;            // holding constraint's force limit [N]
+  double max_speed_m_s = 20;           // divergence: any body faster than this [m/s]
+  double max_kinetic_energy_J = 50;    // divergence: plants' kinetic energy above this [J]
+  bool limit_spring_stiffness = true;  // Bullet's stability clamp on stiff springs
+  bool with_arm = true;                // false: plants only (tests)
+};
+
+/// Categories of arm contacts (parameters.md harvest outcome).
+enum class ContactCategory {
+  kTargetStem,
+  kOtherStems,
+  kLeaves,
+  kTargetFruit,
+  kOtherFruits,
+  kSelf,
+  kGround,
+};
+inline constexpr int kContactCategoryCount = 7;
+const char* ContactCategoryName(ContactCategory c);
+
+struct ContactStats {
+  int steps = 0;            // physics steps with at least one contact
+  double peak_force_N = 0;  // largest per-step total normal force
+  double impulse_Ns = 0;    // accumulated normal impulse
+};
+using ContactSummary = std::array<ContactStats, kContactCategoryCount>;
+
+class World {
+ public:
+  /// Builds the plants and (unless options.with_arm is false) the arm at configuration q0.
+  /// Throws InputError if q0 has the wrong size.
+  World(const SceneSpec& scene, const RobotModel& robot, const Eigen::VectorXd& q0,
+        const WorldOptions& options = {});
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  /// The fruit whose plant's stem and which fruit count as "target" in contacts.
+  void SetTarget(const FruitRef& target);
+
+  /// Servo targets for the next steps: position [m or rad] and velocity per joint.
+  void SetJointTargets(const Eigen::VectorXd& q_d, const Eigen::VectorXd& qdot_d);
+  /// One physics step of 1/rate_hz; records contacts; false once the world has diverged.
+  bool Step();
+  double time_s() const;
+  double dt_s() const;
+  int steps() const;
+
+  /// Why the world diverged (NaN, runaway speed or energy), or nullopt while it is sane.
+  const std::optional<std::string>& diverged() const;
+
+  Eigen::VectorXd JointPositions() const;
+  Eigen::VectorXd JointVelocities() const;
+  /// TCP pose in W from the simulated joint positions.
+  Eigen::Isometry3d TcpPose() const;
+  /// TCP pose in W at configuration q (forward kinematics from the robot base).
+  Eigen::Isometry3d TcpPoseAt(const Eigen::VectorXd& q) const;
+
+  /// Current poses of plant parts in W.
+  Eigen::Isometry3d FruitPose(const FruitRef& fruit) const;
+  Eigen::Isometry3d LeafPose(int plant, int leaf) const;  // frame at the hinge, x along the petiole
+  Eigen::Isometry3d StemSegmentPose(int plant, int segment) const;  // centre, z along the axis
+  /// Stem axis point at height z (on the simulated segments).
+  Eigen::Vector3d StemAxisAt(int plant, double z) const;
+
+  bool PeduncleIntact(const FruitRef& fruit) const;
+  void CutPeduncle(const FruitRef& fruit);
+  /// Closes the gripper: a force-limited fixed constraint from the TCP link to the fruit.
+  void Grasp(const FruitRef& fruit);
+  bool Holding() const;
+
+  /// Contacts of the arm with the world since construction (or the last reset).
+  const ContactSummary& contacts() const;
+  void ResetContacts();
+  /// Number of fruits whose peduncle broke (not cut).
+  int FruitsKnockedOff() const;
+
+  /// A kinematic probe sphere (tests): created on first use, moved each call; the force
+  /// [N] plant parts pushed back on it during the last step.
+  void SetProbe(const Eigen::Vector3d& p_W, double radius_m);
+  Eigen::Vector3d ProbeForce() const;
+
+  /// Physics step wall time statistics are measured by the caller; these count bodies.
+  int body_count() const;
+  int constraint_count() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cropsim::sim

@@ -1,0 +1,334 @@
+#include "core/scenario.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "core/config.h"
+#include "core/error.h"
+
+namespace cropsim {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+/// A number > 0 (sizes, masses, rates).
+void ReadPositive(YamlMap& m, const std::string& key, double* value,
+                  double hi = std::numeric_limits<double>::infinity()) {
+  double v = *value;
+  m.Read(key, &v);
+  if (!(v > 0)) m.Fail(key, "value " + Num(v) + " must be > 0");
+  if (v > hi) m.Fail(key, "value " + Num(v) + " is out of range; expected (0, " + Num(hi) + "]");
+  *value = v;
+}
+
+/// A number, or a list [lo, hi] with lo ≤ hi, within [min, max] (min exclusive when
+/// `positive`).
+void ReadRange(YamlMap& m, const std::string& key, Range* value, bool positive,
+               double min = -std::numeric_limits<double>::infinity(),
+               double max = std::numeric_limits<double>::infinity()) {
+  if (!m.Has(key)) return;
+  YAML::Node n = m.Raw(key);
+  Range r;
+  auto number = [&](const YAML::Node& e) {
+    double v;
+    try {
+      if (!e.IsScalar()) throw YAML::Exception(e.Mark(), "");
+      v = e.as<double>();
+    } catch (const YAML::Exception&) {
+      m.Fail(key, "expected a number or a list [lo, hi] of numbers");
+    }
+    if (!std::isfinite(v)) m.Fail(key, "value " + e.Scalar() + " is not finite");
+    return v;
+  };
+  if (n.IsScalar()) {
+    r.lo = r.hi = number(n);
+  } else if (n.IsSequence() && n.size() == 2) {
+    r.lo = number(n[0]);
+    r.hi = number(n[1]);
+  } else {
+    m.Fail(key, "expected a number or a list [lo, hi] of two numbers");
+  }
+  const std::string shown = "[" + Num(r.lo) + ", " + Num(r.hi) + "]";
+  if (r.lo > r.hi) m.Fail(key, "range " + shown + " has lo > hi");
+  if (positive && !(r.lo > 0)) m.Fail(key, "value " + shown + " must be > 0");
+  if (r.lo < min || r.hi > max)
+    m.Fail(key, "value " + shown + " is out of range; expected within [" + Num(min) + ", " +
+                    Num(max) + "]");
+  *value = r;
+}
+
+void ReadCrop(YamlMap& m, CropConfig* c) {
+  std::string preset = c->preset;
+  m.ReadEnum("preset", &preset, {"lab", "greenhouse"});
+  *c = CropPreset(preset);
+  m.Read("plants", &c->plants, 1, 50);
+  m.Read("row_x_m", &c->row_x_m, 0.1, 3.0);
+  ReadRange(m, "plant_spacing_m", &c->plant_spacing_m, true, 0, 2);
+  ReadRange(m, "stem_height_m", &c->stem_height_m, true, 0.2, 5);
+  ReadRange(m, "stem_diameter_m", &c->stem_diameter_m, true, 0, 0.1);
+  ReadPositive(m, "stem_head_diameter_m", &c->stem_head_diameter_m, 0.1);
+  ReadPositive(m, "segment_length_m", &c->segment_length_m, 1.0);
+  ReadRange(m, "internode_m", &c->internode_m, true, 0.005, 1);
+  m.Read("phyllotaxis_deg", &c->phyllotaxis_deg, -360, 360);
+  m.Read("phyllotaxis_jitter_deg", &c->phyllotaxis_jitter_deg, 0, 180);
+  m.Read("leaf_density", &c->leaf_density, 0, 10);
+  m.Read("leaf_zone_bottom_m", &c->leaf_zone_bottom_m, 0, 5);
+  ReadRange(m, "leaf_length_m", &c->leaf_length_m, true, 0, 1);
+  ReadPositive(m, "leaf_width_ratio", &c->leaf_width_ratio, 2);
+  ReadPositive(m, "leaf_thickness_m", &c->leaf_thickness_m, 0.05);
+  ReadPositive(m, "leaf_areal_density_kg_m2", &c->leaf_areal_density_kg_m2, 10);
+  ReadRange(m, "petiole_length_m", &c->petiole_length_m, true, 0, 0.5);
+  ReadRange(m, "petiole_pitch_deg", &c->petiole_pitch_deg, false, -80, 80);
+  ReadRange(m, "fruits_per_plant", &c->fruits_per_plant, false, 0, 50);
+  ReadRange(m, "fruit_cluster_size", &c->fruit_cluster_size, true, 1, 10);
+  ReadRange(m, "fruit_height_m", &c->fruit_height_m, true, 0, 5);
+  ReadRange(m, "fruit_length_m", &c->fruit_length_m, true, 0, 0.5);
+  ReadRange(m, "fruit_diameter_m", &c->fruit_diameter_m, true, 0, 0.5);
+  ReadRange(m, "fruit_mass_kg", &c->fruit_mass_kg, true, 0, 5);
+  ReadRange(m, "peduncle_length_m", &c->peduncle_length_m, true, 0, 0.3);
+  ReadRange(m, "peduncle_diameter_m", &c->peduncle_diameter_m, true, 0, 0.05);
+  ReadRange(m, "fruit_offset_m", &c->fruit_offset_m, true, 0, 0.5);
+  ReadPositive(m, "peduncle_break_force_N", &c->peduncle_break_force_N);
+  ReadRange(m, "wire_pin_spacing_m", &c->wire_pin_spacing_m, true, 0.05, 5);
+  ReadPositive(m, "stem_density_kg_m3", &c->stem_density_kg_m3);
+  ReadPositive(m, "petiole_stiffness_Nm_per_rad", &c->petiole_stiffness_Nm_per_rad);
+  m.Read("petiole_damping_ratio", &c->petiole_damping_ratio, 0, 10);
+  ReadPositive(m, "peduncle_stiffness_Nm_per_rad", &c->peduncle_stiffness_Nm_per_rad);
+  m.Read("peduncle_damping_ratio", &c->peduncle_damping_ratio, 0, 10);
+  ReadPositive(m, "stem_stiffness_Nm_per_rad", &c->stem_stiffness_Nm_per_rad);
+  m.Read("stem_damping_ratio", &c->stem_damping_ratio, 0, 10);
+  m.Read("stiffness_factor_max", &c->stiffness_factor_max, 1, 100);
+  ReadRange(m, "leaf_droop_rad", &c->leaf_droop_rad, true, 0, 1.5);
+  if (c->fruit_height_m.hi > c->stem_height_m.lo)
+    m.Fail("fruit_height_m", "fruits up to " + Num(c->fruit_height_m.hi) +
+                                 " m would hang above the shortest stem (" +
+                                 Num(c->stem_height_m.lo) + " m)");
+  m.Finish();
+}
+
+void ReadRobot(YamlMap& m, RobotConfig* r) {
+  m.Read("urdf", &r->urdf);
+  m.Read("base_link", &r->base_link);
+  m.Read("tip_link", &r->tip_link);
+  m.ReadVector("base_xy_m", &r->base_xy_m, 2);
+  m.Read("base_yaw_rad", &r->base_yaw_rad, -7, 7);
+  m.ReadVector("start_q", &r->start_q);
+  m.Finish();
+}
+
+void ReadTarget(YamlMap& m, TargetConfig* t) {
+  m.Read("index", &t->index);
+  if (t->index != "auto" && t->index != "each") {
+    char* end = nullptr;
+    const long v = std::strtol(t->index.c_str(), &end, 10);
+    if (t->index.empty() || *end != '\0' || v < 0)
+      m.Fail("index",
+             "value '" + t->index + "' is not a fruit number (0, 1, ...), 'auto' or 'each'");
+  }
+  m.ReadEnum("side", &t->side, {"front", "behind", "any"});
+  m.Finish();
+}
+
+}  // namespace
+
+CropConfig CropPreset(const std::string& preset) {
+  CropConfig c;
+  if (preset == "lab") return c;
+  if (preset != "greenhouse") throw InputError("unknown crop preset '" + preset + "'");
+  c.preset = "greenhouse";
+  c.plants = 5;
+  c.stem_height_m = {2.0, 3.0};
+  c.leaf_density = 1.0;
+  c.fruits_per_plant = {4, 8};
+  c.fruit_cluster_size = {1, 3};
+  c.fruit_height_m = {0.6, 1.4};
+  return c;
+}
+
+Scenario DefaultScenario() {
+  Scenario s;
+  s.planner = YAML::Node(YAML::NodeType::Map);
+  s.planner["name"] = s.planner_name;
+  return s;
+}
+
+Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
+  Scenario s = DefaultScenario();
+  s.source = source_name;
+  YamlMap root(doc, source_name);
+  root.Read("seed", &s.seed);
+  if (auto m = root.Child("crop")) ReadCrop(*m, &s.crop);
+  if (auto m = root.Child("robot")) ReadRobot(*m, &s.robot);
+  if (auto m = root.Child("target")) ReadTarget(*m, &s.target);
+  if (auto m = root.Child("planner")) {
+    // The planner's own parameters are checked by the planning library (trial pipeline);
+    // here only the name, which selects them.
+    s.planner = YAML::Clone(root.Raw("planner"));
+    if (s.planner.IsNull()) s.planner = YAML::Node(YAML::NodeType::Map);
+    m->ReadEnum("name", &s.planner_name, {"heuristic", "navfn", "straight"});
+    s.planner["name"] = s.planner_name;
+  }
+  if (auto m = root.Child("stem_estimate")) {
+    m->ReadEnum("mode", &s.stem_estimate.mode, {"oracle", "injected"});
+    m->Read("error_m", &s.stem_estimate.error_m, 0, 1);
+    m->ReadEnum("direction", &s.stem_estimate.direction, {"random", "radial", "lateral"});
+    m->Finish();
+  }
+  if (auto m = root.Child("thresholds")) {
+    ThresholdConfig& t = s.thresholds;
+    ReadPositive(*m, "grasp_position_m", &t.grasp_position_m, 1);
+    ReadPositive(*m, "grasp_angle_deg", &t.grasp_angle_deg, 180);
+    ReadPositive(*m, "stem_force_N", &t.stem_force_N);
+    ReadPositive(*m, "stem_impulse_Ns", &t.stem_impulse_Ns);
+    ReadPositive(*m, "hold_distance_m", &t.hold_distance_m, 1);
+    m->Finish();
+  }
+  if (auto m = root.Child("physics")) {
+    PhysicsConfig& p = s.physics;
+    m->Read("rate_hz", &p.rate_hz, 30, 1000);
+    m->Read("solver_iterations", &p.solver_iterations, 1, 200);
+    m->Read("settle_s", &p.settle_s, 0, 10);
+    m->Read("motor_kp", &p.motor_kp, 0.001, 1);
+    ReadPositive(*m, "grip_force_N", &p.grip_force_N);
+    m->Read("grasp_hold_s", &p.grasp_hold_s, 0, 5);
+    ReadPositive(*m, "max_speed_m_s", &p.max_speed_m_s);
+    ReadPositive(*m, "max_kinetic_energy_J", &p.max_kinetic_energy_J);
+    m->Finish();
+  }
+  root.Finish();
+  return s;
+}
+
+Scenario LoadScenarioFile(const std::string& file) {
+  YAML::Node doc;
+  try {
+    doc = YAML::LoadFile(file);
+  } catch (const YAML::BadFile&) {
+    throw InputError(file + ": cannot open the scenario file");
+  } catch (const YAML::Exception& e) {
+    throw InputError(file + ": not valid YAML: " + e.what());
+  }
+  return LoadScenario(doc, file);
+}
+
+namespace {
+YAML::Node RangeNode(const Range& r) {
+  YAML::Node n;
+  if (r.lo == r.hi) {
+    n = r.lo;
+  } else {
+    n.push_back(r.lo);
+    n.push_back(r.hi);
+    n.SetStyle(YAML::EmitterStyle::Flow);
+  }
+  return n;
+}
+YAML::Node ListNode(const std::vector<double>& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (double x : v) n.push_back(x);
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+}  // namespace
+
+YAML::Node ScenarioToYaml(const Scenario& s) {
+  YAML::Node doc;
+  doc["seed"] = s.seed;
+  YAML::Node c;
+  const CropConfig& k = s.crop;
+  c["preset"] = k.preset;
+  c["plants"] = k.plants;
+  c["row_x_m"] = k.row_x_m;
+  c["plant_spacing_m"] = RangeNode(k.plant_spacing_m);
+  c["stem_height_m"] = RangeNode(k.stem_height_m);
+  c["stem_diameter_m"] = RangeNode(k.stem_diameter_m);
+  c["stem_head_diameter_m"] = k.stem_head_diameter_m;
+  c["segment_length_m"] = k.segment_length_m;
+  c["internode_m"] = RangeNode(k.internode_m);
+  c["phyllotaxis_deg"] = k.phyllotaxis_deg;
+  c["phyllotaxis_jitter_deg"] = k.phyllotaxis_jitter_deg;
+  c["leaf_density"] = k.leaf_density;
+  c["leaf_zone_bottom_m"] = k.leaf_zone_bottom_m;
+  c["leaf_length_m"] = RangeNode(k.leaf_length_m);
+  c["leaf_width_ratio"] = k.leaf_width_ratio;
+  c["leaf_thickness_m"] = k.leaf_thickness_m;
+  c["leaf_areal_density_kg_m2"] = k.leaf_areal_density_kg_m2;
+  c["petiole_length_m"] = RangeNode(k.petiole_length_m);
+  c["petiole_pitch_deg"] = RangeNode(k.petiole_pitch_deg);
+  c["fruits_per_plant"] = RangeNode(k.fruits_per_plant);
+  c["fruit_cluster_size"] = RangeNode(k.fruit_cluster_size);
+  c["fruit_height_m"] = RangeNode(k.fruit_height_m);
+  c["fruit_length_m"] = RangeNode(k.fruit_length_m);
+  c["fruit_diameter_m"] = RangeNode(k.fruit_diameter_m);
+  c["fruit_mass_kg"] = RangeNode(k.fruit_mass_kg);
+  c["peduncle_length_m"] = RangeNode(k.peduncle_length_m);
+  c["peduncle_diameter_m"] = RangeNode(k.peduncle_diameter_m);
+  c["fruit_offset_m"] = RangeNode(k.fruit_offset_m);
+  c["peduncle_break_force_N"] = k.peduncle_break_force_N;
+  c["wire_pin_spacing_m"] = RangeNode(k.wire_pin_spacing_m);
+  c["stem_density_kg_m3"] = k.stem_density_kg_m3;
+  c["petiole_stiffness_Nm_per_rad"] = k.petiole_stiffness_Nm_per_rad;
+  c["petiole_damping_ratio"] = k.petiole_damping_ratio;
+  c["peduncle_stiffness_Nm_per_rad"] = k.peduncle_stiffness_Nm_per_rad;
+  c["peduncle_damping_ratio"] = k.peduncle_damping_ratio;
+  c["stem_stiffness_Nm_per_rad"] = k.stem_stiffness_Nm_per_rad;
+  c["stem_damping_ratio"] = k.stem_damping_ratio;
+  c["stiffness_factor_max"] = k.stiffness_factor_max;
+  c["leaf_droop_rad"] = RangeNode(k.leaf_droop_rad);
+  doc["crop"] = c;
+  YAML::Node r;
+  r["urdf"] = s.robot.urdf;
+  r["base_link"] = s.robot.base_link;
+  r["tip_link"] = s.robot.tip_link;
+  r["base_xy_m"] = ListNode(s.robot.base_xy_m);
+  r["base_yaw_rad"] = s.robot.base_yaw_rad;
+  r["start_q"] = ListNode(s.robot.start_q);
+  doc["robot"] = r;
+  doc["target"]["index"] = s.target.index;
+  doc["target"]["side"] = s.target.side;
+  doc["planner"] = YAML::Clone(s.planner);
+  doc["stem_estimate"]["mode"] = s.stem_estimate.mode;
+  doc["stem_estimate"]["error_m"] = s.stem_estimate.error_m;
+  doc["stem_estimate"]["direction"] = s.stem_estimate.direction;
+  const ThresholdConfig& t = s.thresholds;
+  doc["thresholds"]["grasp_position_m"] = t.grasp_position_m;
+  doc["thresholds"]["grasp_angle_deg"] = t.grasp_angle_deg;
+  doc["thresholds"]["stem_force_N"] = t.stem_force_N;
+  doc["thresholds"]["stem_impulse_Ns"] = t.stem_impulse_Ns;
+  doc["thresholds"]["hold_distance_m"] = t.hold_distance_m;
+  const PhysicsConfig& p = s.physics;
+  doc["physics"]["rate_hz"] = p.rate_hz;
+  doc["physics"]["solver_iterations"] = p.solver_iterations;
+  doc["physics"]["settle_s"] = p.settle_s;
+  doc["physics"]["motor_kp"] = p.motor_kp;
+  doc["physics"]["grip_force_N"] = p.grip_force_N;
+  doc["physics"]["grasp_hold_s"] = p.grasp_hold_s;
+  doc["physics"]["max_speed_m_s"] = p.max_speed_m_s;
+  doc["physics"]["max_kinetic_energy_J"] = p.max_kinetic_energy_J;
+  return doc;
+}
+
+std::string ScenarioToYamlString(const Scenario& scenario) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(17);
+  out << ScenarioToYaml(scenario);
+  return std::string(out.c_str()) + "\n";
+}
+
+std::string ScenarioDigest(const Scenario& scenario) {
+  uint64_t h = 0xCBF29CE484222325ull;
+  for (char c : ScenarioToYamlString(scenario)) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001B3ull;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+}  // namespace cropsim
