@@ -56,9 +56,11 @@ PlantSpec GeneratePlant(const CropConfig& c, const Eigen::Vector2d& p_W_base, ui
       RandomisedStiffness(rng, c.stem_stiffness_Nm_per_rad, c.stiffness_factor_max) * 0.10 /
       seg_len;
   plant.stem_damping_ratio = c.stem_damping_ratio;
-  for (double z = Draw(rng, c.wire_pin_spacing_m); z < height - 1e-6;
+  // Tied to the wire every 0.5–1 m and at the head (the wire carries the plant's top).
+  for (double z = Draw(rng, c.wire_pin_spacing_m); z < height - 0.5 * c.wire_pin_spacing_m.lo;
        z += Draw(rng, c.wire_pin_spacing_m))
     plant.wire_pin_z_m.push_back(z);
+  plant.wire_pin_z_m.push_back(height - 0.5 * seg_len);
 
   // Leaves at the nodes, `leaf_density` of them per node on average.
   double phase = rng.Uniform(0, 2 * kPi);

@@ -10,6 +10,7 @@
 #include <BulletDynamics/Featherstone/btMultiBodyJointLimitConstraint.h>
 #include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
 #include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -105,7 +106,15 @@ struct World::Impl {
   WorldOptions options;
   double dt = 1.0 / 240;
 
-  btDefaultCollisionConfiguration config;
+  // Smaller pools than Bullet's defaults (4096 each): a trial world has a few hundred
+  // pairs, and the default pools cost ~25 ms of page faults per new world.
+  static btDefaultCollisionConstructionInfo PoolSizes() {
+    btDefaultCollisionConstructionInfo info;
+    info.m_defaultMaxPersistentManifoldPoolSize = 1024;
+    info.m_defaultMaxCollisionAlgorithmPoolSize = 1024;
+    return info;
+  }
+  btDefaultCollisionConfiguration config{PoolSizes()};
   btCollisionDispatcher dispatcher{&config};
   btDbvtBroadphase broadphase;
   btMultiBodyConstraintSolver solver;
@@ -140,6 +149,7 @@ struct World::Impl {
   ContactSummary contacts{};
   std::optional<std::string> diverged;
   int steps = 0;
+  int implicit_joints = 0;
 
   Impl(const SceneSpec& s, const RobotModel& r, const WorldOptions& o)
       : scene(s), robot(r), options(o), data(r) {
@@ -172,7 +182,9 @@ struct World::Impl {
     body->setUserIndex(part);
     body->setUserIndex2(index2);
     body->setUserIndex3(index3);
-    body->setSleepingThresholds(0.01, 0.02);
+    body->setSleepingThresholds(options.sleep_linear_m_s, options.sleep_angular_rad_s);
+    body->setFlags(0);  // no implicit gyroscopic term: negligible for plant parts, 2 % of a step
+    if (!options.allow_sleeping && mass > 0) body->setActivationState(DISABLE_DEACTIVATION);
     btRigidBody* raw = body.get();
     world->addRigidBody(raw);
     bodies.push_back(std::move(body));
@@ -189,10 +201,18 @@ struct World::Impl {
   }
 
   /// Sprung joint at frame X_WC between a and b (b null: the world). Linear axes locked;
-  /// angular axes sprung about the rest pose with stiffness k and damping c.
+  /// angular axes sprung about the rest pose with stiffness k [N·m/rad] and damping c.
+  ///
+  /// Stiff joints (stem segments: 10 g on 10 N·m/rad ring at ~600 rad/s, far beyond what
+  /// explicit spring rows can sample at 240 Hz) are implicit: the angular axes are locked
+  /// with a soft constraint whose ERP and CFM make the solver apply the backward-Euler
+  /// spring-damper impulse, ERP = h k / (h k + c), CFM = D / (h (h k + c)), D the row's
+  /// effective inertia (Bullet scales CFM by it). The sequential-impulse iteration only
+  /// converges for CFM below ~1, i.e. for stiff joints; soft ones (leaves, peduncles, whose
+  /// ω h ≪ 1) use Bullet's explicit spring rows, accurate there.
   btGeneric6DofSpring2Constraint* AddSpringJoint(btRigidBody* a, btRigidBody* b,
-                                                 const Eigen::Isometry3d& X_WC, double k,
-                                                 double c) {
+                                                 const Eigen::Isometry3d& X_WC, double k, double c,
+                                                 int iterations = 0) {
     std::unique_ptr<btGeneric6DofSpring2Constraint> j;
     const btTransform T_WC = Bt(X_WC);
     if (b) {
@@ -204,14 +224,34 @@ struct World::Impl {
     }
     j->setLinearLowerLimit(btVector3(0, 0, 0));
     j->setLinearUpperLimit(btVector3(0, 0, 0));
-    j->setAngularLowerLimit(btVector3(1, 1, 1));  // lower > upper: free, the springs act
-    j->setAngularUpperLimit(btVector3(-1, -1, -1));
-    for (int i = 3; i < 6; ++i) {
-      j->enableSpring(i, true);
-      j->setStiffness(i, k, options.limit_spring_stiffness);
-      j->setDamping(i, c, options.limit_spring_stiffness);
+    const double h = dt;
+    std::array<double, 3> cfm{};
+    for (int i = 0; i < 3; ++i) {
+      const btVector3 axis = T_WC.getBasis().getColumn(i);
+      double inv = (a->getInvInertiaTensorWorld() * axis).dot(axis);
+      if (b) inv += (b->getInvInertiaTensorWorld() * axis).dot(axis);
+      cfm[i] = (inv > 0 ? 1.0 / inv : 0.0) / (h * (h * k + c));
     }
-    j->setEquilibriumPoint();
+    if (options.implicit_springs && *std::max_element(cfm.begin(), cfm.end()) <= 1.0) {
+      j->setAngularLowerLimit(btVector3(0, 0, 0));
+      j->setAngularUpperLimit(btVector3(0, 0, 0));
+      for (int i = 0; i < 3; ++i) {
+        j->setParam(BT_CONSTRAINT_STOP_ERP, h * k / (h * k + c), 3 + i);
+        j->setParam(BT_CONSTRAINT_STOP_CFM, cfm[i], 3 + i);
+      }
+      ++implicit_joints;
+    } else {
+      j->setAngularLowerLimit(btVector3(1, 1, 1));  // lower > upper: free, the spring rows act
+      j->setAngularUpperLimit(btVector3(-1, -1, -1));
+      for (int i = 3; i < 6; ++i) {
+        j->enableSpring(i, true);
+        // Bullet's clamp of springs too stiff to sample; off only to test divergence.
+        j->setStiffness(i, k, options.implicit_springs);
+        j->setDamping(i, c, options.implicit_springs);
+      }
+      j->setEquilibriumPoint();
+    }
+    if (iterations > 0) j->setOverrideNumSolverIterations(iterations);
     btGeneric6DofSpring2Constraint* raw = j.get();
     world->addConstraint(raw, true);
     constraints.push_back(std::move(j));
@@ -238,27 +278,26 @@ struct World::Impl {
           MakeShape<btCylinderShapeZ>(kPlantMargin_m, btVector3(s.radius_m, s.radius_m, 0.5 * len));
       const double m = s.mass_kg;
       const double ixx = m * (3 * s.radius_m * s.radius_m + len * len) / 12;
-      btRigidBody* body =
-          AddBody(m, {ixx, ixx, 0.5 * m * s.radius_m * s.radius_m}, shape, X_W, kStem, p, i);
+      btRigidBody* body = AddBody(
+          m,
+          options.stem_inertia_scale * Eigen::Vector3d(ixx, ixx, 0.5 * m * s.radius_m * s.radius_m),
+          shape, X_W, kStem, p, i);
       const double inertia = (m + carried[i]) * len * len;
       Eigen::Isometry3d X_WJ = Eigen::Isometry3d::Identity();
       X_WJ.translation() = s.p_W_bottom;
       AddSpringJoint(body, i == 0 ? nullptr : pb.stem.back(), X_WJ, plant.stem_stiffness_Nm_per_rad,
-                     Damping(plant.stem_damping_ratio, plant.stem_stiffness_Nm_per_rad, inertia));
+                     Damping(plant.stem_damping_ratio, plant.stem_stiffness_Nm_per_rad, inertia),
+                     options.plant_solver_iterations);
       pb.stem.push_back(body);
     }
-    // Ties to the support wire: the stem point keeps its x, y; it may slide along the wire.
+    // Clips to the support wire: the plant hangs from them (a point lock each).
     for (double z : plant.wire_pin_z_m) {
       int i = 0;
       while (i + 1 < n_seg && plant.stem[i].p_W_top.z() < z) ++i;
-      Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
-      X_WP.translation() = scene.StemAxisAt(p, z);
-      auto pin = std::make_unique<btGeneric6DofSpring2Constraint>(
-          *pb.stem[i], pb.stem[i]->getWorldTransform().inverse() * Bt(X_WP));
-      pin->setLinearLowerLimit(btVector3(0, 0, 1));
-      pin->setLinearUpperLimit(btVector3(0, 0, -1));
-      pin->setAngularLowerLimit(btVector3(1, 1, 1));
-      pin->setAngularUpperLimit(btVector3(-1, -1, -1));
+      const btVector3 p_W = Bt(scene.StemAxisAt(p, z));
+      auto pin = std::make_unique<btPoint2PointConstraint>(
+          *pb.stem[i], pb.stem[i]->getWorldTransform().inverse() * p_W);
+      pin->setOverrideNumSolverIterations(options.plant_solver_iterations);
       world->addConstraint(pin.get(), true);
       constraints.push_back(std::move(pin));
     }
@@ -333,7 +372,8 @@ struct World::Impl {
     const double k = fruit.stiffness_Nm_per_rad;
     auto* joint =
         AddSpringJoint(pb->stem[fruit.segment], body, X_WA, k,
-                       Damping(fruit.damping_ratio, k, inertia.x() + m * attach.squaredNorm()));
+                       Damping(fruit.damping_ratio, k, inertia.x() + m * attach.squaredNorm()),
+                       options.plant_solver_iterations);
     joint->setBreakingImpulseThreshold(fruit.break_force_N * dt);
     pb->fruits.push_back(body);
     pb->peduncles.push_back(joint);

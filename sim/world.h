@@ -20,12 +20,22 @@ namespace cropsim::sim {
 struct WorldOptions {
   double rate_hz = 240;  // physics step rate [Hz]
   int solver_iterations = 10;
-  double motor_kp = 0.3;               // servo: fraction of the position error removed per step [-]
-  double grip_force_N = 60;            // holding constraint's force limit [N]
-  double max_speed_m_s = 20;           // divergence: any body faster than this [m/s]
-  double max_kinetic_energy_J = 50;    // divergence: plants' kinetic energy above this [J]
-  bool limit_spring_stiffness = true;  // Bullet's stability clamp on stiff springs
-  bool with_arm = true;                // false: plants only (tests)
+  int plant_solver_iterations = 20;  // stem joints and wire clips: the long chains need more
+                                     // sequential-impulse sweeps than contacts to stay stiff
+  /// Rotational inertia of stem segments ×this ("armature"): a 10 g segment carrying 200 g
+  /// fruits makes the solver ring; its own rotational inertia is negligible in the plant's
+  /// dynamics, so raising it keeps the iterations converging without visible cost.
+  double stem_inertia_scale = 10;
+  double motor_kp = 0.3;              // servo: fraction of the position error removed per step [-]
+  double grip_force_N = 60;           // holding constraint's force limit [N]
+  double max_speed_m_s = 20;          // divergence: any body faster than this [m/s]
+  double max_kinetic_energy_J = 50;   // divergence: plants' kinetic energy above this [J]
+  bool implicit_springs = true;       // false: Bullet's explicit spring rows, unclamped (unstable
+                                      // for stiff stems: only to test divergence detection)
+  bool with_arm = true;               // false: plants only (tests)
+  double sleep_linear_m_s = 0.02;     // a plant island at rest below these speeds for 2 s
+  double sleep_angular_rad_s = 0.05;  // sleeps (Bullet's deactivation) until touched
+  bool allow_sleeping = true;         // resting plant parts sleep until touched (Bullet islands)
 };
 
 /// Categories of arm contacts (parameters.md harvest outcome).

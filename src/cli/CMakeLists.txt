@@ -4,5 +4,7 @@ add_executable(cropsim
   cmd_ik.cpp
   cmd_bench.cpp
   cmd_bench_ik.cpp
+  cmd_bench_trial.cpp
+  cmd_trial.cpp
 )
-target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim_kdl_peer CLI11::CLI11)
+target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim::sim cropsim::trial cropsim_kdl_peer CLI11::CLI11)

@@ -9,6 +9,7 @@ void AddBenchCommand(CLI::App& app) {
       "bench", "Benchmarks: print measured figures side by side with a peer, in one run");
   bench->require_subcommand(1);
   AddBenchIkCommand(*bench);
+  AddBenchTrialCommand(*bench);
 }
 
 }  // namespace cropsim::cli

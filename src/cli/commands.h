@@ -9,5 +9,7 @@ void AddIkCommand(CLI::App& app);
 /// `bench` and its targets; each target file adds one sub-subcommand to `bench`.
 void AddBenchCommand(CLI::App& app);
 void AddBenchIkCommand(CLI::App& bench);
+void AddTrialCommand(CLI::App& app);
+void AddBenchTrialCommand(CLI::App& bench);
 
 }  // namespace cropsim::cli

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   cropsim::cli::AddRobotCommand(app);
   cropsim::cli::AddIkCommand(app);
   cropsim::cli::AddBenchCommand(app);
+  cropsim::cli::AddTrialCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

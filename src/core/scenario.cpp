@@ -198,6 +198,7 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     m->Read("grasp_hold_s", &p.grasp_hold_s, 0, 5);
     ReadPositive(*m, "max_speed_m_s", &p.max_speed_m_s);
     ReadPositive(*m, "max_kinetic_energy_J", &p.max_kinetic_energy_J);
+    m->Read("implicit_springs", &p.implicit_springs);
     m->Finish();
   }
   root.Finish();
@@ -310,6 +311,7 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   doc["physics"]["grasp_hold_s"] = p.grasp_hold_s;
   doc["physics"]["max_speed_m_s"] = p.max_speed_m_s;
   doc["physics"]["max_kinetic_energy_J"] = p.max_kinetic_energy_J;
+  doc["physics"]["implicit_springs"] = p.implicit_springs;
   return doc;
 }
 

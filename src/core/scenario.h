@@ -106,6 +106,8 @@ struct PhysicsConfig {
   double grasp_hold_s = 0.2;         // closing the gripper and cutting
   double max_speed_m_s = 20;         // any body faster: diverged
   double max_kinetic_energy_J = 50;  // plants' kinetic energy above: diverged
+  bool implicit_springs = true;      // false: explicit spring rows, unstable for stiff parts
+                                     // at low rates (exists to test divergence detection)
 };
 
 struct Scenario {

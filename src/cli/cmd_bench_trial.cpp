@@ -1,0 +1,105 @@
+// `cropsim bench trial`: wall time of each stage and of a whole oracle-mode trial (lab and
+// greenhouse), physics step time (arm alone; arm with a greenhouse row) and real-time factor.
+#include <algorithm>
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+
+#include "cli/commands.h"
+#include "core/scenario.h"
+#include "sim/greenhouse.h"
+#include "sim/world.h"
+#include "trial/trial.h"
+
+namespace cropsim::cli {
+namespace {
+
+struct BenchArgs {
+  int lab_trials = 15;
+  int greenhouse_trials = 5;
+  int steps = 2000;
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+void BenchTrials(const std::string& preset, int n, const RobotModel& robot) {
+  Scenario s = DefaultScenario();
+  s.crop = CropPreset(preset);
+  trial::TrialOptions o;
+  o.robot = &robot;
+  std::map<std::string, std::vector<double>> stages;
+  std::map<std::string, int> outcomes;
+  for (int i = 0; i < n; ++i) {
+    s.seed = 1 + i;
+    const nlohmann::json r = trial::RunTrial(s, o);
+    ++outcomes[r["outcome"].get<std::string>()];
+    for (const auto& [k, v] : r["timings_s"].items()) stages[k].push_back(v.get<double>());
+  }
+  std::cout << "oracle " << preset << " trial (" << n
+            << " seeds, heuristic planner), median wall time [ms]:\n";
+  for (const char* k : {"scene", "build", "settle", "plan", "approach", "carry", "total"})
+    if (stages.count(k))
+      std::cout << "  " << std::left << std::setw(10) << k << std::right << std::setw(10)
+                << std::fixed << std::setprecision(2) << 1e3 * Median(stages[k])
+                << (std::string(k) == "total" ? "   (goal for lab: <= 300 ms)" : "") << "\n";
+  std::cout << "  outcomes:";
+  for (const auto& [k, v] : outcomes) std::cout << " " << k << " " << v;
+  std::cout << "\n";
+}
+
+void BenchSteps(const std::string& label, const SceneSpec& scene, const RobotModel& robot,
+                int steps, bool sleeping, double goal_ms) {
+  sim::WorldOptions wo;
+  wo.allow_sleeping = sleeping;
+  sim::World world(scene, robot, trial::BuiltInReadyPose(), wo);
+  world.SetJointTargets(trial::BuiltInReadyPose(), Eigen::VectorXd::Zero(robot.dof()));
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < steps; ++i) world.Step();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double step_ms = 1e3 * s / steps;
+  std::cout << "  " << std::left << std::setw(44) << label << std::right << std::fixed
+            << std::setprecision(4) << std::setw(9) << step_ms << " ms/step  real-time factor "
+            << std::setprecision(0) << std::setw(6) << world.dt_s() * 1e3 / step_ms << "x   ("
+            << world.body_count() << " bodies, " << world.constraint_count()
+            << " constraints; goal <= " << std::setprecision(1) << goal_ms << " ms)\n";
+}
+
+void Run(const BenchArgs& a) {
+  const RobotModel robot = BuiltInArm();
+  std::cout << "cropsim bench trial (" << CROPSIM_GIT_REVISION << ", one thread)\n";
+  std::cout << "physics step at 240 Hz, " << a.steps
+            << " steps from build, arm holding its ready pose:\n";
+  SceneSpec empty;
+  BenchSteps("arm alone", empty, robot, a.steps, true, 0.1);
+  Scenario s = DefaultScenario();
+  s.crop = CropPreset("greenhouse");
+  const SceneSpec row = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
+  BenchSteps("arm + greenhouse row (sleeping allowed)", row, robot, a.steps, true, 0.5);
+  BenchSteps("arm + greenhouse row (no sleeping)", row, robot, a.steps, false, 0.5);
+  s.crop = CropPreset("lab");
+  const SceneSpec lab = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
+  BenchSteps("arm + lab plant (no sleeping)", lab, robot, a.steps, false, 0.5);
+  BenchTrials("lab", a.lab_trials, robot);
+  BenchTrials("greenhouse", a.greenhouse_trials, robot);
+}
+
+}  // namespace
+
+void AddBenchTrialCommand(CLI::App& bench) {
+  auto args = std::make_shared<BenchArgs>();
+  auto* cmd = bench.add_subcommand("trial", "Trial stages, whole trials, physics step time");
+  cmd->add_option("--lab-trials", args->lab_trials, "lab trials to time")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--greenhouse-trials", args->greenhouse_trials, "greenhouse trials to time")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--steps", args->steps, "physics steps per step-time figure")
+      ->check(CLI::PositiveNumber);
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace cropsim::cli

@@ -1,0 +1,77 @@
+// `cropsim trial`: one end-to-end trial (scenario → greenhouse → plan → execute → outcome);
+// prints its JSON record and writes it to DIR/trial.json with the effective scenario.
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "core/scenario.h"
+#include "trial/trial.h"
+
+namespace cropsim::cli {
+namespace {
+
+struct TrialArgs {
+  std::string scenario;
+  uint64_t seed = 0;
+  bool seed_given = false;
+  std::string out_dir;
+  std::string snapshot;
+  std::string write_scenario;
+  bool no_timings = false;
+};
+
+void WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  if (!out) throw InputError(path + ": cannot open for writing");
+  out << text;
+  if (!out) throw InputError(path + ": write failed");
+}
+
+void Run(const TrialArgs& a) {
+  Scenario s = a.scenario.empty() ? DefaultScenario() : LoadScenarioFile(a.scenario);
+  if (a.seed_given) s.seed = a.seed;
+  const RobotModel robot = trial::LoadTrialRobot(s);
+  trial::ValidateScenario(s, robot);
+  if (!a.write_scenario.empty()) {
+    WriteFile(a.write_scenario, trial::EffectiveScenarioYaml(s));
+    std::cerr << "wrote the effective scenario to " << a.write_scenario << "\n";
+    return;
+  }
+  trial::TrialOptions options;
+  options.include_timings = !a.no_timings;
+  options.snapshot_png = a.snapshot;
+  options.robot = &robot;
+  const std::vector<nlohmann::json> records = trial::RunTrials(s, options);
+  std::string lines;
+  for (const auto& r : records) lines += r.dump() + "\n";
+  std::cout << lines;
+  if (!a.out_dir.empty()) {
+    std::filesystem::create_directories(a.out_dir);
+    WriteFile(a.out_dir + "/trial.jsonl", lines);
+    WriteFile(a.out_dir + "/scenario.yaml", trial::EffectiveScenarioYaml(s));
+  }
+}
+
+}  // namespace
+
+void AddTrialCommand(CLI::App& app) {
+  auto args = std::make_shared<TrialArgs>();
+  auto* cmd =
+      app.add_subcommand("trial", "Run one harvest trial end to end and print its JSON record");
+  cmd->add_option("--scenario", args->scenario,
+                  "scenario YAML (default: the built-in lab scenario)");
+  cmd->add_option_function<uint64_t>(
+      "--seed", [args](uint64_t v) { args->seed = v, args->seed_given = true; },
+      "override the scenario's seed");
+  cmd->add_option("--out", args->out_dir, "write DIR/trial.jsonl and DIR/scenario.yaml");
+  cmd->add_option("--snapshot", args->snapshot, "draw the trial (top and side view) into this PNG");
+  cmd->add_option("--write-scenario", args->write_scenario,
+                  "write the full effective scenario (defaults included) to this file and exit");
+  cmd->add_flag("--no-timings", args->no_timings,
+                "leave out timings_s (wall-clock, the only non-deterministic key)");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace cropsim::cli

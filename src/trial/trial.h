@@ -1,0 +1,51 @@
+#pragma once
+/// One trial end to end (architecture.md "One trial, as data"): scenario → procedural
+/// greenhouse → Bullet world, settled → target selection and the planner's view of the scene
+/// (oracle, or oracle plus an injected stem offset) → PlanHarvest → execution in Bullet →
+/// harvest outcome → one JSON record. The only module that knows both sim and planning.
+///
+/// Thread safety: RunTrial may be called concurrently from several threads; each call owns
+/// its Bullet world; a RobotModel passed in TrialOptions is only read.
+///
+/// Determinism: the record is byte-identical for the same scenario (seed included), except
+/// the `timings_s` object (wall-clock seconds per stage), which is the only non-deterministic
+/// key and is left out with TrialOptions::include_timings = false.
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/robot_model.h"
+#include "core/scenario.h"
+
+namespace cropsim::trial {
+
+struct TrialOptions {
+  bool include_timings = true;        // add the wall-clock `timings_s` object
+  std::string snapshot_png;           // non-empty: draw the trial into this PNG
+  const RobotModel* robot = nullptr;  // shared model; null: loaded from the scenario
+};
+
+/// The robot of a scenario (built-in arm or robot.urdf); throws InputError naming the key
+/// `robot.urdf` and the file.
+RobotModel LoadTrialRobot(const Scenario& scenario);
+
+/// Checks what LoadScenario cannot (it lives in core): the planner's parameters, the start
+/// configuration against the robot. Throws InputError naming the key.
+void ValidateScenario(const Scenario& scenario, const RobotModel& robot);
+
+/// The full effective scenario as YAML, with the planner's defaults written out too.
+std::string EffectiveScenarioYaml(const Scenario& scenario);
+
+/// Runs one trial. For target.index = "each" it runs the first fruit on the requested side;
+/// use RunTrials for all of them. Expected failures are the record's `outcome`; bad input
+/// throws InputError.
+nlohmann::json RunTrial(const Scenario& scenario, const TrialOptions& options = {});
+
+/// One record per target: for target.index = "each", every fruit on `side` (nearest the
+/// robot first); otherwise the single trial of RunTrial.
+std::vector<nlohmann::json> RunTrials(const Scenario& scenario, const TrialOptions& options = {});
+
+/// The built-in arm's ready pose: TCP about 0.25 m ahead of the base, 1.0 m up, level, +x.
+Eigen::VectorXd BuiltInReadyPose();
+
+}  // namespace cropsim::trial
