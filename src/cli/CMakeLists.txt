@@ -9,5 +9,11 @@ add_executable(cropsim
   cmd_bench_plan.cpp
   plan_json.cpp
   plot.cpp
+  cmd_bench_trial.cpp
+  cmd_trial.cpp
+  cmd_sweep.cpp
+  cmd_bench_sweep.cpp
+  trial_adapter.cpp
 )
-target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim_kdl_peer CLI11::CLI11)
+target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim::sim cropsim::trial
+  cropsim::experiment cropsim_kdl_peer CLI11::CLI11)

@@ -10,6 +10,8 @@ void AddBenchCommand(CLI::App& app) {
   bench->require_subcommand(1);
   AddBenchIkCommand(*bench);
   AddBenchPlanCommand(*bench);
+  AddBenchTrialCommand(*bench);
+  AddBenchSweepCommand(*bench);
 }
 
 }  // namespace cropsim::cli

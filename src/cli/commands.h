@@ -12,5 +12,9 @@ void AddFiguresCommand(CLI::App& app);
 void AddBenchCommand(CLI::App& app);
 void AddBenchIkCommand(CLI::App& bench);
 void AddBenchPlanCommand(CLI::App& bench);
+void AddTrialCommand(CLI::App& app);
+void AddBenchTrialCommand(CLI::App& bench);
+void AddSweepCommands(CLI::App& app);
+void AddBenchSweepCommand(CLI::App& bench);
 
 }  // namespace cropsim::cli

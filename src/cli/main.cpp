@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   cropsim::cli::AddPlanCommand(app);
   cropsim::cli::AddFiguresCommand(app);
   cropsim::cli::AddBenchCommand(app);
+  cropsim::cli::AddTrialCommand(app);
+  cropsim::cli::AddSweepCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
