@@ -10,7 +10,9 @@
 #include "cli/commands.h"
 #include "cli/plan_json.h"
 #include "cli/plot.h"
+#include "core/robot_model.h"
 #include "planning/harvest.h"
+#include "planning/ik.h"
 #include "planning/navigation_function.h"
 #include "planning/paper_scenes.h"
 
@@ -136,6 +138,33 @@ void Run(const std::string& out) {
   }
   std::cout << "total TCP swept area (top view, about the base): heuristic " << sum_h
             << " m^2, navfn " << sum_n << " m^2\n";
+  // Reachability with the built-in arm on the same goals (paper §4: the heuristic's goal pose
+  // for fruits behind the stem reduces the number of reachable fruits).
+  const RobotModel model = BuiltInArm();
+  const planning::IkResult start = planning::SolvePoseIk(
+      model, PoseFromW(fig.SceneForGoal(0).w_start), model.MidConfiguration(), config.ik);
+  if (start.converged()) {
+    planning::PlannerConfig arm_config = config;
+    arm_config.sample_rate_hz = 250;
+    std::cout << "feasible joint trajectories with the built-in arm (start TCP (" << fig.p_start.x()
+              << ", " << fig.p_start.y() << ", " << fig.p_start.z() << ") m, heading +x):\n";
+    for (planning::PlannerKind kind :
+         {planning::PlannerKind::kHeuristic, planning::PlannerKind::kNavigationFunction}) {
+      arm_config.planner = kind;
+      int feasible = 0;
+      std::string list;
+      for (size_t i = 0; i < cmp.size(); ++i) {
+        const planning::PlanResult r = planning::PlanHarvest(
+            model, start.q, fig.SceneForGoal(static_cast<int>(i)), arm_config);
+        const bool ok = r.status == planning::PlannerStatus::kSuccess && r.feasibility.feasible;
+        feasible += ok;
+        list += " " + std::to_string(i) + (ok ? ":yes" : ":no");
+      }
+      std::cout << "  " << std::setw(10) << std::left << planning::PlannerKindName(kind)
+                << std::right << feasible << "/" << cmp.size() << " goals  (" << list.substr(1)
+                << ")\n";
+    }
+  }
   std::cout << "wrote " << (dir / "fig4_heuristic.png").string() << ", "
             << (dir / "fig5_navigation_function.png").string() << ", "
             << (dir / "fig6_navfn_paths.png").string() << " (and their .json data)\n";
