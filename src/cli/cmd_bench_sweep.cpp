@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <thread>
+
 #include <unistd.h>
 
 #include "cli/commands.h"
