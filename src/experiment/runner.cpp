@@ -231,6 +231,13 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
     if (r.header.is_null()) {  // the header itself was cut short: start afresh
       fs::resize_file(rec_path, 0);
     }
+    const std::string made_by = r.header.is_null()
+                                    ? std::string(GitRevision())
+                                    : r.header["context"].value("git_revision", "unknown");
+    if (!r.trials.empty() && made_by != GitRevision())
+      std::cerr << "warning: resuming " << r.trials.size() << " records made by cropsim "
+                << made_by << "; this is " << GitRevision()
+                << ". Use a fresh --out if the trial code changed in between.\n";
     for (const auto& t : r.trials) {
       const int k = t["index"].get<int>();
       if (k < 0 || k >= e.num_trials() || !options.shard.Contains(k)) continue;
