@@ -7,6 +7,7 @@
 #include "cli/commands.h"
 #include "core/error.h"
 #include "core/scenario.h"
+#include "experiment/runner.h"
 #include "trial/trial.h"
 
 namespace cropsim::cli {
@@ -20,6 +21,8 @@ struct TrialArgs {
   std::string snapshot;
   std::string write_scenario;
   bool no_timings = false;
+  std::string from_dir;  // a sweep's --out folder
+  int index = -1;        // trial index in it
 };
 
 void WriteFile(const std::string& path, const std::string& text) {
@@ -30,7 +33,17 @@ void WriteFile(const std::string& path, const std::string& text) {
 }
 
 void Run(const TrialArgs& a) {
-  Scenario s = a.scenario.empty() ? DefaultScenario() : LoadScenarioFile(a.scenario);
+  if (a.from_dir.empty() != (a.index < 0))
+    throw InputError("--from DIR and --index K go together (rerun trial K of a sweep)");
+  if (!a.from_dir.empty() && !a.scenario.empty())
+    throw InputError("give either --scenario or --from/--index, not both");
+  Scenario s;
+  if (!a.from_dir.empty()) {
+    const experiment::TrialSpec t = experiment::TrialFromResults(a.from_dir, a.index, nullptr);
+    s = LoadScenario(t.scenario, a.from_dir + "/experiment.yaml, trial " + std::to_string(a.index));
+  } else {
+    s = a.scenario.empty() ? DefaultScenario() : LoadScenarioFile(a.scenario);
+  }
   if (a.seed_given) s.seed = a.seed;
   const RobotModel robot = trial::LoadTrialRobot(s);
   trial::ValidateScenario(s, robot);
@@ -71,6 +84,9 @@ void AddTrialCommand(CLI::App& app) {
                   "write the full effective scenario (defaults included) to this file and exit");
   cmd->add_flag("--no-timings", args->no_timings,
                 "leave out timings_s (wall-clock, the only non-deterministic key)");
+  cmd->add_option("--from", args->from_dir,
+                  "a sweep's output folder: rerun one of its trials by itself (with --index)");
+  cmd->add_option("--index", args->index, "the trial's index in the sweep (with --from)");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -9,3 +9,6 @@ add_test(NAME Slurm.JobArrayMergedEqualsLocalRun
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh $<TARGET_FILE:cropsim>)
 set_tests_properties(Slurm.JobArrayMergedEqualsLocalRun PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 set_tests_properties(Sweep.KilledAndRerunEqualsUninterrupted PROPERTIES TIMEOUT 300)
+add_test(NAME Sweep.ThreadsShardsRerunAndBadInput
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cli_test.sh $<TARGET_FILE:cropsim>)
+set_tests_properties(Sweep.ThreadsShardsRerunAndBadInput PROPERTIES TIMEOUT 300)
