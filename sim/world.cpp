@@ -243,11 +243,13 @@ struct World::Impl {
     } else {
       j->setAngularLowerLimit(btVector3(1, 1, 1));  // lower > upper: free, the spring rows act
       j->setAngularUpperLimit(btVector3(-1, -1, -1));
+      // Bullet's clamp of springs too stiff to sample (ω h > 0.25 on its estimate); off only
+      // to test divergence detection. Without it some leaves on light segments blow up.
+      const bool clamp = options.implicit_springs;
       for (int i = 3; i < 6; ++i) {
         j->enableSpring(i, true);
-        // Bullet's clamp of springs too stiff to sample; off only to test divergence.
-        j->setStiffness(i, k, options.implicit_springs);
-        j->setDamping(i, c, options.implicit_springs);
+        j->setStiffness(i, k, clamp);
+        j->setDamping(i, c, clamp);
       }
       j->setEquilibriumPoint();
     }

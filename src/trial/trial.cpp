@@ -4,12 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "core/config.h"
 #include "core/error.h"
 #include "core/random.h"
 #include "planning/harvest.h"
+#include "planning/ik.h"
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
@@ -141,9 +143,12 @@ struct Planned {
   planning::PlanningScene scene;
   planning::PlanResult plan;
   std::string scene_problem;  // non-empty: the planner could not be given a valid scene
+  std::optional<planning::IkResult> goal_ik;  // the reachability check of the grasp pose
+  bool unreachable() const { return goal_ik && !goal_ik->converged(); }
   bool ok() const {
-    return scene_problem.empty() && plan.status == planning::PlannerStatus::kSuccess &&
-           plan.feasibility.feasible;
+    return scene_problem.empty() && !unreachable() &&
+           plan.status == planning::PlannerStatus::kSuccess && plan.feasibility.feasible &&
+           !plan.trajectory.empty();
   }
 };
 
@@ -186,7 +191,27 @@ Planned PlanFor(const Scenario& s, const SceneSpec& scene, const sim::World& wor
     }
   }
   p.scene_problem = planning::ValidatePlanningScene(ps);
-  if (p.scene_problem.empty()) p.plan = planning::PlanHarvest(robot, q0, ps, config);
+  // Reachability first ("no IK" = unreachable), with the goal heading the planner will end
+  // on: radial towards the stem (heuristic) or along the straight line; navfn's final
+  // tangent is only known after planning.
+  if (p.scene_problem.empty() && config.planner != planning::PlannerKind::kNavigationFunction) {
+    const Eigen::Vector2d to =
+        config.planner == planning::PlannerKind::kHeuristic
+            ? Eigen::Vector2d((ps.StemCenter() - ps.fruit.p_BC).head<2>())
+            : Eigen::Vector2d((ps.fruit.p_BC - ps.w_start.head<3>()).head<2>());
+    Vector6d w_goal;
+    w_goal << ps.fruit.p_BC, 0, 0, std::atan2(to.y(), to.x());
+    p.goal_ik = planning::SolvePoseIk(robot, PoseFromW(w_goal), q0, config.ik);
+    if (!p.goal_ik->converged()) return p;
+  }
+  if (p.scene_problem.empty()) {
+    try {
+      p.plan = planning::PlanHarvest(robot, q0, ps, config);
+    } catch (const InputError& e) {
+      // The scene is ours, not the user's: a planner that rejects it has failed.
+      p.scene_problem = std::string("the planner rejected it: ") + e.what();
+    }
+  }
   return p;
 }
 
@@ -321,15 +346,38 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   rec["cycle_time_s"] = 0.0;
   rec["contacts"] = ContactsJson(world.contacts());
   rec["fruits_knocked_off"] = 0;
+  if (p.goal_ik) {
+    rec["ik"]["goal_reachable"] = p.goal_ik->converged();
+    rec["ik"]["goal_status"] = planning::IkStatusName(p.goal_ik->status);
+    rec["ik"]["goal_position_error_m"] = p.goal_ik->position_error_m;
+    rec["ik"]["goal_attempts"] = p.goal_ik->attempts;
+  }
+  if (p.unreachable()) {
+    rec["ik"]["feasible"] = false;
+    rec["ik"]["reason"] = std::string("no IK solution for the grasp pose: ") +
+                          planning::IkStatusName(p.goal_ik->status);
+    rec["outcome"] = sim::OutcomeName(sim::Outcome::kUnreachable);
+    std::ostringstream out;
+    out << "no IK solution for the grasp pose of fruit " << p.index << " ("
+        << planning::IkStatusName(p.goal_ik->status) << ", residual " << p.goal_ik->position_error_m
+        << " m after " << p.goal_ik->attempts << " attempts)";
+    rec["reason"] = out.str();
+    return finish(rec);
+  }
   if (!p.scene_problem.empty()) {
     rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
-    rec["reason"] = "the planning scene is inconsistent: " + p.scene_problem;
+    rec["reason"] = "planning scene: " + p.scene_problem;
     return finish(rec);
   }
   if (p.plan.status != planning::PlannerStatus::kSuccess) {
     rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
     rec["reason"] = std::string("planner ") + planning::PlannerStatusName(p.plan.status) + ": " +
                     p.plan.message;
+    return finish(rec);
+  }
+  if (p.plan.trajectory.empty()) {
+    rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
+    rec["reason"] = "the planner returned an empty trajectory: " + p.plan.feasibility.reason;
     return finish(rec);
   }
   if (!p.plan.feasibility.feasible) {
@@ -386,7 +434,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
 
 Eigen::VectorXd BuiltInReadyPose() {
   Eigen::VectorXd q(9);
-  q << 1.14, 0, 0.52, 0, 2.19, 0, -0.88, 0, -1.83;
+  q << 1.05, -1.314, -0.239, -0.277, 2.009, -1.045, -0.487, -0.354, -1.395;
   return q;
 }
 

@@ -1,0 +1,183 @@
+// End to end: scenario loading, trial outcomes, determinism, bad input (library and binary).
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <thread>
+
+#include "core/error.h"
+#include "core/scenario.h"
+#include "trial/trial.h"
+
+namespace cropsim::trial {
+namespace {
+
+Scenario FromYaml(const std::string& text) { return LoadScenario(YAML::Load(text), "test.yaml"); }
+
+nlohmann::json RunRecord(const Scenario& s) {
+  TrialOptions o;
+  o.include_timings = false;
+  return RunTrial(s, o);
+}
+
+std::string ErrorOf(const std::string& yaml) {
+  try {
+    const Scenario s = FromYaml(yaml);
+    const RobotModel robot = LoadTrialRobot(s);
+    ValidateScenario(s, robot);
+    RunRecord(s);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+/// Runs the binary; returns stdout, and the exit code in *code.
+std::string Shell(const std::string& args, int* code) {
+  const std::string cmd = std::string(CROPSIM_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (pipe && fgets(buf.data(), buf.size(), pipe)) out += buf.data();
+  const int status = pipe ? pclose(pipe) : -1;
+  *code = WEXITSTATUS(status);
+  return out;
+}
+
+TEST(TrialEndToEnd, OracleLabFruitInFrontOfTheStemIsHarvestedWithTheHeuristicPlanner) {
+  const nlohmann::json r =
+      RunRecord(FromYaml("seed: 1\ntarget: {side: front}\nplanner: {name: heuristic}\n"));
+  EXPECT_EQ(r["outcome"], "harvested") << r["reason"];
+  EXPECT_EQ(r["fruit_side"], "front");
+  EXPECT_EQ(r["stem_error_m"], 0.0);
+  EXPECT_LT(r["tracking_error_m"].get<double>(), 0.005);
+  EXPECT_GT(r["cycle_time_s"].get<double>(), 0.0);
+}
+
+TEST(TrialEndToEnd, OracleLabFruitBehindTheStemIsHarvestedWithTheHeuristicPlanner) {
+  const nlohmann::json r =
+      RunRecord(FromYaml("seed: 7\ntarget: {side: behind}\nplanner: {name: heuristic}\n"));
+  EXPECT_EQ(r["outcome"], "harvested") << r["reason"];
+  EXPECT_EQ(r["fruit_side"], "behind");
+}
+
+TEST(TrialEndToEnd, FruitOutOfReachIsUnreachable) {
+  const nlohmann::json r = RunRecord(FromYaml("crop: {row_x_m: 1.35}\n"));
+  EXPECT_EQ(r["outcome"], "unreachable") << r["reason"];
+  EXPECT_FALSE(r["reason"].get<std::string>().empty());
+  EXPECT_FALSE(r["ik"]["feasible"].get<bool>());
+}
+
+TEST(TrialEndToEnd, UnstablePhysicsSettingIsSimulationDiverged) {
+  const nlohmann::json r = RunRecord(FromYaml("physics: {rate_hz: 30, implicit_springs: false}\n"));
+  EXPECT_EQ(r["outcome"], "simulation_diverged") << r["reason"];
+  EXPECT_NE(r["reason"].get<std::string>().find("diverged"), std::string::npos);
+}
+
+TEST(TrialEndToEnd, InjectedStemErrorHasTheRequestedMagnitudeAndDirection) {
+  const nlohmann::json r = RunRecord(
+      FromYaml("seed: 1\nstem_estimate: {mode: injected, error_m: 0.03, direction: radial}\n"));
+  EXPECT_NEAR(r["stem_error_m"].get<double>(), 0.03, 1e-12);
+  const auto t = r["stem_true_m"], e = r["stem_estimate_m"];
+  // Radial: towards the robot base at the origin, horizontal.
+  const double dx = e[0].get<double>() - t[0].get<double>(),
+               dy = e[1].get<double>() - t[1].get<double>();
+  const double tx = -t[0].get<double>(), ty = -t[1].get<double>();
+  EXPECT_NEAR((dx * tx + dy * ty) / (0.03 * std::hypot(tx, ty)), 1.0, 1e-9);
+  EXPECT_EQ(e[2].get<double>(), t[2].get<double>());
+}
+
+TEST(TrialDeterminism, SameScenarioAndSeedGiveAByteIdenticalRecord) {
+  const Scenario s = FromYaml("seed: 3\n");
+  EXPECT_EQ(RunRecord(s).dump(), RunRecord(s).dump());
+  Scenario other = s;
+  other.seed = 4;
+  EXPECT_NE(RunRecord(s).dump(), RunRecord(other).dump());
+}
+
+TEST(TrialDeterminism, ConcurrentTrialsGiveTheSameRecordsAsSequentialOnes) {
+  const Scenario s = FromYaml("seed: 2\n");
+  const std::string expected = RunRecord(s).dump();
+  std::string a, b;
+  std::thread ta([&] { a = RunRecord(s).dump(); }), tb([&] { b = RunRecord(s).dump(); });
+  ta.join();
+  tb.join();
+  EXPECT_EQ(a, expected);
+  EXPECT_EQ(b, expected);
+}
+
+TEST(TrialDeterminism, TwoProcessesPrintTheSameRecord) {
+  int c1 = -1, c2 = -1;
+  const std::string r1 = Shell("trial --seed 5 --no-timings", &c1);
+  const std::string r2 = Shell("trial --seed 5 --no-timings", &c2);
+  EXPECT_EQ(c1, 0) << r1;
+  EXPECT_EQ(c2, 0);
+  EXPECT_EQ(r1, r2);
+  EXPECT_NE(r1.find("\"outcome\""), std::string::npos);
+}
+
+TEST(ScenarioFormat, EffectiveScenarioReloadsToTheSameDigest) {
+  const Scenario s = FromYaml("seed: 9\ncrop: {preset: greenhouse, leaf_density: 0.5}\n");
+  const Scenario back = LoadScenario(YAML::Load(EffectiveScenarioYaml(s)), "effective.yaml");
+  EXPECT_EQ(ScenarioDigest(back),
+            ScenarioDigest(LoadScenario(YAML::Load(EffectiveScenarioYaml(back)), "again")));
+  EXPECT_EQ(back.crop.plants, 5);
+  EXPECT_EQ(back.crop.leaf_density, 0.5);
+  EXPECT_EQ(ScenarioToYamlString(back),
+            ScenarioToYamlString(LoadScenario(YAML::Load(ScenarioToYamlString(back)), "x")));
+}
+
+TEST(ScenarioBadInput, UnknownKeyIsNamedWithItsFile) {
+  const std::string e = ErrorOf("crop: {leef_density: 2}\n");
+  EXPECT_NE(e.find("test.yaml"), std::string::npos) << e;
+  EXPECT_NE(e.find("crop.leef_density"), std::string::npos) << e;
+}
+
+TEST(ScenarioBadInput, ZeroOrNegativeSizesAreRejectedWithKeyAndValue) {
+  std::string e = ErrorOf("crop: {fruit_diameter_m: 0}\n");
+  EXPECT_NE(e.find("crop.fruit_diameter_m"), std::string::npos) << e;
+  EXPECT_NE(e.find("must be > 0"), std::string::npos) << e;
+  e = ErrorOf("crop: {leaf_length_m: [-0.1, 0.2]}\n");
+  EXPECT_NE(e.find("crop.leaf_length_m"), std::string::npos) << e;
+  EXPECT_NE(e.find("-0.1"), std::string::npos) << e;
+  e = ErrorOf("thresholds: {stem_force_N: -5}\n");
+  EXPECT_NE(e.find("thresholds.stem_force_N"), std::string::npos) << e;
+}
+
+TEST(ScenarioBadInput, TargetIndexThatDoesNotExistIsNamed) {
+  const std::string e = ErrorOf("target: {index: 99}\n");
+  EXPECT_NE(e.find("target.index"), std::string::npos) << e;
+  EXPECT_NE(e.find("99"), std::string::npos) << e;
+  EXPECT_NE(e.find("3 fruits"), std::string::npos) << e;
+  EXPECT_NE(ErrorOf("target: {index: first}\n").find("target.index"), std::string::npos);
+}
+
+TEST(ScenarioBadInput, MissingUrdfNamesKeyAndFile) {
+  const std::string e = ErrorOf("robot: {urdf: /nonexistent/arm.urdf}\n");
+  EXPECT_NE(e.find("robot.urdf"), std::string::npos) << e;
+  EXPECT_NE(e.find("/nonexistent/arm.urdf"), std::string::npos) << e;
+}
+
+TEST(ScenarioBadInput, BadPlannerParameterAndStartConfigurationAreNamed) {
+  EXPECT_NE(ErrorOf("planner: {name: heuristic, heuristic: {s_a: 0.9}}\n").find("s_a"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("planner: {name: dijkstra}\n").find("planner.name"), std::string::npos);
+  EXPECT_NE(ErrorOf("robot: {start_q: [0, 0]}\n").find("robot.start_q"), std::string::npos);
+}
+
+TEST(ScenarioBadInput, BinaryExitsWithCode2AndTheMessage) {
+  const std::string file = ::testing::TempDir() + "/bad_scenario.yaml";
+  std::ofstream(file) << "crop:\n  fruit_mass_kg: 0\n";
+  int code = -1;
+  const std::string out = Shell("trial --scenario " + file, &code);
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_NE(out.find(file), std::string::npos) << out;
+  EXPECT_NE(out.find("crop.fruit_mass_kg"), std::string::npos) << out;
+  const std::string missing = Shell("trial --scenario /nonexistent/s.yaml", &code);
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(missing.find("/nonexistent/s.yaml"), std::string::npos) << missing;
+}
+
+}  // namespace
+}  // namespace cropsim::trial

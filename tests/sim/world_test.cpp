@@ -1,0 +1,217 @@
+// The Bullet world: leaf compliance, droop, arm tracking, stem collision, divergence.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "core/scenario.h"
+#include "planning/ik.h"
+#include "sim/execution.h"
+#include "sim/greenhouse.h"
+#include "sim/world.h"
+#include "trial/trial.h"
+
+namespace cropsim::sim {
+namespace {
+
+constexpr double kG = 9.81;
+
+SceneSpec LabScene(uint64_t seed) {
+  const Scenario s = DefaultScenario();
+  return GenerateGreenhouse(s.crop, RobotBasePose(s.robot), seed);
+}
+
+/// Petiole direction of a leaf in its stem segment's frame (rest: the spec's direction).
+Eigen::Vector3d LeafDirectionInSegment(const World& w, const SceneSpec& scene, int l) {
+  const LeafSpec& leaf = scene.plants[0].leaves[l];
+  return w.StemSegmentPose(0, leaf.segment).linear().transpose() * w.LeafPose(0, l).linear().col(0);
+}
+
+Eigen::Vector3d RestDirection(const LeafSpec& leaf) {
+  const Eigen::Vector3d u(std::cos(leaf.azimuth_rad), std::sin(leaf.azimuth_rad), 0);
+  return std::cos(leaf.pitch_down_rad) * u -
+         std::sin(leaf.pitch_down_rad) * Eigen::Vector3d::UnitZ();
+}
+
+double Angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0));
+}
+
+WorldOptions PlantsOnly() {
+  WorldOptions o;
+  o.with_arm = false;
+  o.allow_sleeping = false;
+  return o;
+}
+
+TEST(LeafCompliance, LeavesDroopUnderGravityWithinTheConfiguredRange) {
+  const SceneSpec scene = LabScene(1);
+  const RobotModel robot = BuiltInArm();
+  World w(scene, robot, Eigen::VectorXd(), PlantsOnly());
+  ASSERT_TRUE(Settle(w, Eigen::VectorXd(), 4.0));
+  const Range droop = DefaultScenario().crop.leaf_droop_rad;
+  ASSERT_GE(scene.plants[0].leaves.size(), 3u);
+  for (int l = 0; l < static_cast<int>(scene.plants[0].leaves.size()); ++l) {
+    const LeafSpec& leaf = scene.plants[0].leaves[l];
+    const double measured = Angle(LeafDirectionInSegment(w, scene, l), RestDirection(leaf));
+    // Independent static balance of the hinge: k δ = m g s cos(pitch + δ), by bisection.
+    const double s = leaf.petiole_length_m + 0.5 * leaf.blade_length_m;
+    double lo = 0, hi = 1.5;
+    for (int i = 0; i < 60; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (leaf.stiffness_Nm_per_rad * mid < leaf.mass_kg * kG * s * std::cos(leaf.pitch_down_rad + mid)
+           ? lo
+           : hi) = mid;
+    }
+    EXPECT_GE(measured, droop.lo - 0.01) << "leaf " << l;
+    EXPECT_LE(measured, droop.hi + 0.01) << "leaf " << l;
+    // Within 0.002 rad for most leaves; a leaf sharing its stem segment with a fruit cluster
+    // is pulled by the solver's residual on that segment (up to ~0.04 rad).
+    EXPECT_NEAR(measured, lo, 0.04) << "leaf " << l << " static balance";
+  }
+}
+
+TEST(LeafCompliance, ProbeDeflectsLeafWithGrowingForceAndLeafSpringsBack) {
+  SceneSpec scene = LabScene(1);
+  PlantSpec& plant = scene.plants[0];
+  plant.fruits.clear();
+  plant.leaves.resize(1);  // one leaf, nothing else for the probe to touch
+  const LeafSpec leaf = plant.leaves[0];
+  const RobotModel robot = BuiltInArm();
+  World w(scene, robot, Eigen::VectorXd(), PlantsOnly());
+  ASSERT_TRUE(Settle(w, Eigen::VectorXd(), 3.0));
+  const Eigen::Vector3d rest = LeafDirectionInSegment(w, scene, 0);
+  const Eigen::Isometry3d X_WL = w.LeafPose(0, 0);
+  const double s = leaf.petiole_length_m + 0.5 * leaf.blade_length_m;  // probe at blade centre
+  const Eigen::Vector3d p_blade = X_WL * Eigen::Vector3d(s, 0, 0);
+  const Eigen::Vector3d n = X_WL.linear().col(2);  // blade normal (up side)
+  const double r = 0.01;
+  std::vector<double> forces, angles;
+  double max_angle = 0;
+  for (double depth : {0.01, 0.02, 0.03, 0.04}) {
+    // Move in 1 mm per step to the depth below the rest surface, then hold 0.5 s.
+    const Eigen::Vector3d target = p_blade + (r - depth) * n;
+    for (int k = 0; k < 240; ++k) {
+      w.SetProbe(target + std::max(0.0, 0.04 - 0.001 * k) * n, r);
+      ASSERT_TRUE(w.Step());
+    }
+    for (int k = 0; k < 120; ++k) {
+      w.SetProbe(target, r);
+      ASSERT_TRUE(w.Step());
+    }
+    forces.push_back(w.ProbeForce().norm());
+    angles.push_back(Angle(LeafDirectionInSegment(w, scene, 0), rest));
+    max_angle = std::max(max_angle, angles.back());
+    // The hinge spring balances the probe: F s ≈ k Δθ (lever at the blade centre).
+    EXPECT_GT(forces.back() * s / (leaf.stiffness_Nm_per_rad * angles.back()), 0.5);
+    EXPECT_LT(forces.back() * s / (leaf.stiffness_Nm_per_rad * angles.back()), 2.0);
+  }
+  for (size_t i = 1; i < forces.size(); ++i) {
+    EXPECT_GT(angles[i], angles[i - 1]) << "deflection grows with probe depth";
+    EXPECT_GT(forces[i], forces[i - 1]) << "reaction force grows with deflection";
+  }
+  w.SetProbe(p_blade + Eigen::Vector3d(0, 0, 1.0), r);  // release
+  for (int k = 0; k < 240 * 4; ++k) {
+    w.SetProbe(p_blade + Eigen::Vector3d(0, 0, 1.0), r);
+    ASSERT_TRUE(w.Step());
+  }
+  EXPECT_LE(Angle(LeafDirectionInSegment(w, scene, 0), rest), 0.05 * max_angle)
+      << "back within 5 % of the deflection";
+}
+
+/// A joint-space quintic from q0 to q1 over T, sampled at `rate_hz`.
+JointTrajectory Quintic(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1, double T,
+                        double rate_hz) {
+  JointTrajectory traj;
+  traj.dt_s = 1.0 / rate_hz;
+  const int n = static_cast<int>(std::lround(T * rate_hz));
+  for (int i = 0; i <= n; ++i) {
+    const double tau = static_cast<double>(i) / n;
+    const double s = tau * tau * tau * (10 - 15 * tau + 6 * tau * tau);
+    const double ds = 30 * tau * tau * (1 - tau) * (1 - tau) / T;
+    traj.t_s.push_back(i * traj.dt_s);
+    traj.q.push_back(q0 + s * (q1 - q0));
+    traj.qdot.push_back(ds * (q1 - q0));
+  }
+  return traj;
+}
+
+TEST(ArmTracking, FreeSpaceTrajectoryStaysWithin5mmOfThePlan) {
+  const RobotModel robot = BuiltInArm();
+  const Eigen::VectorXd q0 = trial::BuiltInReadyPose();
+  Eigen::VectorXd q1 = q0;
+  q1 << 0.7, -0.9, 0.1, 0.2, 1.7, -0.8, -0.7, -0.2, -1.0;
+  ASSERT_TRUE(robot.WithinLimits(q1));
+  SceneSpec empty;
+  World w(empty, robot, q0);
+  ASSERT_TRUE(Settle(w, q0, 0.2));
+  const ExecutionResult r = ExecuteTrajectory(w, robot, Quintic(q0, q1, 3.0, 1000));
+  ASSERT_NE(r.outcome, Outcome::kSimulationDiverged) << r.reason;
+  EXPECT_LT(r.tracking_error_max_m, 0.005);
+  EXPECT_GT(r.tracking_error_max_m, 0.0) << "a real servo lags a little";
+  EXPECT_LT((w.JointPositions() - q1).cwiseAbs().maxCoeff(), 5e-3);
+  // Independent check of the simulated TCP: forward kinematics of the final joints.
+  RobotData data(robot);
+  ForwardKinematics(robot, q1, &data);
+  EXPECT_LT((w.TcpPose().translation() - data.X_BT.translation()).norm(), 0.005);
+}
+
+TEST(ArmExecution, TrajectoryDrivenThroughTheStemIsAStemCollision) {
+  const SceneSpec scene = LabScene(1);
+  const RobotModel robot = BuiltInArm();
+  const Eigen::Vector3d stem = scene.StemAxisAt(0, 0.6);  // below the fruits
+  // TCP straight through the stem along +x, level, from 25 cm in front to 10 cm behind it.
+  const Eigen::Vector3d a = stem - Eigen::Vector3d(0.25, 0, 0),
+                        b = stem + Eigen::Vector3d(0.10, 0, 0);
+  Eigen::Isometry3d X_start = Eigen::Isometry3d::Identity();
+  X_start.translation() = scene.X_WB.inverse() * a;
+  const planning::IkResult ik = planning::SolvePoseIk(robot, X_start, trial::BuiltInReadyPose());
+  ASSERT_TRUE(ik.converged());
+  const double T = 3.0;
+  const auto reference = [&](double t, Eigen::Isometry3d* X, Vector6d* twist) {
+    const double tau = std::clamp(t / T, 0.0, 1.0);
+    const double s = tau * tau * tau * (10 - 15 * tau + 6 * tau * tau);
+    const double ds = 30 * tau * tau * (1 - tau) * (1 - tau) / T;
+    *X = X_start;
+    X->translation() = scene.X_WB.inverse() * (a + s * (b - a));
+    twist->setZero();
+    twist->head<3>() = scene.X_WB.linear().transpose() * (ds * (b - a));
+  };
+  const planning::TrajectoryIkResult plan =
+      planning::TrackTcpReference(robot, ik.q, reference, T, 1.0 / 240);
+  ASSERT_LT(plan.max_position_error_m, 0.005);
+  World w(scene, robot, ik.q);
+  w.SetTarget({0, 0});
+  ASSERT_TRUE(Settle(w, ik.q, 0.5));
+  const ExecutionResult r = ExecuteHarvest(w, robot, plan.trajectory, {0, 0});
+  EXPECT_EQ(r.outcome, Outcome::kStemCollision) << r.reason;
+  EXPECT_NE(r.reason.find("target stem"), std::string::npos);
+  const ContactStats& c = r.contacts[static_cast<int>(ContactCategory::kTargetStem)];
+  EXPECT_TRUE(c.peak_force_N > 5 || c.impulse_Ns > 0.05);
+}
+
+TEST(WorldDivergence, ExplicitStiffSpringsAtALowRateAreReportedNotCrashed) {
+  const SceneSpec scene = LabScene(1);
+  const RobotModel robot = BuiltInArm();
+  WorldOptions o;
+  o.rate_hz = 30;
+  o.implicit_springs = false;  // Bullet's explicit spring rows, unclamped: ω h ≫ 2 for stems
+  World w(scene, robot, trial::BuiltInReadyPose(), o);
+  const bool ok = Settle(w, trial::BuiltInReadyPose(), 5.0);
+  EXPECT_FALSE(ok);
+  ASSERT_TRUE(w.diverged().has_value());
+  EXPECT_FALSE(w.diverged()->empty());
+}
+
+TEST(WorldDeterminism, TwoWorldsFromTheSameSceneEvolveBitIdentically) {
+  const SceneSpec scene = LabScene(4);
+  const RobotModel robot = BuiltInArm();
+  World a(scene, robot, trial::BuiltInReadyPose()), b(scene, robot, trial::BuiltInReadyPose());
+  ASSERT_TRUE(Settle(a, trial::BuiltInReadyPose(), 0.5));
+  ASSERT_TRUE(Settle(b, trial::BuiltInReadyPose(), 0.5));
+  for (int f = 0; f < static_cast<int>(scene.plants[0].fruits.size()); ++f)
+    EXPECT_EQ(a.FruitPose({0, f}).translation(), b.FruitPose({0, f}).translation());
+}
+
+}  // namespace
+}  // namespace cropsim::sim
