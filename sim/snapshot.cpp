@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -64,6 +65,35 @@ void DrawScene(cv::Mat& img, const View& v, const SnapshotInput& in) {
   }
 }
 
+/// Fills the projected convex hull of a collision shape (box corners, cylinder rims, sphere).
+void DrawShape(cv::Mat& img, const View& v, const Eigen::Isometry3d& X_WS,
+               const LinkModel::Shape& s, const cv::Scalar& color) {
+  std::vector<Eigen::Vector3d> pts;
+  if (s.type == "box") {
+    for (int i = 0; i < 8; ++i)
+      pts.push_back(0.5 * Eigen::Vector3d((i & 1 ? 1 : -1) * s.size.x(), (i & 2 ? 1 : -1) * s.size.y(),
+                                          (i & 4 ? 1 : -1) * s.size.z()));
+  } else {
+    // Cylinder: its two rims; capsule: rims pushed out by the radius (a close outline);
+    // sphere: three great circles.
+    const double r = s.size.x();
+    const double half = s.type == "sphere" ? 0.0 : 0.5 * s.size.z() + (s.type == "capsule" ? r : 0.0);
+    for (int i = 0; i < 16; ++i) {
+      const double c = r * std::cos(2 * std::numbers::pi * i / 16), d = r * std::sin(2 * std::numbers::pi * i / 16);
+      pts.push_back({c, d, -half});
+      pts.push_back({c, d, half});
+      if (s.type == "sphere") {
+        pts.push_back({c, 0, d});
+        pts.push_back({0, c, d});
+      }
+    }
+  }
+  std::vector<cv::Point> px, hull;
+  for (const auto& p : pts) px.push_back(v.Px(X_WS * p));
+  cv::convexHull(px, hull);
+  cv::fillConvexPoly(img, hull, color, cv::LINE_AA);
+}
+
 void DrawArm(cv::Mat& img, const View& v, const SnapshotInput& in) {
   const RobotModel& robot = *in.robot;
   RobotData data(robot);
@@ -71,13 +101,12 @@ void DrawArm(cv::Mat& img, const View& v, const SnapshotInput& in) {
   for (int k = 0; k < n; ++k) {
     ForwardKinematics(robot, in.arm_configurations[k], &data);
     const double shade = n > 1 ? static_cast<double>(k) / (n - 1) : 1.0;
-    const int g = static_cast<int>(200 - 120 * shade);
-    const cv::Scalar grey(g, g, g);
-    for (const auto& c : robot.capsules) {
-      if (c.frame == 0 && k > 0) continue;  // the base once
-      const Eigen::Isometry3d X_WF = in.scene->X_WB * data.X_BF[c.frame];
-      cv::line(img, v.Px(X_WF * c.a_F), v.Px(X_WF * c.b_F), grey, v.Len(2 * c.radius_m),
-               cv::LINE_AA);
+    const int g = static_cast<int>(215 - 135 * shade);
+    for (const auto& l : robot.links) {
+      if (l.frame == 0 && k > 0) continue;  // the base once
+      const Eigen::Isometry3d X_WL = in.scene->X_WB * data.X_BF[l.frame] * l.X_FL;
+      for (const auto& s : l.shapes)
+        DrawShape(img, v, X_WL * s.X_LS, s, l.frame == 0 ? cv::Scalar(225, 225, 225) : cv::Scalar(g, g, g));
     }
     const Eigen::Vector3d p_WT = in.scene->X_WB * data.X_BT.translation();
     cv::circle(img, v.Px(p_WT), 3, kText, cv::FILLED, cv::LINE_AA);
@@ -105,6 +134,13 @@ void DrawPanel(cv::Mat& img, const View& v, const SnapshotInput& in, const std::
   DrawArm(img, v, in);
   for (size_t i = 1; i < in.p_W_tcp_path.size(); ++i)
     cv::line(img, v.Px(in.p_W_tcp_path[i - 1]), v.Px(in.p_W_tcp_path[i]), kPath, 2, cv::LINE_AA);
+  // Stems on top (in the top view they hide under the arm): the axis at the target's height.
+  if (v.v_axis == 1 && in.scene) {
+    const double z = in.target.valid() ? in.scene->fruit(in.target).p_W_center.z() : 1.0;
+    for (int p = 0; p < static_cast<int>(in.scene->plants.size()); ++p)
+      cv::circle(img, v.Px(in.scene->StemAxisAt(p, z)), std::max(3, v.Len(in.scene->plants[p].stem.front().radius_m)),
+                 kStem, cv::FILLED, cv::LINE_AA);
+  }
   if (in.p_W_stem_estimate)
     cv::drawMarker(img, v.Px(*in.p_W_stem_estimate), kEstimate, cv::MARKER_CROSS, 14, 2);
   cv::putText(img, label, cv::Point(v.x_offset + 8, kHeader + 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
@@ -139,11 +175,15 @@ void WriteSnapshot(const SnapshotInput& in, const std::string& png_file) {
   side.u0 = focus.x();
   side.v0 = 0.5 * std::min(top, 2.2);
   side.x_offset = kPanel + 10;
-  cv::Mat img(kPanel + kHeader + 10, 2 * kPanel + 10, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat img(kPanel + kHeader + 30, 2 * kPanel + 10, CV_8UC3, cv::Scalar(255, 255, 255));
   DrawPanel(img, topv, in, "top view: x right, y up (10 cm grid)");
   DrawPanel(img, side, in, "side view: x right, z up (10 cm grid)");
   cv::putText(img, in.title, cv::Point(8, 26), cv::FONT_HERSHEY_SIMPLEX, 0.6, kText, 1,
               cv::LINE_AA);
+  cv::putText(img,
+              "red: TCP path   orange: target fruit   blue +: stem centre given to the planner   "
+              "grey: arm, light to dark along the motion",
+              cv::Point(8, kPanel + kHeader + 22), cv::FONT_HERSHEY_SIMPLEX, 0.42, kText, 1, cv::LINE_AA);
   if (!cv::imwrite(png_file, img)) throw InputError(png_file + ": cannot write the snapshot PNG");
 }
 

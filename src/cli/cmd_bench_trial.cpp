@@ -46,7 +46,8 @@ void BenchTrials(const std::string& preset, int n, const RobotModel& robot) {
     if (stages.count(k))
       std::cout << "  " << std::left << std::setw(10) << k << std::right << std::setw(10)
                 << std::fixed << std::setprecision(2) << 1e3 * Median(stages[k])
-                << (std::string(k) == "total" ? "   (goal for lab: <= 300 ms)" : "") << "\n";
+                << (std::string(k) == "total" && preset == "lab" ? "   (goal: <= 300 ms)" : "")
+                << "   [" << stages[k].size() << " trials]\n";
   std::cout << "  outcomes:";
   for (const auto& [k, v] : outcomes) std::cout << " " << k << " " << v;
   std::cout << "\n";

@@ -317,7 +317,6 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
 
 std::string ScenarioToYamlString(const Scenario& scenario) {
   YAML::Emitter out;
-  out.SetDoublePrecision(17);
   out << ScenarioToYaml(scenario);
   return std::string(out.c_str()) + "\n";
 }

@@ -398,7 +398,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   eo.grasp_hold_s = s.physics.grasp_hold_s;
   const sim::ExecutionResult ex = sim::ExecuteHarvest(world, *robot, p.plan.trajectory, p.ref, eo);
   timings["approach"] = ex.approach_wall_s;
-  timings["carry"] = ex.carry_wall_s;
+  if (ex.carry_wall_s > 0) timings["carry"] = ex.carry_wall_s;  // only when grasped
   rec["outcome"] = sim::OutcomeName(ex.outcome);
   rec["reason"] = ex.reason;
   rec["tracking_error_m"] = ex.tracking_error_max_m;
