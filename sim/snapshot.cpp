@@ -20,8 +20,8 @@ struct View {
   double u0 = 0, v0 = 0, scale = 400;  // panel centre in world, [px/m]
   int x_offset = 0;
   cv::Point Px(const Eigen::Vector3d& p) const {
-    return {x_offset + static_cast<int>(std::lround(kPanel / 2 + (p[u_axis] - u0) * scale)),
-            kHeader + static_cast<int>(std::lround(kPanel / 2 - (p[v_axis] - v0) * scale))};
+    return {static_cast<int>(std::lround(kPanel / 2 + (p[u_axis] - u0) * scale)),
+            static_cast<int>(std::lround(kPanel / 2 - (p[v_axis] - v0) * scale))};
   }
   int Len(double m) const { return std::max(1, static_cast<int>(std::lround(m * scale))); }
 };
@@ -71,15 +71,18 @@ void DrawShape(cv::Mat& img, const View& v, const Eigen::Isometry3d& X_WS,
   std::vector<Eigen::Vector3d> pts;
   if (s.type == "box") {
     for (int i = 0; i < 8; ++i)
-      pts.push_back(0.5 * Eigen::Vector3d((i & 1 ? 1 : -1) * s.size.x(), (i & 2 ? 1 : -1) * s.size.y(),
+      pts.push_back(0.5 * Eigen::Vector3d((i & 1 ? 1 : -1) * s.size.x(),
+                                          (i & 2 ? 1 : -1) * s.size.y(),
                                           (i & 4 ? 1 : -1) * s.size.z()));
   } else {
     // Cylinder: its two rims; capsule: rims pushed out by the radius (a close outline);
     // sphere: three great circles.
     const double r = s.size.x();
-    const double half = s.type == "sphere" ? 0.0 : 0.5 * s.size.z() + (s.type == "capsule" ? r : 0.0);
+    const double half =
+        s.type == "sphere" ? 0.0 : 0.5 * s.size.z() + (s.type == "capsule" ? r : 0.0);
     for (int i = 0; i < 16; ++i) {
-      const double c = r * std::cos(2 * std::numbers::pi * i / 16), d = r * std::sin(2 * std::numbers::pi * i / 16);
+      const double c = r * std::cos(2 * std::numbers::pi * i / 16),
+                   d = r * std::sin(2 * std::numbers::pi * i / 16);
       pts.push_back({c, d, -half});
       pts.push_back({c, d, half});
       if (s.type == "sphere") {
@@ -106,16 +109,18 @@ void DrawArm(cv::Mat& img, const View& v, const SnapshotInput& in) {
       if (l.frame == 0 && k > 0) continue;  // the base once
       const Eigen::Isometry3d X_WL = in.scene->X_WB * data.X_BF[l.frame] * l.X_FL;
       for (const auto& s : l.shapes)
-        DrawShape(img, v, X_WL * s.X_LS, s, l.frame == 0 ? cv::Scalar(225, 225, 225) : cv::Scalar(g, g, g));
+        DrawShape(img, v, X_WL * s.X_LS, s,
+                  l.frame == 0 ? cv::Scalar(225, 225, 225) : cv::Scalar(g, g, g));
     }
     const Eigen::Vector3d p_WT = in.scene->X_WB * data.X_BT.translation();
     cv::circle(img, v.Px(p_WT), 3, kText, cv::FILLED, cv::LINE_AA);
   }
 }
 
-void DrawPanel(cv::Mat& img, const View& v, const SnapshotInput& in, const std::string& label) {
-  cv::rectangle(img, cv::Rect(v.x_offset, kHeader, kPanel, kPanel), cv::Scalar(250, 250, 250),
-                cv::FILLED);
+void DrawPanel(cv::Mat& full, const View& v, const SnapshotInput& in, const std::string& label) {
+  // Draw into the panel's own region so that nothing spills into the other one.
+  cv::Mat img = full(cv::Rect(v.x_offset, kHeader, kPanel, kPanel));
+  img.setTo(cv::Scalar(250, 250, 250));
   // A 10 cm grid.
   for (double g = -5; g <= 5; g += 0.1) {
     Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = Eigen::Vector3d::Zero();
@@ -138,13 +143,13 @@ void DrawPanel(cv::Mat& img, const View& v, const SnapshotInput& in, const std::
   if (v.v_axis == 1 && in.scene) {
     const double z = in.target.valid() ? in.scene->fruit(in.target).p_W_center.z() : 1.0;
     for (int p = 0; p < static_cast<int>(in.scene->plants.size()); ++p)
-      cv::circle(img, v.Px(in.scene->StemAxisAt(p, z)), std::max(3, v.Len(in.scene->plants[p].stem.front().radius_m)),
-                 kStem, cv::FILLED, cv::LINE_AA);
+      cv::circle(img, v.Px(in.scene->StemAxisAt(p, z)),
+                 std::max(3, v.Len(in.scene->plants[p].stem.front().radius_m)), kStem, cv::FILLED,
+                 cv::LINE_AA);
   }
   if (in.p_W_stem_estimate)
     cv::drawMarker(img, v.Px(*in.p_W_stem_estimate), kEstimate, cv::MARKER_CROSS, 14, 2);
-  cv::putText(img, label, cv::Point(v.x_offset + 8, kHeader + 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              kText, 1, cv::LINE_AA);
+  cv::putText(img, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, kText, 1, cv::LINE_AA);
 }
 
 }  // namespace
@@ -183,7 +188,8 @@ void WriteSnapshot(const SnapshotInput& in, const std::string& png_file) {
   cv::putText(img,
               "red: TCP path   orange: target fruit   blue +: stem centre given to the planner   "
               "grey: arm, light to dark along the motion",
-              cv::Point(8, kPanel + kHeader + 22), cv::FONT_HERSHEY_SIMPLEX, 0.42, kText, 1, cv::LINE_AA);
+              cv::Point(8, kPanel + kHeader + 22), cv::FONT_HERSHEY_SIMPLEX, 0.42, kText, 1,
+              cv::LINE_AA);
   if (!cv::imwrite(png_file, img)) throw InputError(png_file + ": cannot write the snapshot PNG");
 }
 

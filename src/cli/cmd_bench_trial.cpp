@@ -48,7 +48,9 @@ void BenchTrials(const std::string& preset, int n, const RobotModel& robot) {
                 << std::fixed << std::setprecision(2) << 1e3 * Median(stages[k])
                 << (std::string(k) == "total" && preset == "lab" ? "   (goal: <= 300 ms)" : "")
                 << "   [" << stages[k].size() << " trials]\n";
-  std::cout << "  outcomes:";
+  double sum = 0;
+  for (double v : stages["total"]) sum += v;
+  std::cout << "  mean total " << std::setprecision(2) << 1e3 * sum / n << " ms\n  outcomes:";
   for (const auto& [k, v] : outcomes) std::cout << " " << k << " " << v;
   std::cout << "\n";
 }
@@ -59,14 +61,21 @@ void BenchSteps(const std::string& label, const SceneSpec& scene, const RobotMod
   wo.allow_sleeping = sleeping;
   sim::World world(scene, robot, trial::BuiltInReadyPose(), wo);
   world.SetJointTargets(trial::BuiltInReadyPose(), Eigen::VectorXd::Zero(robot.dof()));
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < steps; ++i) world.Step();
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const double step_ms = 1e3 * s / steps;
-  std::cout << "  " << std::left << std::setw(44) << label << std::right << std::fixed
-            << std::setprecision(4) << std::setw(9) << step_ms << " ms/step  real-time factor "
-            << std::setprecision(0) << std::setw(6) << world.dt_s() * 1e3 / step_ms << "x   ("
-            << world.body_count() << " bodies, " << world.constraint_count()
+  // Two halves: plants settling (all awake), then at rest (untouched islands asleep).
+  double half_ms[2];
+  for (int h = 0; h < 2; ++h) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < steps / 2; ++i) world.Step();
+    half_ms[h] = 1e3 *
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
+                 (steps / 2);
+  }
+  const double step_ms = 0.5 * (half_ms[0] + half_ms[1]);
+  std::cout << "  " << std::left << std::setw(40) << label << std::right << std::fixed
+            << std::setprecision(4) << std::setw(8) << step_ms << " ms/step (first half "
+            << half_ms[0] << ", second " << half_ms[1] << ")  real-time factor "
+            << std::setprecision(0) << world.dt_s() * 1e3 / step_ms << "x  (" << world.body_count()
+            << " bodies, " << world.constraint_count()
             << " constraints; goal <= " << std::setprecision(1) << goal_ms << " ms)\n";
 }
 
