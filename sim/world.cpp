@@ -49,8 +49,8 @@ Eigen::Isometry3d Ei(const btTransform& T) {
 
 /// Broadphase filter: the arm (and the probe) meets everything; arm links meet each other
 /// only two geometry frames apart (as RobotModel::collision_pairs); plant parts never meet
-/// each other (they are joined or interpenetrate by design), and only fruits and leaves
-/// meet the ground.
+/// each other (they are joined or interpenetrate by design), and only fruits (which can fall)
+/// meet the ground: leaves hang well above it, and plane pairs cost a narrowphase each.
 struct PartFilter : btOverlapFilterCallback {
   bool needBroadphaseCollision(btBroadphaseProxy* p0, btBroadphaseProxy* p1) const override {
     const auto* a = static_cast<const btCollisionObject*>(p0->m_clientObject);
@@ -67,7 +67,7 @@ struct PartFilter : btOverlapFilterCallback {
     }
     if (ca == kGround || cb == kGround) {
       const int other = ca == kGround ? cb : ca;
-      return other == kFruit || other == kLeaf;
+      return other == kFruit;
     }
     return false;
   }
