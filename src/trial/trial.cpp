@@ -278,6 +278,17 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   rec["crop_preset"] = s.crop.preset;
   rec["planner"] = s.planner_name;
   rec["stem_estimate_mode"] = s.stem_estimate.mode;
+  // Every key is present in every record (null or -1 where a stage did not run).
+  for (const char* k : {"target", "fruit_center_m", "fruit_side", "stem_true_m", "stem_estimate_m",
+                        "stem_error_m", "planner_status", "planner_metrics", "ik"})
+    rec[k] = nullptr;
+  rec["tracking_error_m"] = -1.0;
+  rec["tracking_error_rms_m"] = -1.0;
+  rec["grasp_position_error_m"] = -1.0;
+  rec["grasp_angle_error_deg"] = -1.0;
+  rec["cycle_time_s"] = 0.0;
+  rec["contacts"] = ContactsJson(sim::ContactSummary{});
+  rec["fruits_knocked_off"] = 0;
 
   t = Clock::now();
   sim::WorldOptions wo;
@@ -342,11 +353,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
       p.scene_problem.empty() ? planning::PlannerStatusName(p.plan.status) : "invalid_scene";
   rec["planner_metrics"] = MetricsJson(p.plan.metrics);
   rec["ik"] = IkJson(p.plan);
-  rec["tracking_error_m"] = 0.0;
-  rec["tracking_error_rms_m"] = 0.0;
-  rec["cycle_time_s"] = 0.0;
   rec["contacts"] = ContactsJson(world.contacts());
-  rec["fruits_knocked_off"] = 0;
   if (p.goal_ik) {
     rec["ik"]["goal_reachable"] = p.goal_ik->converged();
     rec["ik"]["goal_status"] = planning::IkStatusName(p.goal_ik->status);
