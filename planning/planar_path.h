@@ -4,6 +4,7 @@
 /// (algorithms.md §2) and a natural cubic spline on uniform knots (navigation function after
 /// arc-length resampling, straight line).
 #include <Eigen/Core>
+#include <string>
 #include <variant>
 #include <vector>
 
@@ -32,20 +33,26 @@ struct HeuristicParams {
 /// The heuristic planner's curve in polar coordinates (r, φ) about the stem centre c:
 ///   r(s) = L e^(−a s) + b on [0, s_e], a quintic r̄ on [s_e, 1] (C² at s_e);
 ///   φ = φ_s on [0, s_a], a zero-rate quintic to φ_s + Δφ on [s_a, s_e], constant after.
+/// r is monotonic on [0, s_e]: from a start outside the entry circle it never enters it
+/// before s_e (from a start inside, it grows to r_e).
 struct HeuristicCurve {
   Eigen::Vector2d center = Eigen::Vector2d::Zero();  // stem centre c [m]
-  double r_s = 0, r_g = 0, r_e = 0;  // start, goal and entry radii [m]
-  double phi_s = 0, delta_phi = 0;   // start angle and signed shorter turn Δφ ∈ (−π, π] [rad]
+  double r_s = 0, r_g = 0, r_e = 0;                  // start, goal and entry radii [m]
+  double phi_s = 0, delta_phi = 0;  // start angle and signed shorter turn Δφ ∈ (−π, π] [rad]
   double s_a = 0, s_e = 0;
-  double L = 1, a = 0, b = 0;        // exponential piece: r = L e^(−a s) + b
-  Quintic r_bar;                     // r̄ in u = (s − s_e)/(1 − s_e)
+  double L = 1, a = 0, b = 0;  // exponential piece: r = L e^(−a s) + b
+  Quintic r_bar;               // r̄ in u = (s − s_e)/(1 − s_e)
   /// r(s), φ(s) and their first two derivatives in s.
   void Polar(double s, double r[3], double phi[3]) const;
 };
 
-/// Builds the heuristic curve from start p_s, goal p_g and stem centre c (all in the plane).
-/// Throws InputError when the parameters are invalid (0 < s_a < s_e < 1, r_e > 0, L > 0,
-/// finite values), when r_s ≥ r_e + L, or when start or goal coincide with the stem centre.
+/// Empty when the heuristic curve exists for these inputs; otherwise why, naming the value:
+/// invalid parameters (0 < s_a < s_e < 1, r_e > 0, L > 0, finite), r_s ≥ r_e + L, or a start
+/// or goal on the stem centre.
+std::string ValidateHeuristicInput(const Eigen::Vector2d& p_s, const Eigen::Vector2d& p_g,
+                                   const Eigen::Vector2d& c, const HeuristicParams& params);
+/// Builds the heuristic curve from start p_s, goal p_g and stem centre c (all in the plane);
+/// throws InputError with ValidateHeuristicInput's message on invalid input.
 HeuristicCurve MakeHeuristicCurve(const Eigen::Vector2d& p_s, const Eigen::Vector2d& p_g,
                                   const Eigen::Vector2d& c, const HeuristicParams& params);
 
@@ -69,8 +76,8 @@ class PlanarPath {
   Eigen::Vector2d Position(double s) const;
   /// n ≥ 2 positions at uniform s.
   std::vector<Eigen::Vector2d> Sample(int n) const;
-  /// Unit direction of motion arriving at the goal: the chord from the last point more than
-  /// 0.1 mm before the goal (the derivative itself vanishes there for the heuristic curve).
+  /// Unit direction of motion arriving at the goal: p'(1) for a spline; for the heuristic
+  /// curve, whose p'(1) vanishes, the direction of its radial last piece (entry → goal).
   Eigen::Vector2d GoalTangent() const;
   /// Polyline length from n samples [m].
   double Length(int n = 2001) const;

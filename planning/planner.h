@@ -19,7 +19,9 @@ const char* PlannerKindName(PlannerKind kind);
 /// Inverse of PlannerKindName; throws InputError naming the value and the choices.
 PlannerKind PlannerKindFromName(const std::string& name);
 
-enum class PlannerStatus { kSuccess, kNotConverged, kLocalMinimum };
+/// kInvalidInput is only returned by PlanHarvest, for a scene that the planner cannot plan
+/// in (e.g. a perceived stem through the fruit centre); the planners themselves throw.
+enum class PlannerStatus { kSuccess, kNotConverged, kLocalMinimum, kInvalidInput };
 const char* PlannerStatusName(PlannerStatus status);
 
 struct Circle {
@@ -44,16 +46,16 @@ PlanarProblem MakePlanarProblem(const PlanningScene& scene);
 /// other obstacles are included only on request (the paper used the stem alone).
 struct NavfnPlannerParams {
   NavigationFunctionOptions descent;
-  double stem_margin_m = 0.02;       // added to the stem radius for the obstacle [m]
-  double obstacle_margin_m = 0.0;    // added to other obstacles' radii [m]
+  double stem_margin_m = 0.02;     // added to the stem radius for the obstacle [m]
+  double obstacle_margin_m = 0.0;  // added to other obstacles' radii [m]
   bool include_other_obstacles = false;
-  double resample_spacing_m = 0.005; // arc-length spacing of the path's spline knots [m]
+  double resample_spacing_m = 0.005;  // arc-length spacing of the path's spline knots [m]
 };
 
 struct PlanarPlan {
   PlannerStatus status = PlannerStatus::kSuccess;
-  std::string message;   // why it stopped, for non-success
-  PlanarPath path;       // empty unless status is kSuccess
+  std::string message;  // why it stopped, for non-success
+  PlanarPath path;      // empty unless status is kSuccess
   /// s at which the 6-D completion's blends finish: s_e for the heuristic, 1 otherwise.
   double blend_end_s = 1;
   Eigen::MatrixXd raw_points;  // navfn: the descent iterates (2 × K) [m]; else empty
@@ -64,8 +66,10 @@ class WorkspacePlanner {
  public:
   virtual ~WorkspacePlanner() = default;
   virtual PlannerKind kind() const = 0;
-  /// Throws InputError on invalid input (NaN, start/goal in the stem or an obstacle,
-  /// overlapping obstacles, invalid parameters).
+  /// Empty if Plan() accepts the problem; otherwise why, naming the value (NaN, start or goal
+  /// in the stem or an obstacle, overlapping obstacles, invalid parameters, r_s ≥ r_e + L).
+  virtual std::string Validate(const PlanarProblem& problem) const = 0;
+  /// Throws InputError with Validate()'s message on invalid input.
   virtual PlanarPlan Plan(const PlanarProblem& problem) const = 0;
 };
 

@@ -10,6 +10,7 @@ void AddBenchCommand(CLI::App& app) {
   bench->require_subcommand(1);
   AddBenchIkCommand(*bench);
   AddBenchTrialCommand(*bench);
+  AddBenchPlanCommand(*bench);
 }
 
 }  // namespace cropsim::cli

@@ -442,7 +442,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
 
 Eigen::VectorXd BuiltInReadyPose() {
   Eigen::VectorXd q(9);
-  q << 1.05, -1.314, -0.239, -0.277, 2.009, -1.045, -0.487, -0.354, -1.395;
+  q << 0.9887, -1.1521, -0.3677, -0.4183, 2.0617, -1.4514, -0.7456, -0.1784, -1.2115;
   return q;
 }
 
@@ -483,6 +483,18 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   n["limits"]["tcp_speed_max_m_s"] = c.limits.tcp_speed_max_m_s;
   n["limits"]["tcp_angular_speed_max_rad_s"] = c.limits.tcp_angular_speed_max_rad_s;
   n["limits"]["min_duration_s"] = c.limits.min_duration_s;
+  const planning::IkOptions& o = c.ik;
+  n["ik"]["damping_max"] = o.damping_max;
+  n["ik"]["singular_threshold"] = o.singular_threshold;
+  n["ik"]["gain_position"] = o.gain_position;
+  n["ik"]["gain_orientation"] = o.gain_orientation;
+  n["ik"]["null_space_gain"] = o.null_space_gain;
+  n["ik"]["weight_joint_limits"] = o.weight_joint_limits;
+  n["ik"]["weight_self_collision"] = o.weight_self_collision;
+  n["ik"]["self_collision_margin_m"] = o.self_collision_margin_m;
+  n["ik"]["integrator"] = o.integrator == planning::IkIntegrator::kEuler ? "euler" : "rk4";
+  n["ik"]["max_restarts"] = o.max_restarts;
+  n["ik"]["seed"] = o.seed;
   n["sample_rate_hz"] = c.sample_rate_hz;
   n["max_time_scaling_rounds"] = c.max_time_scaling_rounds;
   n["joint_speed_margin"] = c.joint_speed_margin;

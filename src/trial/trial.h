@@ -45,7 +45,8 @@ nlohmann::json RunTrial(const Scenario& scenario, const TrialOptions& options = 
 /// robot first); otherwise the single trial of RunTrial.
 std::vector<nlohmann::json> RunTrials(const Scenario& scenario, const TrialOptions& options = {});
 
-/// The built-in arm's ready pose: TCP about 0.25 m ahead of the base, 1.0 m up, level, +x.
+/// The built-in arm's ready pose: TCP ≈ (0.35, −0.25, 1.0) m in B, level, heading 0.28 rad; beside
+/// the plant rather than before it, which leaves the wrist room to reach fruits behind the stem.
 Eigen::VectorXd BuiltInReadyPose();
 
 }  // namespace cropsim::trial
