@@ -49,8 +49,8 @@ Eigen::Isometry3d Ei(const btTransform& T) {
 
 /// Broadphase filter: the arm (and the probe) meets everything; arm links meet each other
 /// only two geometry frames apart (as RobotModel::collision_pairs); plant parts never meet
-/// each other (they are joined or interpenetrate by design), and only fruits and leaves
-/// meet the ground.
+/// each other (they are joined or interpenetrate by design), and only fruits (which can fall)
+/// meet the ground: leaves hang well above it, and plane pairs cost a narrowphase each.
 struct PartFilter : btOverlapFilterCallback {
   bool needBroadphaseCollision(btBroadphaseProxy* p0, btBroadphaseProxy* p1) const override {
     const auto* a = static_cast<const btCollisionObject*>(p0->m_clientObject);
@@ -67,7 +67,7 @@ struct PartFilter : btOverlapFilterCallback {
     }
     if (ca == kGround || cb == kGround) {
       const int other = ca == kGround ? cb : ca;
-      return other == kFruit || other == kLeaf;
+      return other == kFruit;
     }
     return false;
   }
@@ -243,11 +243,13 @@ struct World::Impl {
     } else {
       j->setAngularLowerLimit(btVector3(1, 1, 1));  // lower > upper: free, the spring rows act
       j->setAngularUpperLimit(btVector3(-1, -1, -1));
+      // Bullet's clamp of springs too stiff to sample (ω h > 0.25 on its estimate); off only
+      // to test divergence detection. Without it some leaves on light segments blow up.
+      const bool clamp = options.implicit_springs;
       for (int i = 3; i < 6; ++i) {
         j->enableSpring(i, true);
-        // Bullet's clamp of springs too stiff to sample; off only to test divergence.
-        j->setStiffness(i, k, options.implicit_springs);
-        j->setDamping(i, c, options.implicit_springs);
+        j->setStiffness(i, k, clamp);
+        j->setDamping(i, c, clamp);
       }
       j->setEquilibriumPoint();
     }

@@ -4,12 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "core/config.h"
 #include "core/error.h"
 #include "core/random.h"
 #include "planning/harvest.h"
+#include "planning/ik.h"
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
@@ -35,8 +37,9 @@ YAML::Node PlannerNode(const Scenario& s) {
       out[kv.first.as<std::string>() == "name" ? "planner" : kv.first.as<std::string>()] =
           kv.second;
   out["planner"] = s.planner_name;
-  // The joint trajectory is consumed at the physics rate: sample it there unless told.
-  if (!out["sample_rate_hz"]) out["sample_rate_hz"] = s.physics.rate_hz;
+  // The executor interpolates the joint trajectory to the physics rate; 120 Hz samples keep
+  // the planner's IK (half its cost) accurate: same outcomes as 240 Hz on the lab seeds.
+  if (!out["sample_rate_hz"]) out["sample_rate_hz"] = std::min(s.physics.rate_hz, 120.0);
   return out;
 }
 
@@ -141,9 +144,12 @@ struct Planned {
   planning::PlanningScene scene;
   planning::PlanResult plan;
   std::string scene_problem;  // non-empty: the planner could not be given a valid scene
+  std::optional<planning::IkResult> goal_ik;  // the reachability check of the grasp pose
+  bool unreachable() const { return goal_ik && !goal_ik->converged(); }
   bool ok() const {
-    return scene_problem.empty() && plan.status == planning::PlannerStatus::kSuccess &&
-           plan.feasibility.feasible;
+    return scene_problem.empty() && !unreachable() &&
+           plan.status == planning::PlannerStatus::kSuccess && plan.feasibility.feasible &&
+           !plan.trajectory.empty();
   }
 };
 
@@ -186,7 +192,27 @@ Planned PlanFor(const Scenario& s, const SceneSpec& scene, const sim::World& wor
     }
   }
   p.scene_problem = planning::ValidatePlanningScene(ps);
-  if (p.scene_problem.empty()) p.plan = planning::PlanHarvest(robot, q0, ps, config);
+  // Reachability first ("no IK" = unreachable), with the goal heading the planner will end
+  // on: radial towards the stem (heuristic) or along the straight line; navfn's final
+  // tangent is only known after planning.
+  if (p.scene_problem.empty() && config.planner != planning::PlannerKind::kNavigationFunction) {
+    const Eigen::Vector2d to =
+        config.planner == planning::PlannerKind::kHeuristic
+            ? Eigen::Vector2d((ps.StemCenter() - ps.fruit.p_BC).head<2>())
+            : Eigen::Vector2d((ps.fruit.p_BC - ps.w_start.head<3>()).head<2>());
+    Vector6d w_goal;
+    w_goal << ps.fruit.p_BC, 0, 0, std::atan2(to.y(), to.x());
+    p.goal_ik = planning::SolvePoseIk(robot, PoseFromW(w_goal), q0, config.ik);
+    if (!p.goal_ik->converged()) return p;
+  }
+  if (p.scene_problem.empty()) {
+    try {
+      p.plan = planning::PlanHarvest(robot, q0, ps, config);
+    } catch (const InputError& e) {
+      // The scene is ours, not the user's: a planner that rejects it has failed.
+      p.scene_problem = std::string("the planner rejected it: ") + e.what();
+    }
+  }
   return p;
 }
 
@@ -252,6 +278,17 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   rec["crop_preset"] = s.crop.preset;
   rec["planner"] = s.planner_name;
   rec["stem_estimate_mode"] = s.stem_estimate.mode;
+  // Every key is present in every record (null or -1 where a stage did not run).
+  for (const char* k : {"target", "fruit_center_m", "fruit_side", "stem_true_m", "stem_estimate_m",
+                        "stem_error_m", "planner_status", "planner_metrics", "ik"})
+    rec[k] = nullptr;
+  rec["tracking_error_m"] = -1.0;
+  rec["tracking_error_rms_m"] = -1.0;
+  rec["grasp_position_error_m"] = -1.0;
+  rec["grasp_angle_error_deg"] = -1.0;
+  rec["cycle_time_s"] = 0.0;
+  rec["contacts"] = ContactsJson(sim::ContactSummary{});
+  rec["fruits_knocked_off"] = 0;
 
   t = Clock::now();
   sim::WorldOptions wo;
@@ -316,20 +353,39 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
       p.scene_problem.empty() ? planning::PlannerStatusName(p.plan.status) : "invalid_scene";
   rec["planner_metrics"] = MetricsJson(p.plan.metrics);
   rec["ik"] = IkJson(p.plan);
-  rec["tracking_error_m"] = 0.0;
-  rec["tracking_error_rms_m"] = 0.0;
-  rec["cycle_time_s"] = 0.0;
   rec["contacts"] = ContactsJson(world.contacts());
-  rec["fruits_knocked_off"] = 0;
+  if (p.goal_ik) {
+    rec["ik"]["goal_reachable"] = p.goal_ik->converged();
+    rec["ik"]["goal_status"] = planning::IkStatusName(p.goal_ik->status);
+    rec["ik"]["goal_position_error_m"] = p.goal_ik->position_error_m;
+    rec["ik"]["goal_attempts"] = p.goal_ik->attempts;
+  }
+  if (p.unreachable()) {
+    rec["ik"]["feasible"] = false;
+    rec["ik"]["reason"] = std::string("no IK solution for the grasp pose: ") +
+                          planning::IkStatusName(p.goal_ik->status);
+    rec["outcome"] = sim::OutcomeName(sim::Outcome::kUnreachable);
+    std::ostringstream out;
+    out << "no IK solution for the grasp pose of fruit " << p.index << " ("
+        << planning::IkStatusName(p.goal_ik->status) << ", residual " << p.goal_ik->position_error_m
+        << " m after " << p.goal_ik->attempts << " attempts)";
+    rec["reason"] = out.str();
+    return finish(rec);
+  }
   if (!p.scene_problem.empty()) {
     rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
-    rec["reason"] = "the planning scene is inconsistent: " + p.scene_problem;
+    rec["reason"] = "planning scene: " + p.scene_problem;
     return finish(rec);
   }
   if (p.plan.status != planning::PlannerStatus::kSuccess) {
     rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
     rec["reason"] = std::string("planner ") + planning::PlannerStatusName(p.plan.status) + ": " +
                     p.plan.message;
+    return finish(rec);
+  }
+  if (p.plan.trajectory.empty()) {
+    rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
+    rec["reason"] = "the planner returned an empty trajectory: " + p.plan.feasibility.reason;
     return finish(rec);
   }
   if (!p.plan.feasibility.feasible) {
@@ -350,7 +406,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   eo.grasp_hold_s = s.physics.grasp_hold_s;
   const sim::ExecutionResult ex = sim::ExecuteHarvest(world, *robot, p.plan.trajectory, p.ref, eo);
   timings["approach"] = ex.approach_wall_s;
-  timings["carry"] = ex.carry_wall_s;
+  if (ex.carry_wall_s > 0) timings["carry"] = ex.carry_wall_s;  // only when grasped
   rec["outcome"] = sim::OutcomeName(ex.outcome);
   rec["reason"] = ex.reason;
   rec["tracking_error_m"] = ex.tracking_error_max_m;
@@ -386,7 +442,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
 
 Eigen::VectorXd BuiltInReadyPose() {
   Eigen::VectorXd q(9);
-  q << 1.14, 0, 0.52, 0, 2.19, 0, -0.88, 0, -1.83;
+  q << 0.9887, -1.1521, -0.3677, -0.4183, 2.0617, -1.4514, -0.7456, -0.1784, -1.2115;
   return q;
 }
 
@@ -427,6 +483,18 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   n["limits"]["tcp_speed_max_m_s"] = c.limits.tcp_speed_max_m_s;
   n["limits"]["tcp_angular_speed_max_rad_s"] = c.limits.tcp_angular_speed_max_rad_s;
   n["limits"]["min_duration_s"] = c.limits.min_duration_s;
+  const planning::IkOptions& o = c.ik;
+  n["ik"]["damping_max"] = o.damping_max;
+  n["ik"]["singular_threshold"] = o.singular_threshold;
+  n["ik"]["gain_position"] = o.gain_position;
+  n["ik"]["gain_orientation"] = o.gain_orientation;
+  n["ik"]["null_space_gain"] = o.null_space_gain;
+  n["ik"]["weight_joint_limits"] = o.weight_joint_limits;
+  n["ik"]["weight_self_collision"] = o.weight_self_collision;
+  n["ik"]["self_collision_margin_m"] = o.self_collision_margin_m;
+  n["ik"]["integrator"] = o.integrator == planning::IkIntegrator::kEuler ? "euler" : "rk4";
+  n["ik"]["max_restarts"] = o.max_restarts;
+  n["ik"]["seed"] = o.seed;
   n["sample_rate_hz"] = c.sample_rate_hz;
   n["max_time_scaling_rounds"] = c.max_time_scaling_rounds;
   n["joint_speed_margin"] = c.joint_speed_margin;
