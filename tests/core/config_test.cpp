@@ -2,19 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/common/input_error.h"
+
 #include "core/error.h"
 
 namespace cropsim {
 namespace {
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using cropsim::testing::InputErrorOf;
 
 TEST(YamlMap, ReadsKnownKeysAndKeepsDefaults) {
   auto m = YamlMap::LoadString("radius_m: 0.25\nname: lab\n", "t.yaml");
@@ -34,7 +29,7 @@ TEST(YamlMap, UnknownKeyIsAnErrorNamingFileKeyAndLine) {
   auto crop = m.Child("crop");
   double stem = 0;
   crop->Read("stem", &stem);
-  const std::string msg = ErrorOf([&] { crop->Finish(); });
+  const std::string msg = InputErrorOf([&] { crop->Finish(); });
   EXPECT_NE(msg.find("s.yaml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("crop.sten"), std::string::npos) << msg;
   EXPECT_NE(msg.find("line 3"), std::string::npos) << msg;
@@ -43,7 +38,7 @@ TEST(YamlMap, UnknownKeyIsAnErrorNamingFileKeyAndLine) {
 TEST(YamlMap, OutOfRangeValueNamesKeyValueAndRange) {
   auto m = YamlMap::LoadString("diameter_m: -0.01\n", "s.yaml");
   double d = 0.012;
-  const std::string msg = ErrorOf([&] { m.Read("diameter_m", &d, 1e-4, 1); });
+  const std::string msg = InputErrorOf([&] { m.Read("diameter_m", &d, 1e-4, 1); });
   EXPECT_NE(msg.find("diameter_m"), std::string::npos) << msg;
   EXPECT_NE(msg.find("-0.01"), std::string::npos) << msg;
   EXPECT_NE(msg.find("expected"), std::string::npos) << msg;
@@ -55,18 +50,19 @@ TEST(YamlMap, WrongTypeAndBadEnumAreErrors) {
   double n = 0;
   std::string p = "heuristic";
   std::vector<double> v;
-  EXPECT_NE(ErrorOf([&] { m.Read("n", &n); }).find("not a number"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] {
+  EXPECT_NE(InputErrorOf([&] { m.Read("n", &n); }).find("not a number"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] {
               m.ReadEnum("planner", &p, {"heuristic", "navfn"});
             }).find("navfn"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { m.ReadVector("v", &v); }).find("element 1"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { m.ReadVector("v", &v); }).find("element 1"), std::string::npos);
 }
 
 TEST(YamlMap, MissingFileAndBadSyntaxNameTheFile) {
-  EXPECT_NE(ErrorOf([] { YamlMap::LoadFile("/nonexistent/x.yaml"); }).find("/nonexistent/x.yaml"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf([] { YamlMap::LoadString("a: [1, 2", "bad.yaml"); }).find("bad.yaml"),
+  EXPECT_NE(
+      InputErrorOf([] { YamlMap::LoadFile("/nonexistent/x.yaml"); }).find("/nonexistent/x.yaml"),
+      std::string::npos);
+  EXPECT_NE(InputErrorOf([] { YamlMap::LoadString("a: [1, 2", "bad.yaml"); }).find("bad.yaml"),
             std::string::npos);
 }
 

@@ -1,6 +1,8 @@
 // Bad robot input: each a clear InputError naming the file and the link, joint or value.
 #include <gtest/gtest.h>
 
+#include "tests/common/input_error.h"
+
 #include <string>
 
 #include "core/error.h"
@@ -9,16 +11,7 @@
 namespace cropsim {
 namespace {
 
-// The message of the InputError that `f` throws ("" if it throws none).
-template <typename F>
-std::string InputErrorOf(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using cropsim::testing::InputErrorOf;
 
 constexpr const char* kTwoLinks = R"(<robot name="r">
   <link name="a"/><link name="b"/>

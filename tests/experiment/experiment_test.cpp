@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/common/input_error.h"
+
 #include <set>
 
 #include "core/error.h"
@@ -22,14 +24,7 @@ factors:
     levels: [0, 0.01]
 )";
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using cropsim::testing::InputErrorOf;
 
 TEST(Experiment, CrossesFactorsWithTheLastVaryingFastest) {
   const Experiment e = LoadExperimentString(kExperiment, "t.yaml");
@@ -75,7 +70,7 @@ TEST(Experiment, DigestChangesWhenTheExperimentChanges) {
 }
 
 TEST(Experiment, EmptyLevelListIsAnErrorNamingTheFactor) {
-  const std::string msg = ErrorOf(
+  const std::string msg = InputErrorOf(
       [] { LoadExperimentString("factors:\n  - path: planner.name\n    levels: []\n", "e.yaml"); });
   EXPECT_NE(msg.find("e.yaml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("factors[0].levels"), std::string::npos) << msg;
@@ -83,18 +78,18 @@ TEST(Experiment, EmptyLevelListIsAnErrorNamingTheFactor) {
 }
 
 TEST(Experiment, UnknownKeyAndBadPathAreErrors) {
-  EXPECT_NE(ErrorOf([] {
+  EXPECT_NE(InputErrorOf([] {
               LoadExperimentString("trails_per_cell: 3\nfactors:\n  - {path: a, levels: [1]}\n",
                                    "e.yaml");
             }).find("unknown key 'trails_per_cell'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([] {
+  EXPECT_NE(InputErrorOf([] {
               LoadExperimentString("factors:\n  - {path: 'a..b', levels: [1]}\n", "e.yaml");
             }).find("'a..b'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([] { LoadExperimentString("seed: 1\n", "e.yaml"); }).find("factors"),
+  EXPECT_NE(InputErrorOf([] { LoadExperimentString("seed: 1\n", "e.yaml"); }).find("factors"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([] { LoadExperiment("no-such-experiment"); }).find("stem-error"),
+  EXPECT_NE(InputErrorOf([] { LoadExperiment("no-such-experiment"); }).find("stem-error"),
             std::string::npos);
 }
 

@@ -2,6 +2,8 @@
 // bad input. Residuals are recomputed here with FK, not taken from the solver's report.
 #include <gtest/gtest.h>
 
+#include "tests/common/input_error.h"
+
 #include <cmath>
 #include <limits>
 #include <string>
@@ -27,15 +29,7 @@ Residual ResidualOf(const RobotModel& model, const Eigen::Isometry3d& X_BT_d,
           RotationError(X_BT_d.linear(), data.X_BT.linear()).norm()};
 }
 
-template <typename F>
-std::string InputErrorOf(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using cropsim::testing::InputErrorOf;
 
 // Reachable = the TCP pose of a random in-limit, collision-free configuration.
 TEST(PoseIk, SolvesAtLeast995PercentOfRandomReachablePoses) {

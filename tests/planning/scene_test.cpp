@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "tests/common/input_error.h"
+
 #include <functional>
 
 #include "core/error.h"
@@ -9,14 +11,7 @@
 namespace cropsim::planning {
 namespace {
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using cropsim::testing::InputErrorOf;
 
 const char* kScene = R"(
 tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]
@@ -58,41 +53,41 @@ TEST(PlanningScene, SampleScenesLoad) {
 }
 
 TEST(PlanningScene, RejectsUnknownKeysBadValuesAndNaNNamingTheKey) {
-  std::string msg = ErrorOf([] { Load(std::string(kScene) + "fruits: 1\n"); });
+  std::string msg = InputErrorOf([] { Load(std::string(kScene) + "fruits: 1\n"); });
   EXPECT_NE(msg.find("'fruits'"), std::string::npos) << msg;
-  msg = ErrorOf([] { Load("tcp_start: [0.6, -0.1, .nan, 0, 0, 0]\n"); });
+  msg = InputErrorOf([] { Load("tcp_start: [0.6, -0.1, .nan, 0, 0, 0]\n"); });
   EXPECT_NE(msg.find("'tcp_start'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("not finite"), std::string::npos) << msg;
-  msg = ErrorOf([] {
+  msg = InputErrorOf([] {
     Load(
         "tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]\nfruit: {center_m: [0.89, 0.03, 0.95], radius_m: "
         "-1}\n");
   });
   EXPECT_NE(msg.find("'fruit.radius_m'"), std::string::npos) << msg;
-  msg = ErrorOf([] {
+  msg = InputErrorOf([] {
     Load(
         "tcp_start: [0.6, -0.1, 0.9, 0, 0, 0]\nfruit: {center_m: [0.89, 0.03, 0.95], radius_m: "
         "0.04}\n"
         "stem: {point_m: [0.95, 0.02, 0.0], direction: [1, 0, 0.1], radius_m: 0.006}\n");
   });
   EXPECT_NE(msg.find("'stem.direction'"), std::string::npos) << msg;
-  msg = ErrorOf([] { Load("tcp_start: [0.6, -0.1, 0.9]\n"); });
+  msg = InputErrorOf([] { Load("tcp_start: [0.6, -0.1, 0.9]\n"); });
   EXPECT_NE(msg.find("has 3 numbers; expected 6"), std::string::npos) << msg;
-  msg = ErrorOf([] { Load("fruit: {center_m: [0, 0, 1], radius_m: 0.04}\n"); });
+  msg = InputErrorOf([] { Load("fruit: {center_m: [0, 0, 1], radius_m: 0.04}\n"); });
   EXPECT_NE(msg.find("'tcp_start'"), std::string::npos) << msg;
 }
 
 TEST(PlanningScene, RejectsAGoalInsideTheStemAndAStartInsideAnObstacle) {
   std::string text = kScene;
   text.replace(text.find("[0.89, 0.03, 0.95]"), 18, "[0.95, 0.21, 0.95]");
-  std::string msg = ErrorOf([&] { Load(text); });
+  std::string msg = InputErrorOf([&] { Load(text); });
   EXPECT_NE(msg.find("scene.yaml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("goal (fruit centre (0.95, 0.21, 0.95)) is inside the stem"),
             std::string::npos)
       << msg;
   text = kScene;
   text.replace(text.find("[0.6, -0.1, 0.9, 0, 0, 0]"), 25, "[0.905, 0.335, 1.1, 0, 0, 0]");
-  msg = ErrorOf([&] { Load(text); });
+  msg = InputErrorOf([&] { Load(text); });
   EXPECT_NE(msg.find("start (TCP (0.905, 0.335, 1.1)) is inside obstacle other_fruits[0]"),
             std::string::npos)
       << msg;
@@ -119,14 +114,14 @@ TEST(PlannerConfig, LoadsOverDefaultsAndRejectsBadValuesNamingTheKey) {
     YamlMap mm = YamlMap::LoadString(text, "plan.yaml");
     LoadPlannerConfig(mm);
   };
-  std::string msg = ErrorOf([&] { load("heuristic: {s_a: 0.8, s_e: 0.8}\n"); });
+  std::string msg = InputErrorOf([&] { load("heuristic: {s_a: 0.8, s_e: 0.8}\n"); });
   EXPECT_NE(msg.find("'heuristic.s_a'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("0 < s_a < s_e < 1"), std::string::npos) << msg;
-  msg = ErrorOf([&] { load("planner: rrt\n"); });
+  msg = InputErrorOf([&] { load("planner: rrt\n"); });
   EXPECT_NE(msg.find("'rrt' is not one of: straight, heuristic, navfn"), std::string::npos) << msg;
-  msg = ErrorOf([&] { load("navfn: {kapa: 3}\n"); });
+  msg = InputErrorOf([&] { load("navfn: {kapa: 3}\n"); });
   EXPECT_NE(msg.find("'navfn.kapa'"), std::string::npos) << msg;
-  msg = ErrorOf([&] { load("limits: {tcp_speed_max_m_s: .nan}\n"); });
+  msg = InputErrorOf([&] { load("limits: {tcp_speed_max_m_s: .nan}\n"); });
   EXPECT_NE(msg.find("'limits.tcp_speed_max_m_s'"), std::string::npos) << msg;
 }
 
