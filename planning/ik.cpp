@@ -43,14 +43,25 @@ struct Workspace {
         q_trial(model.dof()),
         gradient(model.dof()),
         projected(model.dof()),
-        free(model.dof()) {}
+        free(model.dof()) {
+    const size_t caps = model.capsules.size();
+    a_B.resize(caps);
+    b_B.resize(caps);
+    center_B.resize(caps);
+    half_length_m.resize(caps);
+    for (size_t c = 0; c < caps; ++c)
+      half_length_m[c] = 0.5 * (model.capsules[c].b_F - model.capsules[c].a_F).norm();
+  }
   RobotData data;   // at the current iterate
   RobotData trial;  // at the trial step
   Jacobian J_free;  // J with the columns of blocked joints zeroed
   Jacobian J_a, J_b;
   Eigen::VectorXd dq, q_trial, gradient, projected;
   Eigen::Array<bool, Eigen::Dynamic, 1> free;
-  std::vector<SelfDistance> distances;
+  std::vector<SelfDistance> distances;  // pairs closer than the cost margin
+  // Each capsule's axis end points and mid-point in B, and its half axis length [m].
+  std::vector<Eigen::Vector3d> a_B, b_B, center_B;
+  std::vector<double> half_length_m;
 };
 
 Vector6d TaskError(const Eigen::Isometry3d& X_BT_d, const Eigen::Isometry3d& X_BT) {
@@ -76,9 +87,47 @@ double SmallestSingularValue(const Jacobian& J) {
   return std::sqrt(std::max(eigen.eigenvalues()[0], 0.0));
 }
 
-// H and ∂H/∂q after ForwardKinematics into ws->data.
+// The surface distances of the capsule pairs closer than cutoff_m into ws->distances, after
+// ForwardKinematics into ws->data; returns the smallest distance over all pairs, the same value
+// as SelfCollisionDistance. A cheap lower bound rules pairs out: the distance from the shorter
+// capsule's axis mid-point to the longer one's axis, less the shorter half-length and both radii.
+// A pair whose bound exceeds both the cutoff and the smallest distance so far is skipped.
+double CloseSelfDistances(const RobotModel& model, double cutoff_m, Workspace* ws) {
+  // Guards the bound against rounding: a skipped pair is farther than this for sure.
+  constexpr double kBoundSlack = 1e-9;  // [m]
+  for (size_t c = 0; c < model.capsules.size(); ++c) {
+    const CapsuleModel& cap = model.capsules[c];
+    const Eigen::Isometry3d& X_BF = ws->data.X_BF[cap.frame];
+    ws->a_B[c] = X_BF * cap.a_F;
+    ws->b_B[c] = X_BF * cap.b_F;
+    ws->center_B[c] = 0.5 * (ws->a_B[c] + ws->b_B[c]);
+  }
+  ws->distances.clear();
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t p = 0; p < model.collision_pairs.size(); ++p) {
+    const auto [a, b] = model.collision_pairs[p];
+    const double radii = model.capsules[a].radius_m + model.capsules[b].radius_m;
+    const auto [shorter, longer] =
+        ws->half_length_m[a] <= ws->half_length_m[b] ? std::pair(a, b) : std::pair(b, a);
+    const double bound =
+        PointSegmentDistance(ws->center_B[shorter], ws->a_B[longer], ws->b_B[longer], nullptr) -
+        ws->half_length_m[shorter] - radii - kBoundSlack;
+    if (bound >= cutoff_m && bound >= best) continue;
+    SelfDistance sd;
+    sd.pair = static_cast<int>(p);
+    sd.distance_m =
+        SegmentSegmentDistance(ws->a_B[a], ws->b_B[a], ws->a_B[b], ws->b_B[b], &sd.p_BA, &sd.p_BB) -
+        model.capsules[a].radius_m - model.capsules[b].radius_m;
+    best = std::min(best, sd.distance_m);
+    if (sd.distance_m < cutoff_m) ws->distances.push_back(sd);
+  }
+  return best;
+}
+
+// H and ∂H/∂q after ForwardKinematics into ws->data; *min_distance_m (may be null) receives
+// the smallest capsule distance when the self-collision term is evaluated.
 double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::VectorXd& q,
-                   Workspace* ws, Eigen::VectorXd* gradient) {
+                   Workspace* ws, Eigen::VectorXd* gradient, double* min_distance_m = nullptr) {
   const int n = model.dof();
   if (gradient) gradient->setZero(n);
   double H = 0;
@@ -95,9 +144,9 @@ double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::Vec
   }
   if (o.weight_self_collision > 0 && !model.collision_pairs.empty()) {
     const double m = o.self_collision_margin_m;
-    SelfCollisionDistance(model, ws->data, &ws->distances);
+    const double d_min = CloseSelfDistances(model, m, ws);
+    if (min_distance_m) *min_distance_m = d_min;
     for (const SelfDistance& sd : ws->distances) {
-      if (sd.distance_m >= m) continue;
       const double s = (m - sd.distance_m) / m;
       H += o.weight_self_collision * s * s;
       if (!gradient) continue;
@@ -383,40 +432,79 @@ double SecondaryCost(const RobotModel& model, const IkOptions& options, const Ei
 
 namespace {
 
+// J Jᵀ as a sum of n rank-one updates: with a dynamic inner dimension Eigen would take its
+// general (blocked) matrix product, whose set-up costs more than the 6×6 result.
+Matrix6d GramMatrix(const Jacobian& J) {
+  Matrix6d A = Matrix6d::Zero();
+  for (int i = 0; i < J.cols(); ++i) A.noalias() += J.col(i) * J.col(i).transpose();
+  return A;
+}
+
+// trace(A⁻¹) from the factors of A = Pᵀ L D Lᵀ P: Σ_j |row j of L⁻¹|² / D_j. By hand, since a
+// solve against the identity would take Eigen's general triangular-matrix path.
+double TraceOfInverse(const Eigen::LDLT<Matrix6d>& ldlt) {
+  const Matrix6d& LD = ldlt.matrixLDLT();  // L below the diagonal (unit diagonal implied)
+  Matrix6d L_inv = Matrix6d::Identity();
+  for (int i = 1; i < 6; ++i)
+    for (int c = 0; c < i; ++c) {
+      double sum = 0;
+      for (int k = c; k < i; ++k) sum += LD(i, k) * L_inv(k, c);
+      L_inv(i, c) = -sum;
+    }
+  return (L_inv.rowwise().squaredNorm().array() / ldlt.vectorD().array()).sum();
+}
+
+// The resolved-rate law at one state.
+struct Rate {
+  Vector6d error;                      // task error e at q
+  Eigen::Isometry3d X_BT_d;            // the reference pose at t
+  double min_self_distance_m = 0;      // at q
+  bool has_min_self_distance = false;  // the cost evaluation gave it
+};
+
 // The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q); leaves FK of q
-// in ws->data and returns the task error.
-Vector6d JointRate(const RobotModel& model, const TcpReference& reference, double t,
-                   const Eigen::VectorXd& q, const IkOptions& o, Workspace* ws,
-                   Eigen::VectorXd* qdot) {
+// in ws->data.
+Rate JointRate(const RobotModel& model, const TcpReference& reference, double t,
+               const Eigen::VectorXd& q, const IkOptions& o, Workspace* ws, Eigen::VectorXd* qdot) {
   ForwardKinematicsAndJacobian(model, q, &ws->data);
-  Eigen::Isometry3d X_BT_d = Eigen::Isometry3d::Identity();
+  Rate rate;
   Vector6d twist = Vector6d::Zero();
-  reference(t, &X_BT_d, &twist);
-  const Vector6d e = TaskError(X_BT_d, ws->data.X_BT);
+  reference(t, &rate.X_BT_d, &twist);
+  rate.error = TaskError(rate.X_BT_d, ws->data.X_BT);
   Vector6d v = twist;
-  v.head<3>() += o.gain_position * e.head<3>();
-  v.tail<3>() += o.gain_orientation * e.tail<3>();
+  v.head<3>() += o.gain_position * rate.error.head<3>();
+  v.tail<3>() += o.gain_orientation * rate.error.tail<3>();
 
   const Jacobian& J = ws->data.J;
-  Matrix6d A = J * J.transpose();
+  Matrix6d A = GramMatrix(J);
+  Eigen::LDLT<Matrix6d> ldlt(A);
   // Damping only near singularities (Nakamura): λ² grows from 0 at σ_min = ε to λ_max² at 0.
-  const double sigma_min = std::sqrt(std::max(
-      Eigen::SelfAdjointEigenSolver<Matrix6d>(A, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0));
-  if (sigma_min < o.singular_threshold) {
-    const double r = sigma_min / o.singular_threshold;
-    A.diagonal().array() += o.damping_max * o.damping_max * (1 - r * r);
+  // σ_min² = λ_min(J Jᵀ) ≥ 1 / trace((J Jᵀ)⁻¹), so when that bound clears ε² (the common
+  // case) no damping applies and the eigen-decomposition is not needed.
+  const double eps2 = o.singular_threshold * o.singular_threshold;
+  const bool clear = ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0 &&
+                     TraceOfInverse(ldlt) * eps2 <= 1;
+  if (!clear) {
+    const double sigma_min = std::sqrt(std::max(
+        Eigen::SelfAdjointEigenSolver<Matrix6d>(A, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0));
+    if (sigma_min < o.singular_threshold) {
+      const double r = sigma_min / o.singular_threshold;
+      A.diagonal().array() += o.damping_max * o.damping_max * (1 - r * r);
+      ldlt.compute(A);
+    }
   }
-  const Eigen::LDLT<Matrix6d> ldlt(A);
   qdot->noalias() = J.transpose() * ldlt.solve(v);
   if (o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0)) {
-    CostAfterFk(model, o, q, ws, &ws->gradient);
+    rate.min_self_distance_m = std::numeric_limits<double>::infinity();
+    CostAfterFk(model, o, q, ws, &ws->gradient, &rate.min_self_distance_m);
+    rate.has_min_self_distance = o.weight_self_collision > 0;
     // (I − J#J) g = g − J#(J g), without forming the n×n projector.
     const Vector6d Jg = J * ws->gradient;
     ws->projected = ws->gradient;
     ws->projected.noalias() -= J.transpose() * ldlt.solve(Jg);
     *qdot -= o.null_space_gain * ws->projected;
   }
-  return e;
+  return rate;
 }
 
 }  // namespace
@@ -445,26 +533,30 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
   result.min_self_distance_m = std::numeric_limits<double>::infinity();
   JointTrajectory& traj = result.trajectory;
   traj.dt_s = dt_s;
-  auto ref = [&](double t, Eigen::Isometry3d* X, Vector6d* v) {
-    reference(std::min(t, duration_s), X, v);
-  };
+  traj.t_s.reserve(steps + 1);
+  traj.q.reserve(steps + 1);
+  traj.qdot.reserve(steps + 1);
+  traj.w_d.reserve(steps + 1);
+  result.samples.reserve(steps + 1);
+  // The reference is evaluated at min(t, duration_s).
+  auto at = [duration_s](double t) { return std::min(t, duration_s); };
   Eigen::VectorXd q = q0, k1(n), k2(n), k3(n), k4(n), q_mid(n);
   for (int k = 0; k <= steps; ++k) {
     const double t = k * dt_s;
-    const Vector6d e = JointRate(model, ref, t, q, options, &ws, &k1);
+    const Rate rate = JointRate(model, reference, at(t), q, options, &ws, &k1);
     TrajectoryIkSample s;
-    s.position_error_m = e.head<3>().norm();
-    s.orientation_error_rad = e.tail<3>().norm();
+    s.position_error_m = rate.error.head<3>().norm();
+    s.orientation_error_rad = rate.error.tail<3>().norm();
     s.joint_limit_violated = !model.WithinLimits(q);
-    s.min_self_distance_m = SelfCollisionDistance(model, ws.data);
+    s.min_self_distance_m =
+        rate.has_min_self_distance
+            ? rate.min_self_distance_m
+            : CloseSelfDistances(model, -std::numeric_limits<double>::infinity(), &ws);
     s.self_collision = s.min_self_distance_m <= 0;
-    Eigen::Isometry3d X_BT_d;
-    Vector6d twist;
-    ref(t, &X_BT_d, &twist);
     traj.t_s.push_back(t);
     traj.q.push_back(q);
     traj.qdot.push_back(k1);
-    traj.w_d.push_back(WFromPose(X_BT_d));
+    traj.w_d.push_back(WFromPose(rate.X_BT_d));
     result.samples.push_back(s);
     result.max_position_error_m = std::max(result.max_position_error_m, s.position_error_m);
     result.max_orientation_error_rad =
@@ -478,11 +570,11 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
       continue;
     }
     q_mid = q + 0.5 * dt_s * k1;
-    JointRate(model, ref, t + 0.5 * dt_s, q_mid, options, &ws, &k2);
+    JointRate(model, reference, at(t + 0.5 * dt_s), q_mid, options, &ws, &k2);
     q_mid = q + 0.5 * dt_s * k2;
-    JointRate(model, ref, t + 0.5 * dt_s, q_mid, options, &ws, &k3);
+    JointRate(model, reference, at(t + 0.5 * dt_s), q_mid, options, &ws, &k3);
     q_mid = q + dt_s * k3;
-    JointRate(model, ref, t + dt_s, q_mid, options, &ws, &k4);
+    JointRate(model, reference, at(t + dt_s), q_mid, options, &ws, &k4);
     q += dt_s / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
   }
   return result;
