@@ -89,10 +89,11 @@ double SmallestSingularValue(const Jacobian& J) {
 
 // The surface distances of the capsule pairs closer than cutoff_m into ws->distances, after
 // ForwardKinematics into ws->data; returns the smallest distance over all pairs, the same value
-// as SelfCollisionDistance. A cheap lower bound rules pairs out: the distance from the shorter
-// capsule's axis mid-point to the longer one's axis, less the shorter half-length and both radii.
-// A pair whose bound exceeds both the cutoff and the smallest distance so far is skipped.
-double CloseSelfDistances(const RobotModel& model, double cutoff_m, Workspace* ws) {
+// as SelfCollisionDistance (if exact_min, else only over the pairs closer than the cutoff). A cheap
+// lower bound rules pairs out: the distance from the shorter capsule's axis mid-point to the longer
+// one's axis, less the shorter half-length and both radii. A pair whose bound exceeds both the
+// cutoff and the smallest distance so far is skipped.
+double CloseSelfDistances(const RobotModel& model, double cutoff_m, bool exact_min, Workspace* ws) {
   // Guards the bound against rounding: a skipped pair is farther than this for sure.
   constexpr double kBoundSlack = 1e-9;  // [m]
   for (size_t c = 0; c < model.capsules.size(); ++c) {
@@ -107,12 +108,18 @@ double CloseSelfDistances(const RobotModel& model, double cutoff_m, Workspace* w
   for (size_t p = 0; p < model.collision_pairs.size(); ++p) {
     const auto [a, b] = model.collision_pairs[p];
     const double radii = model.capsules[a].radius_m + model.capsules[b].radius_m;
+    // First the bounding spheres (centre the axis mid-point, radius half-length + radius).
+    // A pair is skipped when its bound is at least `skip_at`; compared squared here.
+    const double skip_at = exact_min ? std::max(cutoff_m, best) : cutoff_m;
+    const double reach =
+        skip_at + ws->half_length_m[a] + ws->half_length_m[b] + radii + kBoundSlack;
+    if (reach >= 0 && (ws->center_B[a] - ws->center_B[b]).squaredNorm() >= reach * reach) continue;
     const auto [shorter, longer] =
         ws->half_length_m[a] <= ws->half_length_m[b] ? std::pair(a, b) : std::pair(b, a);
     const double bound =
         PointSegmentDistance(ws->center_B[shorter], ws->a_B[longer], ws->b_B[longer], nullptr) -
         ws->half_length_m[shorter] - radii - kBoundSlack;
-    if (bound >= cutoff_m && bound >= best) continue;
+    if (bound >= skip_at) continue;
     SelfDistance sd;
     sd.pair = static_cast<int>(p);
     sd.distance_m =
@@ -144,7 +151,7 @@ double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::Vec
   }
   if (o.weight_self_collision > 0 && !model.collision_pairs.empty()) {
     const double m = o.self_collision_margin_m;
-    const double d_min = CloseSelfDistances(model, m, ws);
+    const double d_min = CloseSelfDistances(model, m, min_distance_m != nullptr, ws);
     if (min_distance_m) *min_distance_m = d_min;
     for (const SelfDistance& sd : ws->distances) {
       const double s = (m - sd.distance_m) / m;
@@ -440,19 +447,62 @@ Matrix6d GramMatrix(const Jacobian& J) {
   return A;
 }
 
-// trace(A⁻¹) from the factors of A = Pᵀ L D Lᵀ P: Σ_j |row j of L⁻¹|² / D_j. By hand, since a
-// solve against the identity would take Eigen's general triangular-matrix path.
-double TraceOfInverse(const Eigen::LDLT<Matrix6d>& ldlt) {
-  const Matrix6d& LD = ldlt.matrixLDLT();  // L below the diagonal (unit diagonal implied)
-  Matrix6d L_inv = Matrix6d::Identity();
-  for (int i = 1; i < 6; ++i)
+// trace(A⁻¹) = |L⁻¹|²_F from the Cholesky factor A = L Lᵀ, L⁻¹ by forward substitution (a
+// solve against the identity would take Eigen's general triangular-matrix path).
+double TraceOfInverse(const Eigen::LLT<Matrix6d>& llt) {
+  const Matrix6d& L = llt.matrixLLT();  // L on and below the diagonal
+  Matrix6d L_inv = Matrix6d::Zero();
+  for (int i = 0; i < 6; ++i) {
+    L_inv(i, i) = 1 / L(i, i);
     for (int c = 0; c < i; ++c) {
       double sum = 0;
-      for (int k = c; k < i; ++k) sum += LD(i, k) * L_inv(k, c);
-      L_inv(i, c) = -sum;
+      for (int k = c; k < i; ++k) sum += L(i, k) * L_inv(k, c);
+      L_inv(i, c) = -sum * L_inv(i, i);
     }
-  return (L_inv.rowwise().squaredNorm().array() / ldlt.vectorD().array()).sum();
+  }
+  return L_inv.squaredNorm();
 }
+
+// A⁻¹ B from A = L Lᵀ by forward and back substitution, by hand for the same reason.
+Eigen::Matrix<double, 6, 2> CholeskySolve(const Eigen::LLT<Matrix6d>& llt,
+                                          const Eigen::Matrix<double, 6, 2>& B) {
+  const Matrix6d& L = llt.matrixLLT();
+  const Vector6d inv_diag = L.diagonal().cwiseInverse();
+  Eigen::Matrix<double, 6, 2> X = B;
+  for (int i = 0; i < 6; ++i) {
+    for (int k = 0; k < i; ++k) X.row(i) -= L(i, k) * X.row(k);
+    X.row(i) *= inv_diag[i];
+  }
+  for (int i = 5; i >= 0; --i) {
+    for (int k = i + 1; k < 6; ++k) X.row(i) -= L(k, i) * X.row(k);
+    X.row(i) *= inv_diag[i];
+  }
+  return X;
+}
+
+// The last reference evaluation: RK4 asks twice for t + dt/2 and a step's end is the next
+// step's start, so half the calls repeat a time (the reference is a function of t only).
+class ReferenceCache {
+ public:
+  explicit ReferenceCache(const TcpReference& reference) : reference_(reference) {}
+  // The twist at t; *X_BT receives the pose.
+  const Vector6d& At(double t, Eigen::Isometry3d* X_BT) {
+    if (!(t == t_)) {
+      X_BT_.setIdentity();
+      twist_.setZero();
+      reference_(t, &X_BT_, &twist_);
+      t_ = t;
+    }
+    *X_BT = X_BT_;
+    return twist_;
+  }
+
+ private:
+  const TcpReference& reference_;
+  double t_ = std::numeric_limits<double>::quiet_NaN();
+  Eigen::Isometry3d X_BT_;
+  Vector6d twist_;
+};
 
 // The resolved-rate law at one state.
 struct Rate {
@@ -462,47 +512,60 @@ struct Rate {
   bool has_min_self_distance = false;  // the cost evaluation gave it
 };
 
-// The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q); leaves FK of q
-// in ws->data.
-Rate JointRate(const RobotModel& model, const TcpReference& reference, double t,
-               const Eigen::VectorXd& q, const IkOptions& o, Workspace* ws, Eigen::VectorXd* qdot) {
+// The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q), with J# = Jᵀ A⁻¹,
+// A = J Jᵀ + λ² I; leaves FK of q in ws->data. want_min_distance: also the exact smallest
+// capsule distance (the sample needs it, the intermediate RK4 stages do not).
+Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
+               const Eigen::VectorXd& q, const IkOptions& o, bool want_min_distance, Workspace* ws,
+               Eigen::VectorXd* qdot) {
+  const int n = model.dof();
   ForwardKinematicsAndJacobian(model, q, &ws->data);
   Rate rate;
-  Vector6d twist = Vector6d::Zero();
-  reference(t, &rate.X_BT_d, &twist);
+  const Vector6d& twist = reference->At(t, &rate.X_BT_d);
   rate.error = TaskError(rate.X_BT_d, ws->data.X_BT);
-  Vector6d v = twist;
-  v.head<3>() += o.gain_position * rate.error.head<3>();
-  v.tail<3>() += o.gain_orientation * rate.error.tail<3>();
-
+  // Right-hand sides: the task rate ẇ_d + K e and J ∂H/∂qᵀ (zero without a null-space term).
+  Eigen::Matrix<double, 6, 2> rhs = Eigen::Matrix<double, 6, 2>::Zero();
+  rhs.col(0) = twist;
+  rhs.col(0).head<3>() += o.gain_position * rate.error.head<3>();
+  rhs.col(0).tail<3>() += o.gain_orientation * rate.error.tail<3>();
   const Jacobian& J = ws->data.J;
+  const bool null_space =
+      o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0);
+  if (null_space) {
+    rate.min_self_distance_m = std::numeric_limits<double>::infinity();
+    CostAfterFk(model, o, q, ws, &ws->gradient,
+                want_min_distance ? &rate.min_self_distance_m : nullptr);
+    rate.has_min_self_distance = want_min_distance && o.weight_self_collision > 0;
+    for (int i = 0; i < n; ++i) rhs.col(1) += ws->gradient[i] * J.col(i);
+  }
+
   Matrix6d A = GramMatrix(J);
-  Eigen::LDLT<Matrix6d> ldlt(A);
+  Eigen::LLT<Matrix6d> llt(A);
   // Damping only near singularities (Nakamura): λ² grows from 0 at σ_min = ε to λ_max² at 0.
   // σ_min² = λ_min(J Jᵀ) ≥ 1 / trace((J Jᵀ)⁻¹), so when that bound clears ε² (the common
   // case) no damping applies and the eigen-decomposition is not needed.
   const double eps2 = o.singular_threshold * o.singular_threshold;
-  const bool clear = ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0 &&
-                     TraceOfInverse(ldlt) * eps2 <= 1;
+  const bool clear = llt.info() == Eigen::Success && TraceOfInverse(llt) * eps2 <= 1;
   if (!clear) {
     const double sigma_min = std::sqrt(std::max(
         Eigen::SelfAdjointEigenSolver<Matrix6d>(A, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0));
     if (sigma_min < o.singular_threshold) {
       const double r = sigma_min / o.singular_threshold;
       A.diagonal().array() += o.damping_max * o.damping_max * (1 - r * r);
-      ldlt.compute(A);
     }
   }
-  qdot->noalias() = J.transpose() * ldlt.solve(v);
-  if (o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0)) {
-    rate.min_self_distance_m = std::numeric_limits<double>::infinity();
-    CostAfterFk(model, o, q, ws, &ws->gradient, &rate.min_self_distance_m);
-    rate.has_min_self_distance = o.weight_self_collision > 0;
-    // (I − J#J) g = g − J#(J g), without forming the n×n projector.
-    const Vector6d Jg = J * ws->gradient;
-    ws->projected = ws->gradient;
-    ws->projected.noalias() -= J.transpose() * ldlt.solve(Jg);
-    *qdot -= o.null_space_gain * ws->projected;
+  Eigen::Matrix<double, 6, 2> y;
+  if (clear) {
+    y = CholeskySolve(llt, rhs);
+  } else {
+    // Semi-definite when undamped at a singularity: LDLT's pivoting copes.
+    y = A.ldlt().solve(rhs);
+  }
+  // q̇ = Jᵀ y_task − k (g − Jᵀ y_g): (I − J#J) g without forming the n×n projector.
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Matrix<double, 1, 2> Jty = J.col(i).transpose() * y;
+    (*qdot)[i] = Jty[0];
+    if (null_space) (*qdot)[i] -= o.null_space_gain * (ws->gradient[i] - Jty[1]);
   }
   return rate;
 }
@@ -540,10 +603,11 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
   result.samples.reserve(steps + 1);
   // The reference is evaluated at min(t, duration_s).
   auto at = [duration_s](double t) { return std::min(t, duration_s); };
+  ReferenceCache cache(reference);
   Eigen::VectorXd q = q0, k1(n), k2(n), k3(n), k4(n), q_mid(n);
   for (int k = 0; k <= steps; ++k) {
     const double t = k * dt_s;
-    const Rate rate = JointRate(model, reference, at(t), q, options, &ws, &k1);
+    const Rate rate = JointRate(model, &cache, at(t), q, options, true, &ws, &k1);
     TrajectoryIkSample s;
     s.position_error_m = rate.error.head<3>().norm();
     s.orientation_error_rad = rate.error.tail<3>().norm();
@@ -551,7 +615,7 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
     s.min_self_distance_m =
         rate.has_min_self_distance
             ? rate.min_self_distance_m
-            : CloseSelfDistances(model, -std::numeric_limits<double>::infinity(), &ws);
+            : CloseSelfDistances(model, -std::numeric_limits<double>::infinity(), true, &ws);
     s.self_collision = s.min_self_distance_m <= 0;
     traj.t_s.push_back(t);
     traj.q.push_back(q);
@@ -570,11 +634,11 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
       continue;
     }
     q_mid = q + 0.5 * dt_s * k1;
-    JointRate(model, reference, at(t + 0.5 * dt_s), q_mid, options, &ws, &k2);
+    JointRate(model, &cache, at(t + 0.5 * dt_s), q_mid, options, false, &ws, &k2);
     q_mid = q + 0.5 * dt_s * k2;
-    JointRate(model, reference, at(t + 0.5 * dt_s), q_mid, options, &ws, &k3);
+    JointRate(model, &cache, at(t + 0.5 * dt_s), q_mid, options, false, &ws, &k3);
     q_mid = q + dt_s * k3;
-    JointRate(model, reference, at(t + dt_s), q_mid, options, &ws, &k4);
+    JointRate(model, &cache, at(t + dt_s), q_mid, options, false, &ws, &k4);
     q += dt_s / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
   }
   return result;

@@ -444,13 +444,24 @@ inline void JointMotion(const JointModel& j, double q, Eigen::Isometry3d* X_JF) 
 void ForwardKinematics(const RobotModel& model, const Eigen::VectorXd& q, RobotData* data) {
   CROPSIM_CHECK(q.size() == model.dof(),
                 "q has " << q.size() << " entries, the model " << model.dof());
+  // X_BF[k+1] = X_BF[k] X_PJ X_JF on the 3×3 and 3×1 blocks: Eigen's Isometry product is an
+  // out-of-line call per factor, which dominated this loop.
   Eigen::Isometry3d X_JF = Eigen::Isometry3d::Identity();
   for (int k = 0; k < model.dof(); ++k) {
     const auto& j = model.joints[k];
     JointMotion(j, q[k], &X_JF);
-    data->X_BF[k + 1] = data->X_BF[k] * j.X_PJ * X_JF;
+    const Eigen::Isometry3d& X_BP = data->X_BF[k];
+    Eigen::Isometry3d& X_BF = data->X_BF[k + 1];
+    const Eigen::Matrix3d R_BJ = X_BP.linear() * j.X_PJ.linear();
+    const Eigen::Vector3d p_BJ = X_BP.linear() * j.X_PJ.translation() + X_BP.translation();
+    X_BF.linear().noalias() = R_BJ * X_JF.linear();
+    X_BF.translation().noalias() = R_BJ * X_JF.translation();
+    X_BF.translation() += p_BJ;
   }
-  data->X_BT = data->X_BF[model.dof()] * model.X_NT;
+  const Eigen::Isometry3d& X_BN = data->X_BF[model.dof()];
+  data->X_BT.linear().noalias() = X_BN.linear() * model.X_NT.linear();
+  data->X_BT.translation().noalias() = X_BN.linear() * model.X_NT.translation();
+  data->X_BT.translation() += X_BN.translation();
 }
 
 void PointJacobian(const RobotModel& model, const RobotData& data, int frame,
