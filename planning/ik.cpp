@@ -513,10 +513,14 @@ struct Rate {
 };
 
 // The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q), with J# = Jᵀ A⁻¹,
-// A = J Jᵀ + λ² I; leaves FK of q in ws->data. want_min_distance: also the exact smallest
-// capsule distance (the sample needs it, the intermediate RK4 stages do not).
+// A = J Jᵀ + λ² I; leaves FK of q in ws->data. At a step's start (the sample) ∂H/∂q is
+// evaluated into ws->gradient together with the exact smallest capsule distance; the later
+// RK4 stages hold that gradient (zero-order hold over one step) but project it with their own
+// J, so the null-space motion stays in the null space and the task keeps RK4's accuracy.
+// The gradient is only a descent direction: holding it for dt changes the self-motion by
+// O(dt) and saves three self-collision evaluations per step.
 Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
-               const Eigen::VectorXd& q, const IkOptions& o, bool want_min_distance, Workspace* ws,
+               const Eigen::VectorXd& q, const IkOptions& o, bool step_start, Workspace* ws,
                Eigen::VectorXd* qdot) {
   const int n = model.dof();
   ForwardKinematicsAndJacobian(model, q, &ws->data);
@@ -532,10 +536,11 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
   const bool null_space =
       o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0);
   if (null_space) {
-    rate.min_self_distance_m = std::numeric_limits<double>::infinity();
-    CostAfterFk(model, o, q, ws, &ws->gradient,
-                want_min_distance ? &rate.min_self_distance_m : nullptr);
-    rate.has_min_self_distance = want_min_distance && o.weight_self_collision > 0;
+    if (step_start) {
+      rate.min_self_distance_m = std::numeric_limits<double>::infinity();
+      CostAfterFk(model, o, q, ws, &ws->gradient, &rate.min_self_distance_m);
+      rate.has_min_self_distance = o.weight_self_collision > 0;
+    }
     for (int i = 0; i < n; ++i) rhs.col(1) += ws->gradient[i] * J.col(i);
   }
 

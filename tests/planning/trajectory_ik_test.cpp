@@ -182,6 +182,94 @@ TEST(TrajectoryIk, DrivingTheGripperIntoTheColumnIsFlaggedAsSelfCollision) {
   }
 }
 
+// q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ with J# from the SVD's σ_min and an explicit n×n
+// projector: an independent evaluation of the law the integrator uses at each sample.
+Eigen::VectorXd ReferenceRate(const RobotModel& model, const Eigen::VectorXd& q,
+                              const Eigen::Isometry3d& X_BT_d, const Vector6d& twist,
+                              const IkOptions& o) {
+  RobotData data(model);
+  ForwardKinematicsAndJacobian(model, q, &data);
+  const Eigen::MatrixXd J = data.J;
+  Vector6d v = twist;
+  v.head<3>() += o.gain_position * (X_BT_d.translation() - data.X_BT.translation());
+  v.tail<3>() += o.gain_orientation * RotationError(X_BT_d.linear(), data.X_BT.linear());
+  const double sigma_min = Eigen::JacobiSVD<Eigen::MatrixXd>(J).singularValues().minCoeff();
+  const double r = sigma_min / o.singular_threshold;
+  const double lambda2 = r < 1 ? o.damping_max * o.damping_max * (1 - r * r) : 0.0;
+  const Eigen::MatrixXd A = J * J.transpose() + lambda2 * Eigen::MatrixXd::Identity(6, 6);
+  const Eigen::MatrixXd J_pinv = J.transpose() * A.inverse();
+  Eigen::VectorXd g;
+  SecondaryCost(model, o, q, &data, &g);
+  const int n = model.dof();
+  return J_pinv * v - o.null_space_gain * (Eigen::MatrixXd::Identity(n, n) - J_pinv * J) * g;
+}
+
+TEST(TrajectoryIk, SampleRatesMatchTheDampedLawFromTheSvdAtAndAwayFromSingularities) {
+  const RobotModel model = BuiltInArm();
+  IkOptions options;
+  options.null_space_gain = 5;
+  // The stretched arm (σ_min = 0) with the elbow and wrist bent by δ: σ_min ≈ 0.115 δ, so
+  // fully damped, partly damped, undamped but within √6 ε (where the cheap bound on σ_min
+  // cannot decide) and well-conditioned.
+  int cases = 0;
+  for (double bend : {0.0, 0.1, 0.3, 1.0}) {
+    Eigen::VectorXd q0 = Eigen::VectorXd::Zero(9);
+    q0 << 0.6, 0.0, -M_PI / 2, 0.0, bend, 0.0, bend, 0.0, 0.0;
+    RobotData data(model);
+    ForwardKinematics(model, q0, &data);
+    // A target 2 cm and 0.05 rad off, moving: error feedback, feed-forward and null space.
+    Eigen::Isometry3d X_BT_d = data.X_BT;
+    X_BT_d.translation() += Eigen::Vector3d(0.01, -0.01, 0.01);
+    X_BT_d.linear() =
+        Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ()).toRotationMatrix() * X_BT_d.linear();
+    Vector6d twist;
+    twist << 0.1, 0.05, -0.02, 0.0, 0.1, 0.2;
+    const TcpReference ref = [&](double, Eigen::Isometry3d* X, Vector6d* w) {
+      *X = X_BT_d;
+      *w = twist;
+    };
+    const Eigen::VectorXd expected = ReferenceRate(model, q0, X_BT_d, twist, options);
+    for (IkIntegrator integrator : {IkIntegrator::kEuler, IkIntegrator::kRungeKutta4}) {
+      options.integrator = integrator;
+      const TrajectoryIkResult r = TrackTcpReference(model, q0, ref, 0.01, 0.01, options);
+      ASSERT_EQ(r.trajectory.qdot.size(), 2u);
+      EXPECT_LE((r.trajectory.qdot[0] - expected).norm(), 1e-9 * (1 + expected.norm()))
+          << "bend " << bend << "\n"
+          << r.trajectory.qdot[0].transpose() << "\n"
+          << expected.transpose();
+    }
+    ++cases;
+  }
+  EXPECT_EQ(cases, 4);
+}
+
+TEST(TrajectoryIk, RungeKuttaAndFineEulerAgreeWithTheNullSpaceActive) {
+  // Far from mid-range, so the null-space term moves the joints throughout; RK4 at 1 kHz
+  // against Euler at 20 kHz (first order, so it converges to the same solution of the law).
+  const RobotModel model = BuiltInArm();
+  Eigen::VectorXd q0(9);
+  q0 << 0.9, 1.5, 0.8, 1.8, -1.2, 2.0, 1.0, -2.0, 0.9;
+  RobotData data(model);
+  ForwardKinematics(model, q0, &data);
+  const Eigen::Vector3d p_end = data.X_BT.translation() + Eigen::Vector3d(0.1, -0.1, 0.05);
+  const TcpReference line = Line(data.X_BT, p_end, 1.0);
+  IkOptions options;
+  options.null_space_gain = 5;
+  const TrajectoryIkResult rk4 = TrackTcpReference(model, q0, line, 1.0, 1e-3, options);
+  options.integrator = IkIntegrator::kEuler;
+  const TrajectoryIkResult euler = TrackTcpReference(model, q0, line, 1.0, 5e-5, options);
+  ASSERT_EQ(rk4.trajectory.q.size(), 1001u);
+  ASSERT_EQ(euler.trajectory.q.size(), 20001u);
+  EXPECT_LE(rk4.max_position_error_m, 1e-6);
+  EXPECT_LE(rk4.max_orientation_error_rad, 1e-6);
+  double worst = 0;
+  for (size_t k = 0; k < rk4.trajectory.q.size(); ++k)
+    worst =
+        std::max(worst, (rk4.trajectory.q[k] - euler.trajectory.q[20 * k]).cwiseAbs().maxCoeff());
+  EXPECT_GT((rk4.trajectory.q.back() - q0).norm(), 0.1);  // the joints did move
+  EXPECT_LE(worst, 1e-3) << "largest joint difference [rad or m]";
+}
+
 TEST(TrajectoryIk, BadInputIsAnInputErrorNamingTheValue) {
   const RobotModel model = BuiltInArm();
   const Eigen::VectorXd q0 = model.MidConfiguration();
