@@ -447,38 +447,54 @@ Matrix6d GramMatrix(const Jacobian& J) {
   return A;
 }
 
-// trace(A⁻¹) = |L⁻¹|²_F from the Cholesky factor A = L Lᵀ, L⁻¹ by forward substitution (a
-// solve against the identity would take Eigen's general triangular-matrix path).
-double TraceOfInverse(const Eigen::LLT<Matrix6d>& llt) {
-  const Matrix6d& L = llt.matrixLLT();  // L on and below the diagonal
-  Matrix6d L_inv = Matrix6d::Zero();
-  for (int i = 0; i < 6; ++i) {
-    L_inv(i, i) = 1 / L(i, i);
-    for (int c = 0; c < i; ++c) {
-      double sum = 0;
-      for (int k = c; k < i; ++k) sum += L(i, k) * L_inv(k, c);
-      L_inv(i, c) = -sum * L_inv(i, i);
+// Cholesky factor A = L Lᵀ of a 6×6 matrix (its lower triangle), by hand: fixed size,
+// unrolled by the compiler, and with the reciprocals of L's diagonal kept for the solves.
+// False if A is not (numerically) positive definite.
+struct Cholesky6 {
+  Matrix6d L;         // on and below the diagonal
+  Vector6d inv_diag;  // 1 / L(i, i)
+  bool Factor(const Matrix6d& A) {
+    for (int c = 0; c < 6; ++c) {
+      double d = A(c, c);
+      for (int k = 0; k < c; ++k) d -= L(c, k) * L(c, k);
+      if (!(d > 0)) return false;
+      L(c, c) = std::sqrt(d);
+      inv_diag[c] = 1 / L(c, c);
+      for (int r = c + 1; r < 6; ++r) {
+        double v = A(r, c);
+        for (int k = 0; k < c; ++k) v -= L(r, k) * L(c, k);
+        L(r, c) = v * inv_diag[c];
+      }
     }
+    return true;
   }
-  return L_inv.squaredNorm();
-}
-
-// A⁻¹ B from A = L Lᵀ by forward and back substitution, by hand for the same reason.
-Eigen::Matrix<double, 6, 2> CholeskySolve(const Eigen::LLT<Matrix6d>& llt,
-                                          const Eigen::Matrix<double, 6, 2>& B) {
-  const Matrix6d& L = llt.matrixLLT();
-  const Vector6d inv_diag = L.diagonal().cwiseInverse();
-  Eigen::Matrix<double, 6, 2> X = B;
-  for (int i = 0; i < 6; ++i) {
-    for (int k = 0; k < i; ++k) X.row(i) -= L(i, k) * X.row(k);
-    X.row(i) *= inv_diag[i];
+  // trace(A⁻¹) = |L⁻¹|²_F, L⁻¹ by forward substitution.
+  double TraceOfInverse() const {
+    Matrix6d L_inv = Matrix6d::Zero();
+    for (int i = 0; i < 6; ++i) {
+      L_inv(i, i) = inv_diag[i];
+      for (int c = 0; c < i; ++c) {
+        double sum = 0;
+        for (int k = c; k < i; ++k) sum += L(i, k) * L_inv(k, c);
+        L_inv(i, c) = -sum * inv_diag[i];
+      }
+    }
+    return L_inv.squaredNorm();
   }
-  for (int i = 5; i >= 0; --i) {
-    for (int k = i + 1; k < 6; ++k) X.row(i) -= L(k, i) * X.row(k);
-    X.row(i) *= inv_diag[i];
+  // A⁻¹ B by forward and back substitution.
+  Eigen::Matrix<double, 6, 2> Solve(const Eigen::Matrix<double, 6, 2>& B) const {
+    Eigen::Matrix<double, 6, 2> X = B;
+    for (int i = 0; i < 6; ++i) {
+      for (int k = 0; k < i; ++k) X.row(i) -= L(i, k) * X.row(k);
+      X.row(i) *= inv_diag[i];
+    }
+    for (int i = 5; i >= 0; --i) {
+      for (int k = i + 1; k < 6; ++k) X.row(i) -= L(k, i) * X.row(k);
+      X.row(i) *= inv_diag[i];
+    }
+    return X;
   }
-  return X;
-}
+};
 
 // The last reference evaluation: RK4 asks twice for t + dt/2 and a step's end is the next
 // step's start, so half the calls repeat a time (the reference is a function of t only).
@@ -545,12 +561,13 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
   }
 
   Matrix6d A = GramMatrix(J);
-  Eigen::LLT<Matrix6d> llt(A);
+  Cholesky6 cholesky;
+  const bool positive = cholesky.Factor(A);
   // Damping only near singularities (Nakamura): λ² grows from 0 at σ_min = ε to λ_max² at 0.
   // σ_min² = λ_min(J Jᵀ) ≥ 1 / trace((J Jᵀ)⁻¹), so when that bound clears ε² (the common
   // case) no damping applies and the eigen-decomposition is not needed.
   const double eps2 = o.singular_threshold * o.singular_threshold;
-  const bool clear = llt.info() == Eigen::Success && TraceOfInverse(llt) * eps2 <= 1;
+  const bool clear = positive && cholesky.TraceOfInverse() * eps2 <= 1;
   if (!clear) {
     const double sigma_min = std::sqrt(std::max(
         Eigen::SelfAdjointEigenSolver<Matrix6d>(A, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0));
@@ -561,7 +578,7 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
   }
   Eigen::Matrix<double, 6, 2> y;
   if (clear) {
-    y = CholeskySolve(llt, rhs);
+    y = cholesky.Solve(rhs);
   } else {
     // Semi-definite when undamped at a singularity: LDLT's pivoting copes.
     y = A.ldlt().solve(rhs);
