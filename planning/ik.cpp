@@ -447,51 +447,47 @@ Matrix6d GramMatrix(const Jacobian& J) {
   return A;
 }
 
-// Cholesky factor A = L Lᵀ of a 6×6 matrix (its lower triangle), by hand: fixed size,
-// unrolled by the compiler, and with the reciprocals of L's diagonal kept for the solves.
-// False if A is not (numerically) positive definite.
-struct Cholesky6 {
-  Matrix6d L;         // on and below the diagonal
-  Vector6d inv_diag;  // 1 / L(i, i)
+// A = L D Lᵀ (L unit lower, no pivoting) of a 6×6 matrix's lower triangle, by hand: fixed
+// size, unrolled by the compiler, no square roots, and 1/D kept for the solves. False if A is
+// not (numerically) positive definite.
+struct Ldlt6 {
+  Matrix6d L;      // strictly below the diagonal (unit diagonal implied)
+  Vector6d inv_D;  // 1 / D(i)
+  Vector6d D;
   bool Factor(const Matrix6d& A) {
     for (int c = 0; c < 6; ++c) {
       double d = A(c, c);
-      for (int k = 0; k < c; ++k) d -= L(c, k) * L(c, k);
+      for (int k = 0; k < c; ++k) d -= L(c, k) * L(c, k) * D[k];
       if (!(d > 0)) return false;
-      L(c, c) = std::sqrt(d);
-      inv_diag[c] = 1 / L(c, c);
+      D[c] = d;
+      inv_D[c] = 1 / d;
       for (int r = c + 1; r < 6; ++r) {
         double v = A(r, c);
-        for (int k = 0; k < c; ++k) v -= L(r, k) * L(c, k);
-        L(r, c) = v * inv_diag[c];
+        for (int k = 0; k < c; ++k) v -= L(r, k) * L(c, k) * D[k];
+        L(r, c) = v * inv_D[c];
       }
     }
     return true;
   }
-  // trace(A⁻¹) = |L⁻¹|²_F, L⁻¹ by forward substitution.
+  // trace(A⁻¹) = Σ_j |row j of L⁻¹|² / D(j), L⁻¹ by forward substitution.
   double TraceOfInverse() const {
-    Matrix6d L_inv = Matrix6d::Zero();
-    for (int i = 0; i < 6; ++i) {
-      L_inv(i, i) = inv_diag[i];
+    Matrix6d L_inv = Matrix6d::Identity();
+    for (int i = 1; i < 6; ++i)
       for (int c = 0; c < i; ++c) {
         double sum = 0;
         for (int k = c; k < i; ++k) sum += L(i, k) * L_inv(k, c);
-        L_inv(i, c) = -sum * inv_diag[i];
+        L_inv(i, c) = -sum;
       }
-    }
-    return L_inv.squaredNorm();
+    return L_inv.rowwise().squaredNorm().dot(inv_D);
   }
-  // A⁻¹ B by forward and back substitution.
+  // A⁻¹ B by forward substitution, scaling and back substitution.
   Eigen::Matrix<double, 6, 2> Solve(const Eigen::Matrix<double, 6, 2>& B) const {
     Eigen::Matrix<double, 6, 2> X = B;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 1; i < 6; ++i)
       for (int k = 0; k < i; ++k) X.row(i) -= L(i, k) * X.row(k);
-      X.row(i) *= inv_diag[i];
-    }
-    for (int i = 5; i >= 0; --i) {
+    for (int i = 0; i < 6; ++i) X.row(i) *= inv_D[i];
+    for (int i = 4; i >= 0; --i)
       for (int k = i + 1; k < 6; ++k) X.row(i) -= L(k, i) * X.row(k);
-      X.row(i) *= inv_diag[i];
-    }
     return X;
   }
 };
@@ -561,13 +557,13 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
   }
 
   Matrix6d A = GramMatrix(J);
-  Cholesky6 cholesky;
-  const bool positive = cholesky.Factor(A);
+  Ldlt6 factors;
+  const bool positive = factors.Factor(A);
   // Damping only near singularities (Nakamura): λ² grows from 0 at σ_min = ε to λ_max² at 0.
   // σ_min² = λ_min(J Jᵀ) ≥ 1 / trace((J Jᵀ)⁻¹), so when that bound clears ε² (the common
   // case) no damping applies and the eigen-decomposition is not needed.
   const double eps2 = o.singular_threshold * o.singular_threshold;
-  const bool clear = positive && cholesky.TraceOfInverse() * eps2 <= 1;
+  const bool clear = positive && factors.TraceOfInverse() * eps2 <= 1;
   if (!clear) {
     const double sigma_min = std::sqrt(std::max(
         Eigen::SelfAdjointEigenSolver<Matrix6d>(A, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0));
@@ -578,7 +574,7 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
   }
   Eigen::Matrix<double, 6, 2> y;
   if (clear) {
-    y = cholesky.Solve(rhs);
+    y = factors.Solve(rhs);
   } else {
     // Semi-definite when undamped at a singularity: LDLT's pivoting copes.
     y = A.ldlt().solve(rhs);
