@@ -43,14 +43,25 @@ struct Workspace {
         q_trial(model.dof()),
         gradient(model.dof()),
         projected(model.dof()),
-        free(model.dof()) {}
+        free(model.dof()) {
+    const size_t caps = model.capsules.size();
+    a_B.resize(caps);
+    b_B.resize(caps);
+    center_B.resize(caps);
+    half_length_m.resize(caps);
+    for (size_t c = 0; c < caps; ++c)
+      half_length_m[c] = 0.5 * (model.capsules[c].b_F - model.capsules[c].a_F).norm();
+  }
   RobotData data;   // at the current iterate
   RobotData trial;  // at the trial step
   Jacobian J_free;  // J with the columns of blocked joints zeroed
   Jacobian J_a, J_b;
   Eigen::VectorXd dq, q_trial, gradient, projected;
   Eigen::Array<bool, Eigen::Dynamic, 1> free;
-  std::vector<SelfDistance> distances;
+  std::vector<SelfDistance> distances;  // pairs closer than the cost margin
+  // Each capsule's axis end points and mid-point in B, and its half axis length [m].
+  std::vector<Eigen::Vector3d> a_B, b_B, center_B;
+  std::vector<double> half_length_m;
 };
 
 Vector6d TaskError(const Eigen::Isometry3d& X_BT_d, const Eigen::Isometry3d& X_BT) {
@@ -76,9 +87,54 @@ double SmallestSingularValue(const Jacobian& J) {
   return std::sqrt(std::max(eigen.eigenvalues()[0], 0.0));
 }
 
-// H and ∂H/∂q after ForwardKinematics into ws->data.
+// The surface distances of the capsule pairs closer than cutoff_m into ws->distances, after
+// ForwardKinematics into ws->data; returns the smallest distance over all pairs, the same value
+// as SelfCollisionDistance (if exact_min, else only over the pairs closer than the cutoff). A cheap
+// lower bound rules pairs out: the distance from the shorter capsule's axis mid-point to the longer
+// one's axis, less the shorter half-length and both radii. A pair whose bound exceeds both the
+// cutoff and the smallest distance so far is skipped.
+double CloseSelfDistances(const RobotModel& model, double cutoff_m, bool exact_min, Workspace* ws) {
+  // Guards the bound against rounding: a skipped pair is farther than this for sure.
+  constexpr double kBoundSlack = 1e-9;  // [m]
+  for (size_t c = 0; c < model.capsules.size(); ++c) {
+    const CapsuleModel& cap = model.capsules[c];
+    const Eigen::Isometry3d& X_BF = ws->data.X_BF[cap.frame];
+    ws->a_B[c] = X_BF * cap.a_F;
+    ws->b_B[c] = X_BF * cap.b_F;
+    ws->center_B[c] = 0.5 * (ws->a_B[c] + ws->b_B[c]);
+  }
+  ws->distances.clear();
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t p = 0; p < model.collision_pairs.size(); ++p) {
+    const auto [a, b] = model.collision_pairs[p];
+    const double radii = model.capsules[a].radius_m + model.capsules[b].radius_m;
+    // First the bounding spheres (centre the axis mid-point, radius half-length + radius).
+    // A pair is skipped when its bound is at least `skip_at`; compared squared here.
+    const double skip_at = exact_min ? std::max(cutoff_m, best) : cutoff_m;
+    const double reach =
+        skip_at + ws->half_length_m[a] + ws->half_length_m[b] + radii + kBoundSlack;
+    if (reach >= 0 && (ws->center_B[a] - ws->center_B[b]).squaredNorm() >= reach * reach) continue;
+    const auto [shorter, longer] =
+        ws->half_length_m[a] <= ws->half_length_m[b] ? std::pair(a, b) : std::pair(b, a);
+    const double bound =
+        PointSegmentDistance(ws->center_B[shorter], ws->a_B[longer], ws->b_B[longer], nullptr) -
+        ws->half_length_m[shorter] - radii - kBoundSlack;
+    if (bound >= skip_at) continue;
+    SelfDistance sd;
+    sd.pair = static_cast<int>(p);
+    sd.distance_m =
+        SegmentSegmentDistance(ws->a_B[a], ws->b_B[a], ws->a_B[b], ws->b_B[b], &sd.p_BA, &sd.p_BB) -
+        model.capsules[a].radius_m - model.capsules[b].radius_m;
+    best = std::min(best, sd.distance_m);
+    if (sd.distance_m < cutoff_m) ws->distances.push_back(sd);
+  }
+  return best;
+}
+
+// H and ∂H/∂q after ForwardKinematics into ws->data; *min_distance_m (may be null) receives
+// the smallest capsule distance when the self-collision term is evaluated.
 double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::VectorXd& q,
-                   Workspace* ws, Eigen::VectorXd* gradient) {
+                   Workspace* ws, Eigen::VectorXd* gradient, double* min_distance_m = nullptr) {
   const int n = model.dof();
   if (gradient) gradient->setZero(n);
   double H = 0;
@@ -95,9 +151,9 @@ double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::Vec
   }
   if (o.weight_self_collision > 0 && !model.collision_pairs.empty()) {
     const double m = o.self_collision_margin_m;
-    SelfCollisionDistance(model, ws->data, &ws->distances);
+    const double d_min = CloseSelfDistances(model, m, min_distance_m != nullptr, ws);
+    if (min_distance_m) *min_distance_m = d_min;
     for (const SelfDistance& sd : ws->distances) {
-      if (sd.distance_m >= m) continue;
       const double s = (m - sd.distance_m) / m;
       H += o.weight_self_collision * s * s;
       if (!gradient) continue;
@@ -383,40 +439,153 @@ double SecondaryCost(const RobotModel& model, const IkOptions& options, const Ei
 
 namespace {
 
-// The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q); leaves FK of q
-// in ws->data and returns the task error.
-Vector6d JointRate(const RobotModel& model, const TcpReference& reference, double t,
-                   const Eigen::VectorXd& q, const IkOptions& o, Workspace* ws,
-                   Eigen::VectorXd* qdot) {
-  ForwardKinematicsAndJacobian(model, q, &ws->data);
-  Eigen::Isometry3d X_BT_d = Eigen::Isometry3d::Identity();
-  Vector6d twist = Vector6d::Zero();
-  reference(t, &X_BT_d, &twist);
-  const Vector6d e = TaskError(X_BT_d, ws->data.X_BT);
-  Vector6d v = twist;
-  v.head<3>() += o.gain_position * e.head<3>();
-  v.tail<3>() += o.gain_orientation * e.tail<3>();
+// J Jᵀ as a sum of n rank-one updates: with a dynamic inner dimension Eigen would take its
+// general (blocked) matrix product, whose set-up costs more than the 6×6 result.
+Matrix6d GramMatrix(const Jacobian& J) {
+  Matrix6d A = Matrix6d::Zero();
+  for (int i = 0; i < J.cols(); ++i) A.noalias() += J.col(i) * J.col(i).transpose();
+  return A;
+}
 
+// A = L D Lᵀ (L unit lower, no pivoting) of a 6×6 matrix's lower triangle, by hand: fixed
+// size, unrolled by the compiler, no square roots, and 1/D kept for the solves. False if A is
+// not (numerically) positive definite.
+struct Ldlt6 {
+  Matrix6d L;      // strictly below the diagonal (unit diagonal implied)
+  Vector6d inv_D;  // 1 / D(i)
+  Vector6d D;
+  bool Factor(const Matrix6d& A) {
+    for (int c = 0; c < 6; ++c) {
+      double d = A(c, c);
+      for (int k = 0; k < c; ++k) d -= L(c, k) * L(c, k) * D[k];
+      if (!(d > 0)) return false;
+      D[c] = d;
+      inv_D[c] = 1 / d;
+      for (int r = c + 1; r < 6; ++r) {
+        double v = A(r, c);
+        for (int k = 0; k < c; ++k) v -= L(r, k) * L(c, k) * D[k];
+        L(r, c) = v * inv_D[c];
+      }
+    }
+    return true;
+  }
+  // trace(A⁻¹) = Σ_j |row j of L⁻¹|² / D(j), L⁻¹ by forward substitution.
+  double TraceOfInverse() const {
+    Matrix6d L_inv = Matrix6d::Identity();
+    for (int i = 1; i < 6; ++i)
+      for (int c = 0; c < i; ++c) {
+        double sum = 0;
+        for (int k = c; k < i; ++k) sum += L(i, k) * L_inv(k, c);
+        L_inv(i, c) = -sum;
+      }
+    return L_inv.rowwise().squaredNorm().dot(inv_D);
+  }
+  // A⁻¹ B by forward substitution, scaling and back substitution.
+  Eigen::Matrix<double, 6, 2> Solve(const Eigen::Matrix<double, 6, 2>& B) const {
+    Eigen::Matrix<double, 6, 2> X = B;
+    for (int i = 1; i < 6; ++i)
+      for (int k = 0; k < i; ++k) X.row(i) -= L(i, k) * X.row(k);
+    for (int i = 0; i < 6; ++i) X.row(i) *= inv_D[i];
+    for (int i = 4; i >= 0; --i)
+      for (int k = i + 1; k < 6; ++k) X.row(i) -= L(k, i) * X.row(k);
+    return X;
+  }
+};
+
+// The last reference evaluation: RK4 asks twice for t + dt/2 and a step's end is the next
+// step's start, so half the calls repeat a time (the reference is a function of t only).
+class ReferenceCache {
+ public:
+  explicit ReferenceCache(const TcpReference& reference) : reference_(reference) {}
+  // The twist at t; *X_BT receives the pose.
+  const Vector6d& At(double t, Eigen::Isometry3d* X_BT) {
+    if (!(t == t_)) {
+      X_BT_.setIdentity();
+      twist_.setZero();
+      reference_(t, &X_BT_, &twist_);
+      t_ = t;
+    }
+    *X_BT = X_BT_;
+    return twist_;
+  }
+
+ private:
+  const TcpReference& reference_;
+  double t_ = std::numeric_limits<double>::quiet_NaN();
+  Eigen::Isometry3d X_BT_;
+  Vector6d twist_;
+};
+
+// The resolved-rate law at one state.
+struct Rate {
+  Vector6d error;                      // task error e at q
+  Eigen::Isometry3d X_BT_d;            // the reference pose at t
+  double min_self_distance_m = 0;      // at q
+  bool has_min_self_distance = false;  // the cost evaluation gave it
+};
+
+// The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q), with J# = Jᵀ A⁻¹,
+// A = J Jᵀ + λ² I; leaves FK of q in ws->data. At a step's start (the sample) ∂H/∂q is
+// evaluated into ws->gradient together with the exact smallest capsule distance; the later
+// RK4 stages hold that gradient (zero-order hold over one step) but project it with their own
+// J, so the null-space motion stays in the null space and the task keeps RK4's accuracy.
+// The gradient is only a descent direction: holding it for dt changes the self-motion by
+// O(dt) and saves three self-collision evaluations per step.
+Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
+               const Eigen::VectorXd& q, const IkOptions& o, bool step_start, Workspace* ws,
+               Eigen::VectorXd* qdot) {
+  const int n = model.dof();
+  ForwardKinematicsAndJacobian(model, q, &ws->data);
+  Rate rate;
+  const Vector6d& twist = reference->At(t, &rate.X_BT_d);
+  rate.error = TaskError(rate.X_BT_d, ws->data.X_BT);
+  // Right-hand sides: the task rate ẇ_d + K e and J ∂H/∂qᵀ (zero without a null-space term).
+  Eigen::Matrix<double, 6, 2> rhs = Eigen::Matrix<double, 6, 2>::Zero();
+  rhs.col(0) = twist;
+  rhs.col(0).head<3>() += o.gain_position * rate.error.head<3>();
+  rhs.col(0).tail<3>() += o.gain_orientation * rate.error.tail<3>();
   const Jacobian& J = ws->data.J;
-  Matrix6d A = J * J.transpose();
+  const bool null_space =
+      o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0);
+  if (null_space) {
+    if (step_start) {
+      rate.min_self_distance_m = std::numeric_limits<double>::infinity();
+      CostAfterFk(model, o, q, ws, &ws->gradient, &rate.min_self_distance_m);
+      rate.has_min_self_distance = o.weight_self_collision > 0;
+    }
+    for (int i = 0; i < n; ++i) rhs.col(1) += ws->gradient[i] * J.col(i);
+  }
+
+  Matrix6d A = GramMatrix(J);
+  Ldlt6 factors;
+  const bool positive = factors.Factor(A);
   // Damping only near singularities (Nakamura): λ² grows from 0 at σ_min = ε to λ_max² at 0.
-  const double sigma_min = std::sqrt(std::max(
-      Eigen::SelfAdjointEigenSolver<Matrix6d>(A, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0));
-  if (sigma_min < o.singular_threshold) {
-    const double r = sigma_min / o.singular_threshold;
-    A.diagonal().array() += o.damping_max * o.damping_max * (1 - r * r);
+  // σ_min² = λ_min(J Jᵀ) ≥ 1 / trace((J Jᵀ)⁻¹), so when that bound clears ε² (the common
+  // case) no damping applies and the eigen-decomposition is not needed.
+  const double eps2 = o.singular_threshold * o.singular_threshold;
+  const bool clear = positive && factors.TraceOfInverse() * eps2 <= 1;
+  if (!clear) {
+    const double sigma_min = std::sqrt(std::max(
+        Eigen::SelfAdjointEigenSolver<Matrix6d>(A, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0));
+    if (sigma_min < o.singular_threshold) {
+      const double r = sigma_min / o.singular_threshold;
+      A.diagonal().array() += o.damping_max * o.damping_max * (1 - r * r);
+    }
   }
-  const Eigen::LDLT<Matrix6d> ldlt(A);
-  qdot->noalias() = J.transpose() * ldlt.solve(v);
-  if (o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0)) {
-    CostAfterFk(model, o, q, ws, &ws->gradient);
-    // (I − J#J) g = g − J#(J g), without forming the n×n projector.
-    const Vector6d Jg = J * ws->gradient;
-    ws->projected = ws->gradient;
-    ws->projected.noalias() -= J.transpose() * ldlt.solve(Jg);
-    *qdot -= o.null_space_gain * ws->projected;
+  Eigen::Matrix<double, 6, 2> y;
+  if (clear) {
+    y = factors.Solve(rhs);
+  } else {
+    // Semi-definite when undamped at a singularity: LDLT's pivoting copes.
+    y = A.ldlt().solve(rhs);
   }
-  return e;
+  // q̇ = Jᵀ y_task − k (g − Jᵀ y_g): (I − J#J) g without forming the n×n projector.
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Matrix<double, 1, 2> Jty = J.col(i).transpose() * y;
+    (*qdot)[i] = Jty[0];
+    if (null_space) (*qdot)[i] -= o.null_space_gain * (ws->gradient[i] - Jty[1]);
+  }
+  return rate;
 }
 
 }  // namespace
@@ -445,26 +614,31 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
   result.min_self_distance_m = std::numeric_limits<double>::infinity();
   JointTrajectory& traj = result.trajectory;
   traj.dt_s = dt_s;
-  auto ref = [&](double t, Eigen::Isometry3d* X, Vector6d* v) {
-    reference(std::min(t, duration_s), X, v);
-  };
+  traj.t_s.reserve(steps + 1);
+  traj.q.reserve(steps + 1);
+  traj.qdot.reserve(steps + 1);
+  traj.w_d.reserve(steps + 1);
+  result.samples.reserve(steps + 1);
+  // The reference is evaluated at min(t, duration_s).
+  auto at = [duration_s](double t) { return std::min(t, duration_s); };
+  ReferenceCache cache(reference);
   Eigen::VectorXd q = q0, k1(n), k2(n), k3(n), k4(n), q_mid(n);
   for (int k = 0; k <= steps; ++k) {
     const double t = k * dt_s;
-    const Vector6d e = JointRate(model, ref, t, q, options, &ws, &k1);
+    const Rate rate = JointRate(model, &cache, at(t), q, options, true, &ws, &k1);
     TrajectoryIkSample s;
-    s.position_error_m = e.head<3>().norm();
-    s.orientation_error_rad = e.tail<3>().norm();
+    s.position_error_m = rate.error.head<3>().norm();
+    s.orientation_error_rad = rate.error.tail<3>().norm();
     s.joint_limit_violated = !model.WithinLimits(q);
-    s.min_self_distance_m = SelfCollisionDistance(model, ws.data);
+    s.min_self_distance_m =
+        rate.has_min_self_distance
+            ? rate.min_self_distance_m
+            : CloseSelfDistances(model, -std::numeric_limits<double>::infinity(), true, &ws);
     s.self_collision = s.min_self_distance_m <= 0;
-    Eigen::Isometry3d X_BT_d;
-    Vector6d twist;
-    ref(t, &X_BT_d, &twist);
     traj.t_s.push_back(t);
     traj.q.push_back(q);
     traj.qdot.push_back(k1);
-    traj.w_d.push_back(WFromPose(X_BT_d));
+    traj.w_d.push_back(WFromPose(rate.X_BT_d));
     result.samples.push_back(s);
     result.max_position_error_m = std::max(result.max_position_error_m, s.position_error_m);
     result.max_orientation_error_rad =
@@ -478,11 +652,11 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
       continue;
     }
     q_mid = q + 0.5 * dt_s * k1;
-    JointRate(model, ref, t + 0.5 * dt_s, q_mid, options, &ws, &k2);
+    JointRate(model, &cache, at(t + 0.5 * dt_s), q_mid, options, false, &ws, &k2);
     q_mid = q + 0.5 * dt_s * k2;
-    JointRate(model, ref, t + 0.5 * dt_s, q_mid, options, &ws, &k3);
+    JointRate(model, &cache, at(t + 0.5 * dt_s), q_mid, options, false, &ws, &k3);
     q_mid = q + dt_s * k3;
-    JointRate(model, ref, t + dt_s, q_mid, options, &ws, &k4);
+    JointRate(model, &cache, at(t + dt_s), q_mid, options, false, &ws, &k4);
     q += dt_s / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
   }
   return result;
