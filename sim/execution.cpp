@@ -29,11 +29,14 @@ std::string Failure(const World& world, const FruitRef& target, const ExecutionO
     return "simulation diverged at t = " + Fmt(world.time_s()) + " s: " + *world.diverged();
   }
   const ContactStats& stem = world.contacts()[static_cast<int>(ContactCategory::kTargetStem)];
-  if (stem.peak_force_N > o.stem_force_N || stem.impulse_Ns > o.stem_impulse_Ns) {
+  // Damage is a hard push or one hit that transfers much momentum; light brushes spread over
+  // a whole motion, each far below both limits, do not add up to a hit.
+  if (stem.peak_force_N > o.stem_force_N || stem.peak_episode_impulse_Ns > o.stem_impulse_Ns) {
     *outcome = Outcome::kStemCollision;
     return "arm hit the target stem at t = " + Fmt(world.time_s()) + " s: peak force " +
            Fmt(stem.peak_force_N) + " N (limit " + Fmt(o.stem_force_N) + "), impulse " +
-           Fmt(stem.impulse_Ns) + " N·s (limit " + Fmt(o.stem_impulse_Ns) + ")";
+           Fmt(stem.peak_episode_impulse_Ns) + " N·s in one contact (limit " +
+           Fmt(o.stem_impulse_Ns) + "), " + std::to_string(stem.episodes) + " contact(s)";
   }
   if (target.valid() && !world.Holding() && !world.PeduncleIntact(target)) {
     *outcome = Outcome::kFruitKnockedOff;
@@ -81,6 +84,30 @@ bool Track(World& world, const JointTrajectory& trajectory, bool reverse, double
 }
 
 }  // namespace
+
+SettleToRestResult SettleToRest(World& world, const Eigen::VectorXd& q,
+                                const SettleToRestOptions& o) {
+  SettleToRestResult r;
+  world.SetJointTargets(q, Eigen::VectorXd::Zero(q.size()));
+  const int min_steps = static_cast<int>(std::lround(o.min_s / world.dt_s()));
+  const int max_steps = std::max(min_steps, static_cast<int>(std::lround(o.max_s / world.dt_s())));
+  const int hold_steps = std::max(1, static_cast<int>(std::lround(o.rest_hold_s / world.dt_s())));
+  int resting = 0;
+  for (int k = 1; k <= max_steps; ++k) {
+    if (!world.Step()) {
+      r.ok = false;
+      break;
+    }
+    r.max_stem_fruit_speed_m_s = world.MaxStemFruitSpeed();
+    resting = r.max_stem_fruit_speed_m_s < o.rest_speed_m_s ? resting + 1 : 0;
+    if (k >= min_steps && resting >= hold_steps) {
+      r.at_rest = true;
+      break;
+    }
+  }
+  r.time_s = world.time_s();
+  return r;
+}
 
 const char* OutcomeName(Outcome outcome) {
   switch (outcome) {
@@ -181,14 +208,21 @@ ExecutionResult ExecuteHarvest(World& world, const RobotModel& robot,
   const Eigen::Isometry3d X_WT = world.TcpPose();
   const Eigen::Isometry3d X_WT_plan = world.TcpPoseAt(approach.q.back());
   const Eigen::Vector3d p_WF = world.FruitPose(target).translation();
-  r.grasp_position_error_m = (X_WT.translation() - p_WF).norm();
+  r.p_TF_grasp = X_WT.inverse() * p_WF;
+  r.grasp_position_error_m = r.p_TF_grasp.norm();
+  // The jaws close along tool y: a fruit between the open fingers is pushed to the middle,
+  // one under a finger is not (the overlap stays as error); along x and z nothing corrects.
+  const double free_y = std::max(0.0, 0.5 * (o.jaw_opening_m - world.FruitDiameter(target)));
+  const double y_left = std::max(0.0, std::abs(r.p_TF_grasp.y()) - free_y);
+  r.grasp_residual_m = std::hypot(r.p_TF_grasp.x(), y_left, r.p_TF_grasp.z());
   const double c = std::clamp(X_WT.linear().col(0).dot(X_WT_plan.linear().col(0)), -1.0, 1.0);
   r.grasp_angle_error_rad = std::acos(c);
-  if (r.grasp_position_error_m > o.grasp_position_m ||
-      r.grasp_angle_error_rad > o.grasp_angle_rad) {
+  if (r.grasp_residual_m > o.grasp_position_m || r.grasp_angle_error_rad > o.grasp_angle_rad) {
     r.outcome = Outcome::kGraspMissed;
-    r.reason = "grasp not reached: TCP " + Fmt(r.grasp_position_error_m * 1000, 3) +
-               " mm from the fruit centre (limit " + Fmt(o.grasp_position_m * 1000, 3) +
+    r.reason = "grasp not reached: fruit centre at (" + Fmt(r.p_TF_grasp.x() * 1000, 3) + ", " +
+               Fmt(r.p_TF_grasp.y() * 1000, 3) + ", " + Fmt(r.p_TF_grasp.z() * 1000, 3) +
+               ") mm in the tool frame, " + Fmt(r.grasp_residual_m * 1000, 3) +
+               " mm off once the jaws close (limit " + Fmt(o.grasp_position_m * 1000, 3) +
                " mm), approach axis " + Fmt(r.grasp_angle_error_rad * 180 / M_PI, 3) +
                " deg off the plan (limit " + Fmt(o.grasp_angle_rad * 180 / M_PI, 3) + " deg)";
     return finish(sq, n);
@@ -218,8 +252,9 @@ ExecutionResult ExecuteHarvest(World& world, const RobotModel& robot,
     return finish(sq, n);
   }
   r.outcome = Outcome::kHarvested;
-  r.reason = "fruit grasped " + Fmt(r.grasp_position_error_m * 1000, 3) +
-             " mm from its centre, cut and carried to the drop point";
+  r.reason = "fruit grasped " + Fmt(r.grasp_position_error_m * 1000, 3) + " mm from its centre (" +
+             Fmt(r.grasp_residual_m * 1000, 3) +
+             " mm once the jaws closed), cut and carried to the drop point";
   return finish(sq, n);
 }
 

@@ -4,6 +4,7 @@
 /// approach, the gripper closes, the peduncle is cut and the fruit is carried back along the
 /// approach path to the drop point (the start pose). Expected failures are Outcome values.
 #include <Eigen/Core>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -28,11 +29,15 @@ struct ExecutionOptions {
   double grasp_position_m = 0.010;  // TCP to the fruit centre at the end of the approach
   double grasp_angle_rad = 0.2618;  // approach axis to the planned one (15°)
   double stem_force_N = 5;          // arm on the target stem: damage above this force
-  double stem_impulse_Ns = 0.05;    // or above this accumulated impulse
-  double hold_distance_m = 0.03;    // fruit centre to TCP at the drop point: still held
-  double grasp_hold_s = 0.2;        // gripper closing and cutting
-  double arrive_s = 0.1;            // servo settling at the end of the approach
-  int record_every = 0;             // keep every k-th executed configuration (0: none)
+  double stem_impulse_Ns = 0.05;    // or above this impulse within one contact episode
+  /// Gap between the inner faces of the open fingers (built-in crops9.urdf: fingers at
+  /// y = ±0.065 m, 10 mm thick; parameters.md: jaw opening >= 110 mm). Closing parallel
+  /// jaws centre a fruit that lies between them along their closing axis (tool y).
+  double jaw_opening_m = 0.12;
+  double hold_distance_m = 0.03;  // fruit centre to TCP at the drop point: still held
+  double grasp_hold_s = 0.2;      // gripper closing and cutting
+  double arrive_s = 0.1;          // servo settling at the end of the approach
+  int record_every = 0;           // keep every k-th executed configuration (0: none)
 };
 
 struct ExecutionResult {
@@ -40,7 +45,12 @@ struct ExecutionResult {
   std::string reason;
   double tracking_error_max_m = 0;  // executed vs planned TCP position, over the approach
   double tracking_error_rms_m = 0;
-  double grasp_position_error_m = -1;  // at the end of the approach (−1: not reached)
+  double grasp_position_error_m = -1;  // TCP to the fruit centre at the end of the approach
+                                       // (−1: not reached)
+  /// What the closing jaws leave of it (checked against grasp_position_m): the part along
+  /// the closing axis is removed while the fruit lies between the open fingers.
+  double grasp_residual_m = -1;
+  Eigen::Vector3d p_TF_grasp = Eigen::Vector3d::Constant(NAN);  // fruit centre in the tool frame
   double grasp_angle_error_rad = -1;
   double cycle_time_s = 0;     // simulated time from the start of the motion to its end
   double approach_wall_s = 0;  // wall time of the approach and of grasp + carry
@@ -58,6 +68,24 @@ void SampleTrajectory(const JointTrajectory& trajectory, double t, Eigen::Vector
 
 /// Holds the arm at q while the plants settle for `seconds`; false if the world diverged.
 bool Settle(World& world, const Eigen::VectorXd& q, double seconds);
+
+struct SettleToRestOptions {
+  double min_s = 0.5;             // settle at least this long [s]
+  double max_s = 5;               // give up waiting for rest after this long [s]
+  double rest_speed_m_s = 0.001;  // at rest: every stem segment and fruit slower [m/s]
+  double rest_hold_s = 0.2;       // ... for this long [s]
+};
+struct SettleToRestResult {
+  bool ok = true;                       // false: the world diverged
+  bool at_rest = false;                 // false: max_s ran out first
+  double time_s = 0;                    // simulated settling time [s]
+  double max_stem_fruit_speed_m_s = 0;  // at the end
+};
+/// Holds the arm at q while the plants settle until they are at rest: fruits and leaves
+/// start at their unloaded rest poses and droop for a second or more under gravity, so a
+/// fixed short settle hands the planner fruit positions that are still moving.
+SettleToRestResult SettleToRest(World& world, const Eigen::VectorXd& q,
+                                const SettleToRestOptions& options = {});
 
 /// Runs approach, grasp, cut and carry. `world` must have its target set.
 ExecutionResult ExecuteHarvest(World& world, const RobotModel& robot,

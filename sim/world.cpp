@@ -569,11 +569,22 @@ struct World::Impl {
         cat = Category(a, b);
       if (cat >= 0) impulse[cat] += sum;
     }
+    const int gap_steps = std::max(1, static_cast<int>(std::lround(kContactEpisodeGap_s / dt)));
     for (int c = 0; c < kContactCategoryCount; ++c) {
-      if (impulse[c] <= 0) continue;
       ContactStats& s = contacts[c];
+      if (impulse[c] <= 0) {
+        ++s.steps_since_contact;
+        continue;
+      }
+      if (s.episodes == 0 || s.steps_since_contact > gap_steps) {
+        ++s.episodes;
+        s.episode_impulse_Ns = 0;
+      }
+      s.steps_since_contact = 0;
       ++s.steps;
       s.impulse_Ns += impulse[c];
+      s.episode_impulse_Ns += impulse[c];
+      s.peak_episode_impulse_Ns = std::max(s.peak_episode_impulse_Ns, s.episode_impulse_Ns);
       s.peak_force_N = std::max(s.peak_force_N, impulse[c] / dt);
     }
   }
@@ -667,6 +678,15 @@ bool World::Step() {
   return !impl_->diverged;
 }
 
+double World::MaxStemFruitSpeed() const {
+  double v = 0;
+  for (const auto& pb : impl_->plants)
+    for (const auto* list : {&pb.stem, &pb.fruits})
+      for (const btRigidBody* b : *list)
+        v = std::max(v, static_cast<double>(b->getLinearVelocity().length()));
+  return v;
+}
+
 double World::time_s() const { return impl_->steps * impl_->dt; }
 double World::dt_s() const { return impl_->dt; }
 int World::steps() const { return impl_->steps; }
@@ -694,6 +714,8 @@ Eigen::Isometry3d World::TcpPoseAt(const Eigen::VectorXd& q) const {
 Eigen::Isometry3d World::FruitPose(const FruitRef& f) const {
   return Ei(impl_->plants[f.plant].fruits[f.fruit]->getWorldTransform());
 }
+
+double World::FruitDiameter(const FruitRef& f) const { return impl_->scene.fruit(f).diameter_m; }
 
 Eigen::Isometry3d World::LeafPose(int plant, int leaf) const {
   const LeafSpec& spec = impl_->scene.plants[plant].leaves[leaf];

@@ -51,10 +51,19 @@ enum class ContactCategory {
 inline constexpr int kContactCategoryCount = 7;
 const char* ContactCategoryName(ContactCategory c);
 
+/// A contact episode is a run of steps in contact, gaps shorter than kContactEpisodeGap_s
+/// included (Bullet's manifolds flicker for a step or two during a graze).
+inline constexpr double kContactEpisodeGap_s = 0.05;
+
 struct ContactStats {
-  int steps = 0;            // physics steps with at least one contact
-  double peak_force_N = 0;  // largest per-step total normal force
-  double impulse_Ns = 0;    // accumulated normal impulse
+  int steps = 0;                       // physics steps with at least one contact
+  double peak_force_N = 0;             // largest per-step total normal force
+  double impulse_Ns = 0;               // accumulated normal impulse, over all episodes
+  int episodes = 0;                    // separate contacts (runs of contact steps)
+  double peak_episode_impulse_Ns = 0;  // largest normal impulse of one episode
+  // Bookkeeping of the running episode.
+  double episode_impulse_Ns = 0;
+  int steps_since_contact = 0;
 };
 using ContactSummary = std::array<ContactStats, kContactCategoryCount>;
 
@@ -79,6 +88,10 @@ class World {
   double dt_s() const;
   int steps() const;
 
+  /// Largest linear speed of any stem segment or fruit [m/s] (leaves left out: the light
+  /// blades keep swaying long after the fruits hang still, and the planner does not use them).
+  double MaxStemFruitSpeed() const;
+
   /// Why the world diverged (NaN, runaway speed or energy), or nullopt while it is sane.
   const std::optional<std::string>& diverged() const;
 
@@ -91,6 +104,8 @@ class World {
 
   /// Current poses of plant parts in W.
   Eigen::Isometry3d FruitPose(const FruitRef& fruit) const;
+  /// The fruit's horizontal diameter [m] (from the scene).
+  double FruitDiameter(const FruitRef& fruit) const;
   Eigen::Isometry3d LeafPose(int plant, int leaf) const;  // frame at the hinge, x along the petiole
   Eigen::Isometry3d StemSegmentPose(int plant, int segment) const;  // centre, z along the axis
   /// Stem axis point at height z (on the simulated segments).

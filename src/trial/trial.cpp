@@ -222,7 +222,9 @@ json ContactsJson(const sim::ContactSummary& c) {
     out[sim::ContactCategoryName(static_cast<sim::ContactCategory>(i))] = {
         {"steps", c[i].steps},
         {"peak_force_N", c[i].peak_force_N},
-        {"impulse_Ns", c[i].impulse_Ns}};
+        {"impulse_Ns", c[i].impulse_Ns},
+        {"episodes", c[i].episodes},
+        {"peak_episode_impulse_Ns", c[i].peak_episode_impulse_Ns}};
   return out;
 }
 
@@ -285,6 +287,8 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   rec["tracking_error_m"] = -1.0;
   rec["tracking_error_rms_m"] = -1.0;
   rec["grasp_position_error_m"] = -1.0;
+  rec["grasp_residual_m"] = -1.0;
+  rec["p_TF_grasp_m"] = nullptr;
   rec["grasp_angle_error_deg"] = -1.0;
   rec["cycle_time_s"] = 0.0;
   rec["contacts"] = ContactsJson(sim::ContactSummary{});
@@ -302,11 +306,20 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   sim::World world(scene, *robot, q0, wo);
   timings["build"] = Since(t);
   t = Clock::now();
-  const bool settled = sim::Settle(world, q0, s.physics.settle_s);
+  // The planner must see the plant as it hangs, not as it was generated: settle_s is the
+  // minimum, then until every plant body is at rest (the oracle's fruit and stem positions).
+  sim::SettleToRestOptions so;
+  so.min_s = s.physics.settle_s;
+  so.max_s = std::max(so.max_s, s.physics.settle_s);
+  const sim::SettleToRestResult settle = sim::SettleToRest(world, q0, so);
+  const bool settled = settle.ok;
   timings["settle"] = Since(t);
   rec["physics"] = {{"rate_hz", s.physics.rate_hz},
                     {"bodies", world.body_count()},
-                    {"constraints", world.constraint_count()}};
+                    {"constraints", world.constraint_count()},
+                    {"settle_s", settle.time_s},
+                    {"settled_at_rest", settle.at_rest},
+                    {"settle_max_stem_fruit_speed_m_s", settle.max_stem_fruit_speed_m_s}};
 
   auto finish = [&](json& r) {
     r["physics"]["steps"] = world.steps();
@@ -412,6 +425,8 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   rec["tracking_error_m"] = ex.tracking_error_max_m;
   rec["tracking_error_rms_m"] = ex.tracking_error_rms_m;
   rec["grasp_position_error_m"] = ex.grasp_position_error_m;
+  rec["grasp_residual_m"] = ex.grasp_residual_m;
+  if (ex.grasp_residual_m >= 0) rec["p_TF_grasp_m"] = Vec(ex.p_TF_grasp);
   rec["grasp_angle_error_deg"] =
       ex.grasp_angle_error_rad < 0 ? -1.0 : ex.grasp_angle_error_rad * 180 / std::numbers::pi;
   rec["cycle_time_s"] = ex.cycle_time_s;
