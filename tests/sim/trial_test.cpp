@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <thread>
@@ -53,6 +54,17 @@ TEST(TrialEndToEnd, OracleLabFruitInFrontOfTheStemIsHarvestedWithTheHeuristicPla
   EXPECT_EQ(r["stem_error_m"], 0.0);
   EXPECT_LT(r["tracking_error_m"].get<double>(), 0.005);
   EXPECT_GT(r["cycle_time_s"].get<double>(), 0.0);
+  // The grasp offset in the tool frame has the TCP-to-centre distance as its norm; the jaws
+  // remove only its closing-axis (y) part, so what is checked is never larger.
+  const auto& p_TF = r["p_TF_grasp_m"];
+  ASSERT_TRUE(p_TF.is_array());
+  const double norm =
+      std::hypot(p_TF[0].get<double>(), p_TF[1].get<double>(), p_TF[2].get<double>());
+  EXPECT_NEAR(norm, r["grasp_position_error_m"].get<double>(), 1e-12);
+  EXPECT_LE(r["grasp_residual_m"].get<double>(), norm + 1e-12);
+  EXPECT_GE(r["grasp_residual_m"].get<double>(),
+            std::hypot(p_TF[0].get<double>(), p_TF[2].get<double>()) - 1e-12);
+  EXPECT_GE(r["physics"]["settle_s"].get<double>(), DefaultScenario().physics.settle_s);
 }
 
 TEST(TrialEndToEnd, OracleLabFruitBehindTheStemIsHarvestedWithTheHeuristicPlanner) {

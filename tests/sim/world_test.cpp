@@ -187,7 +187,46 @@ TEST(ArmExecution, TrajectoryDrivenThroughTheStemIsAStemCollision) {
   EXPECT_EQ(r.outcome, Outcome::kStemCollision) << r.reason;
   EXPECT_NE(r.reason.find("target stem"), std::string::npos);
   const ContactStats& c = r.contacts[static_cast<int>(ContactCategory::kTargetStem)];
-  EXPECT_TRUE(c.peak_force_N > 5 || c.impulse_Ns > 0.05);
+  EXPECT_TRUE(c.peak_force_N > 5 || c.peak_episode_impulse_Ns > 0.05);
+  EXPECT_GE(c.episodes, 1);
+  EXPECT_LE(c.peak_episode_impulse_Ns, c.impulse_Ns + 1e-12);
+}
+
+/// Largest displacement of any fruit during one more second held still.
+double FruitDriftOverOneSecond(World& w, const SceneSpec& scene, const Eigen::VectorXd& q) {
+  std::vector<Eigen::Vector3d> before;
+  const int n = static_cast<int>(scene.plants[0].fruits.size());
+  for (int f = 0; f < n; ++f) before.push_back(w.FruitPose({0, f}).translation());
+  EXPECT_TRUE(Settle(w, q, 1.0));
+  double drift = 0;
+  for (int f = 0; f < n; ++f)
+    drift = std::max(drift, (w.FruitPose({0, f}).translation() - before[f]).norm());
+  return drift;
+}
+
+TEST(SettleToRest, FruitsHangStillOnceSettledUnlikeAfterAFixedHalfSecond) {
+  const RobotModel robot = BuiltInArm();
+  const Eigen::VectorXd q = trial::BuiltInReadyPose();
+  double drift_fixed = 0, drift_rest = 0;
+  for (uint64_t seed : {1, 2, 3}) {
+    const SceneSpec scene = LabScene(seed);
+    World fixed(scene, robot, q), rest(scene, robot, q);
+    ASSERT_TRUE(Settle(fixed, q, 0.5));
+    const SettleToRestResult r = SettleToRest(rest, q);
+    ASSERT_TRUE(r.ok);
+    EXPECT_GE(r.time_s, 0.5);
+    EXPECT_LE(r.time_s, 5.0 + 1e-9);
+    if (r.at_rest) {
+      EXPECT_LT(r.max_stem_fruit_speed_m_s, 0.001);
+    }
+    drift_fixed = std::max(drift_fixed, FruitDriftOverOneSecond(fixed, scene, q));
+    drift_rest = std::max(drift_rest, FruitDriftOverOneSecond(rest, scene, q));
+  }
+  // Fruits are built at their unloaded pose and droop for more than half a second.
+  EXPECT_GT(drift_fixed, 0.005) << "drift after a fixed 0.5 s settle";
+  EXPECT_LT(drift_rest, 0.002) << "drift after SettleToRest";
+  RecordProperty("drift_fixed_mm", std::to_string(drift_fixed * 1000));
+  RecordProperty("drift_rest_mm", std::to_string(drift_rest * 1000));
 }
 
 TEST(WorldDivergence, ExplicitStiffSpringsAtALowRateAreReportedNotCrashed) {
