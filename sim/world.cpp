@@ -545,7 +545,8 @@ struct World::Impl {
   }
 
   void RecordContacts() {
-    std::array<double, kContactCategoryCount> impulse{};
+    std::array<double, kContactCategoryCount> impulse{}, strongest{};
+    std::array<int, kContactCategoryCount> strongest_frame{};
     probe_force.setZero();
     const int n = dispatcher.getNumManifolds();
     for (int i = 0; i < n; ++i) {
@@ -563,11 +564,20 @@ struct World::Impl {
       if (a->getUserIndex() == kProbe) probe_force += Ei(normal_sum) / dt;
       if (b->getUserIndex() == kProbe) probe_force -= Ei(normal_sum) / dt;
       int cat = -1;
-      if (a->getUserIndex() == kArm)
+      const btCollisionObject* arm_part = nullptr;
+      if (a->getUserIndex() == kArm) {
         cat = Category(b, a);
-      else if (b->getUserIndex() == kArm)
+        arm_part = a;
+      } else if (b->getUserIndex() == kArm) {
         cat = Category(a, b);
-      if (cat >= 0) impulse[cat] += sum;
+        arm_part = b;
+      }
+      if (cat < 0) continue;
+      impulse[cat] += sum;
+      if (sum > strongest[cat]) {
+        strongest[cat] = sum;
+        strongest_frame[cat] = arm_part->getUserIndex3();
+      }
     }
     const int gap_steps = std::max(1, static_cast<int>(std::lround(kContactEpisodeGap_s / dt)));
     for (int c = 0; c < kContactCategoryCount; ++c) {
@@ -585,7 +595,10 @@ struct World::Impl {
       s.impulse_Ns += impulse[c];
       s.episode_impulse_Ns += impulse[c];
       s.peak_episode_impulse_Ns = std::max(s.peak_episode_impulse_Ns, s.episode_impulse_Ns);
-      s.peak_force_N = std::max(s.peak_force_N, impulse[c] / dt);
+      if (impulse[c] / dt > s.peak_force_N) {
+        s.peak_force_N = impulse[c] / dt;
+        s.peak_frame = strongest_frame[c];
+      }
     }
   }
 

@@ -61,6 +61,7 @@ struct ContactStats {
   double impulse_Ns = 0;               // accumulated normal impulse, over all episodes
   int episodes = 0;                    // separate contacts (runs of contact steps)
   double peak_episode_impulse_Ns = 0;  // largest normal impulse of one episode
+  int peak_frame = -1;  // arm frame (RobotModel: 0 base, i after joint i) of the peak force
   // Bookkeeping of the running episode.
   double episode_impulse_Ns = 0;
   int steps_since_contact = 0;

@@ -216,6 +216,28 @@ Planned PlanFor(const Scenario& s, const SceneSpec& scene, const sim::World& wor
   return p;
 }
 
+/// The joint that leaves its limits furthest along a planned trajectory, e.g.
+/// "q5 by 0.12 at t = 2.3 s"; empty if none does.
+std::string WorstJointLimitExcess(const RobotModel& robot, const JointTrajectory& traj) {
+  double worst = 0, t_worst = 0;
+  int joint = -1;
+  for (size_t k = 0; k < traj.q.size(); ++k)
+    for (int i = 0; i < robot.dof(); ++i) {
+      const double excess =
+          std::max(robot.joints[i].lower - traj.q[k][i], traj.q[k][i] - robot.joints[i].upper);
+      if (excess > worst) {
+        worst = excess;
+        joint = i;
+        t_worst = traj.t_s[k];
+      }
+    }
+  if (joint < 0) return {};
+  std::ostringstream out;
+  out.precision(3);
+  out << robot.joints[joint].name << " by " << worst << " at t = " << t_worst << " s";
+  return out.str();
+}
+
 json ContactsJson(const sim::ContactSummary& c) {
   json out = json::object();
   for (int i = 0; i < sim::kContactCategoryCount; ++i)
@@ -224,7 +246,8 @@ json ContactsJson(const sim::ContactSummary& c) {
         {"peak_force_N", c[i].peak_force_N},
         {"impulse_Ns", c[i].impulse_Ns},
         {"episodes", c[i].episodes},
-        {"peak_episode_impulse_Ns", c[i].peak_episode_impulse_Ns}};
+        {"peak_episode_impulse_Ns", c[i].peak_episode_impulse_Ns},
+        {"peak_frame", c[i].peak_frame}};
   return out;
 }
 
@@ -405,6 +428,10 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
     rec["outcome"] = sim::OutcomeName(sim::Outcome::kUnreachable);
     rec["reason"] = "no feasible joint trajectory to fruit " + std::to_string(p.index) + ": " +
                     p.plan.feasibility.reason;
+    if (!p.plan.feasibility.within_joint_limits) {
+      const std::string worst = WorstJointLimitExcess(*robot, p.plan.trajectory);
+      if (!worst.empty()) rec["reason"] = rec["reason"].get<std::string>() + " (" + worst + ")";
+    }
     return finish(rec);
   }
 
