@@ -71,8 +71,8 @@ bool Settle(World& world, const Eigen::VectorXd& q, double seconds);
 
 struct SettleToRestOptions {
   double min_s = 0.5;             // settle at least this long [s]
-  double max_s = 5;               // give up waiting for rest after this long [s]
-  double rest_speed_m_s = 0.001;  // at rest: every stem segment and fruit slower [m/s]
+  double max_s = 3;               // give up waiting for rest after this long [s]
+  double rest_speed_m_s = 0.003;  // at rest: every stem segment and fruit slower [m/s]
   double rest_hold_s = 0.2;       // ... for this long [s]
 };
 struct SettleToRestResult {

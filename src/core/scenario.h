@@ -93,14 +93,14 @@ struct ThresholdConfig {
   double grasp_position_m = 0.010;  // TCP to fruit centre at the end of the approach
   double grasp_angle_deg = 15;      // approach axis to the planned one
   double stem_force_N = 5;          // arm contact with the target stem: stem damage above
-  double stem_impulse_Ns = 0.05;    // or above this accumulated impulse
+  double stem_impulse_Ns = 0.05;    // or above this impulse in one contact
   double hold_distance_m = 0.03;    // fruit centre to TCP at the drop point: still held
 };
 
 struct PhysicsConfig {
   double rate_hz = 240;  // 60–1000
   int solver_iterations = 10;
-  double settle_s = 0.5;             // plants settle under gravity before the motion
+  double settle_s = 0.5;             // minimum settling; then until at rest (max 3 s)
   double motor_kp = 0.3;             // joint servo: position feedback, fraction per step
   double grip_force_N = 60;          // gripper hold: constraint force limit
   double grasp_hold_s = 0.2;         // closing the gripper and cutting

@@ -215,9 +215,9 @@ TEST(SettleToRest, FruitsHangStillOnceSettledUnlikeAfterAFixedHalfSecond) {
     const SettleToRestResult r = SettleToRest(rest, q);
     ASSERT_TRUE(r.ok);
     EXPECT_GE(r.time_s, 0.5);
-    EXPECT_LE(r.time_s, 5.0 + 1e-9);
+    EXPECT_LE(r.time_s, SettleToRestOptions{}.max_s + 1e-9);
     if (r.at_rest) {
-      EXPECT_LT(r.max_stem_fruit_speed_m_s, 0.001);
+      EXPECT_LT(r.max_stem_fruit_speed_m_s, SettleToRestOptions{}.rest_speed_m_s);
     }
     drift_fixed = std::max(drift_fixed, FruitDriftOverOneSecond(fixed, scene, q));
     drift_rest = std::max(drift_rest, FruitDriftOverOneSecond(rest, scene, q));
