@@ -36,9 +36,11 @@ experiment::Experiment BenchExperiment(const std::string& preset, int trials, ui
 
 void Run(const BenchSweepArgs& a) {
   namespace fs = std::filesystem;
-  const fs::path tmp = fs::temp_directory_path() / ("cropsim-bench-sweep-" + std::to_string(::getpid()));
+  const fs::path tmp =
+      fs::temp_directory_path() / ("cropsim-bench-sweep-" + std::to_string(::getpid()));
   std::cout << "cropsim bench sweep: injected mode, planners heuristic/navfn/straight, stem error "
-               "5 and 30 mm; " << std::thread::hardware_concurrency() << " hardware threads\n";
+               "5 and 30 mm; "
+            << std::thread::hardware_concurrency() << " hardware threads\n";
   std::cout << std::left << std::setw(12) << "preset" << std::setw(9) << "threads" << std::setw(8)
             << "trials" << std::setw(10) << "wall [s]" << std::setw(15) << "trials/min"
             << "speed-up vs 1 thread\n";
@@ -70,9 +72,12 @@ void Run(const BenchSweepArgs& a) {
 void AddBenchSweepCommand(CLI::App& bench) {
   auto args = std::make_shared<BenchSweepArgs>();
   auto* cmd = bench.add_subcommand(
-      "sweep", "Trials per minute of a sweep in injected mode, lab and greenhouse, 1 and 2 threads");
-  cmd->add_option("--lab-trials", args->lab_trials, "trials per run, lab preset")->capture_default_str();
-  cmd->add_option("--greenhouse-trials", args->greenhouse_trials, "trials per run, greenhouse preset")
+      "sweep",
+      "Trials per minute of a sweep in injected mode, lab and greenhouse, 1 and 2 threads");
+  cmd->add_option("--lab-trials", args->lab_trials, "trials per run, lab preset")
+      ->capture_default_str();
+  cmd->add_option("--greenhouse-trials", args->greenhouse_trials,
+                  "trials per run, greenhouse preset")
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "thread counts to compare")->capture_default_str();
   cmd->add_option("--seed", args->seed, "experiment seed")->capture_default_str();

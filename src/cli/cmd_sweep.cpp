@@ -52,15 +52,15 @@ void RunSweepCommand(const SweepArgs& a) {
               << " trials; every cell's scenario is valid\n";
     return;
   }
-  const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::thread::hardware_concurrency());
+  const int threads =
+      a.threads > 0 ? a.threads : static_cast<int>(std::thread::hardware_concurrency());
   std::cout << "sweep '" << e.name << "': " << e.num_cells() << " cells x " << e.trials_per_cell
             << " trials, shard " << o.shard.index << "/" << o.shard.count << ", " << threads
             << " threads -> " << o.out_dir << std::endl;
   const auto s = experiment::RunSweep(e, o, TrialWorkerFactory(), TrialScenarioValidator());
-  std::cout << "sweep done: " << s.run << " trials run, " << s.already_done
-            << " already on disk" << (s.truncated_lines ? " (1 cut-short record redone)" : "")
-            << ", " << s.shard_trials << " in the shard; " << s.harvested << " harvested; "
-            << s.wall_s << " s";
+  std::cout << "sweep done: " << s.run << " trials run, " << s.already_done << " already on disk"
+            << (s.truncated_lines ? " (1 cut-short record redone)" : "") << ", " << s.shard_trials
+            << " in the shard; " << s.harvested << " harvested; " << s.wall_s << " s";
   if (s.run > 0) std::cout << " (" << 60.0 * s.run / s.wall_s << " trials/min)";
   std::cout << "\nrecords: " << s.records_file << "\n";
   if (a.report && o.shard.count == 1) PrintReport(experiment::WriteReport(o.out_dir), o.out_dir);
@@ -74,8 +74,9 @@ void AddSweepCommands(CLI::App& app) {
       "sweep",
       "Run an experiment's trials on worker threads (resumable: rerun the same command to "
       "continue after an interruption)");
-  sweep->add_option("experiment", args->experiment,
-                    "experiment file, or a built-in name: stem-error, smoke")
+  sweep
+      ->add_option("experiment", args->experiment,
+                   "experiment file, or a built-in name: stem-error, smoke")
       ->required();
   sweep->add_option("--out", args->out, "output folder (default: out/NAME)");
   sweep->add_option("--threads", args->threads, "worker threads (default: all cores)");
@@ -89,7 +90,8 @@ void AddSweepCommands(CLI::App& app) {
   auto dirs = std::make_shared<std::vector<std::string>>();
   auto merge_out = std::make_shared<std::string>();
   auto* merge = app.add_subcommand(
-      "merge", "Combine shard output folders into one; refuses overlaps, gaps and mixed experiments");
+      "merge",
+      "Combine shard output folders into one; refuses overlaps, gaps and mixed experiments");
   merge->add_option("dirs", *dirs, "shard output folders")->required();
   merge->add_option("--out", *merge_out, "folder for the merged records (must not hold records)")
       ->required();

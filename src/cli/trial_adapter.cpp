@@ -16,8 +16,8 @@ class PipelineWorker : public experiment::TrialWorker {
   nlohmann::json Run(const experiment::TrialSpec& t) override {
     const Scenario scenario =
         LoadScenario(t.scenario, "trial " + std::to_string(t.index) + " of the experiment");
-    const std::string key = scenario.robot.urdf + "|" + scenario.robot.base_link + "|" +
-                            scenario.robot.tip_link;
+    const std::string key =
+        scenario.robot.urdf + "|" + scenario.robot.base_link + "|" + scenario.robot.tip_link;
     auto it = robots_.find(key);
     if (it == robots_.end()) it = robots_.emplace(key, trial::LoadTrialRobot(scenario)).first;
     trial::TrialOptions options;

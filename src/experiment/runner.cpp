@@ -235,8 +235,8 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
                                     ? std::string(GitRevision())
                                     : r.header["context"].value("git_revision", "unknown");
     if (!r.trials.empty() && made_by != GitRevision())
-      std::cerr << "warning: resuming " << r.trials.size() << " records made by cropsim "
-                << made_by << "; this is " << GitRevision()
+      std::cerr << "warning: resuming " << r.trials.size() << " records made by cropsim " << made_by
+                << "; this is " << GitRevision()
                 << ". Use a fresh --out if the trial code changed in between.\n";
     for (const auto& t : r.trials) {
       const int k = t["index"].get<int>();
