@@ -1,6 +1,7 @@
 #include "core/random.h"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 namespace cropsim {
@@ -12,14 +13,23 @@ uint64_t MixSeed(uint64_t x) {
   return x ^ (x >> 31);
 }
 
-uint64_t DeriveSeed(uint64_t seed, std::string_view name, uint64_t index) {
-  // FNV-1a of the name, so the stream identity does not depend on std::hash.
+uint64_t Fnv1a64(std::string_view text) {
   uint64_t h = 0xCBF29CE484222325ull;
-  for (char c : name) {
+  for (char c : text) {
     h ^= static_cast<unsigned char>(c);
     h *= 0x100000001B3ull;
   }
-  return MixSeed(MixSeed(seed) ^ MixSeed(h) ^ MixSeed(index + 0x51ED270B27ull));
+  return h;
+}
+
+std::string HexDigest(std::string_view text) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(Fnv1a64(text)));
+  return buf;
+}
+
+uint64_t DeriveSeed(uint64_t seed, std::string_view name, uint64_t index) {
+  return MixSeed(MixSeed(seed) ^ MixSeed(Fnv1a64(name)) ^ MixSeed(index + 0x51ED270B27ull));
 }
 
 Rng::Rng(uint64_t seed) {

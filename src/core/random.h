@@ -3,9 +3,15 @@
 /// scenario seed and a name/index, and the generator and distributions are our own so that
 /// records are identical across standard libraries and thread counts.
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 namespace cropsim {
+
+/// FNV-1a 64 of text: a stable hash (unlike std::hash) for stream names and digests.
+uint64_t Fnv1a64(std::string_view text);
+/// Fnv1a64 of text as 16 lower-case hex digits (scenario and experiment digests).
+std::string HexDigest(std::string_view text);
 
 /// splitmix64 finaliser: a bijective 64-bit mix, used to derive independent seeds.
 uint64_t MixSeed(uint64_t x);

@@ -6,6 +6,7 @@
 
 #include "core/config.h"
 #include "core/error.h"
+#include "core/random.h"
 
 namespace cropsim {
 namespace {
@@ -322,14 +323,7 @@ std::string ScenarioToYamlString(const Scenario& scenario) {
 }
 
 std::string ScenarioDigest(const Scenario& scenario) {
-  uint64_t h = 0xCBF29CE484222325ull;
-  for (char c : ScenarioToYamlString(scenario)) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 0x100000001B3ull;
-  }
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
+  return HexDigest(ScenarioToYamlString(scenario));
 }
 
 }  // namespace cropsim

@@ -18,17 +18,6 @@ int Experiment::num_cells() const {
   return n;
 }
 
-std::string Digest(const std::string& text) {
-  uint64_t h = 0xCBF29CE484222325ull;
-  for (char c : text) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 0x100000001B3ull;
-  }
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
-
 namespace {
 
 bool ValidPathSyntax(const std::string& p) {
@@ -110,7 +99,7 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
   }
   out << YAML::EndSeq << YAML::EndMap;
   e.canonical_text = std::string(out.c_str()) + "\n";
-  e.digest = Digest(e.canonical_text);
+  e.digest = HexDigest(e.canonical_text);
   return e;
 }
 

@@ -61,7 +61,5 @@ nlohmann::json CellFactors(const Experiment& e, int cell);
 void SetPath(YAML::Node doc, const std::string& dotted_path, const YAML::Node& value);
 /// YAML value → JSON (numbers stay numbers, true/false booleans, the rest strings).
 nlohmann::json YamlToJson(const YAML::Node& node);
-/// FNV-1a 64 of text as 16 hex digits.
-std::string Digest(const std::string& text);
 
 }  // namespace cropsim::experiment

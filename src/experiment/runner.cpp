@@ -15,11 +15,13 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
 
 #include "core/error.h"
+#include "core/random.h"
 #include "core/version.h"
 
 namespace cropsim::experiment {
@@ -165,10 +167,12 @@ std::string FormatDuration(double s) {
 }
 
 // Checks that out_dir can take this run: refuses another experiment's or shard's results.
-void CheckOutDir(const Experiment& e, const Shard& shard, const fs::path& dir) {
-  const fs::path exp_file = dir / kExperimentFile, rec_file = dir / kRecordsFile;
-  if (fs::exists(rec_file)) {
-    const RecordsFile r = ReadRecords(rec_file.string());
+// `existing` is what out_dir's records file holds (null when there is none).
+void CheckOutDir(const Experiment& e, const Shard& shard, const fs::path& dir,
+                 const RecordsFile* existing) {
+  const fs::path exp_file = dir / kExperimentFile;
+  if (existing) {
+    const RecordsFile& r = *existing;
     if (!r.header.is_null()) {
       const auto& he = r.header["experiment"];
       const std::string digest = he.value("digest", "");
@@ -190,7 +194,7 @@ void CheckOutDir(const Experiment& e, const Shard& shard, const fs::path& dir) {
                          "; give each shard its own --out");
     }
   }
-  if (fs::exists(exp_file) && Digest(ReadText(exp_file)) != e.digest)
+  if (fs::exists(exp_file) && HexDigest(ReadText(exp_file)) != e.digest)
     throw InputError(dir.string() + "/" + kExperimentFile +
                      " describes a different experiment than '" + e.source +
                      "'; use another --out");
@@ -217,15 +221,17 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
   if (fs::exists(dir) && !fs::is_directory(dir))
     throw InputError(dir.string() + ": --out exists and is not a folder");
   fs::create_directories(dir);
-  CheckOutDir(e, options.shard, dir);
-
   const fs::path rec_path = dir / kRecordsFile;
+  std::optional<RecordsFile> existing;
+  if (fs::exists(rec_path)) existing = ReadRecords(rec_path.string());
+  CheckOutDir(e, options.shard, dir, existing ? &*existing : nullptr);
+
   SweepSummary summary;
   summary.records_file = rec_path.string();
   std::set<int> done;
   int harvested = 0;
-  if (fs::exists(rec_path)) {
-    RecordsFile r = ReadRecords(rec_path.string());
+  if (existing) {
+    const RecordsFile& r = *existing;
     summary.truncated_lines = r.bad_lines;
     if (r.bad_lines > 0) fs::resize_file(rec_path, static_cast<uintmax_t>(r.valid_bytes));
     if (r.header.is_null()) {  // the header itself was cut short: start afresh
