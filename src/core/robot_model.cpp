@@ -226,17 +226,32 @@ struct Loader {
           const Eigen::Vector3d scale(m.scale.x, m.scale.y, m.scale.z);
           const std::string path = ResolveMesh(m.filename, source);
           Eigen::Vector3d lo, hi;
-          if (!MeshBounds(path, scale, &lo, &hi)) {
+          Eigen::Isometry3d X_FB = X_FS;
+          std::string how = "its bounding capsule";
+          if (MeshBounds(path, scale, &lo, &hi)) {
+            X_FB.translation() = X_FS * (0.5 * (lo + hi));
+          } else if (link.inertial && link.inertial->mass > 0) {
+            // Unreadable mesh: the box with the link's mass and principal inertia stands in
+            // for it (Ixx = m (b² + c²) / 12, ...), placed at the inertial frame.
+            const auto& in = *link.inertial;
+            const double k = 6.0 / in.mass;
+            const Eigen::Vector3d extents2(k * (in.iyy + in.izz - in.ixx),
+                                           k * (in.ixx + in.izz - in.iyy),
+                                           k * (in.ixx + in.iyy - in.izz));
+            const Eigen::Vector3d half = 0.5 * extents2.cwiseMax(0.0).cwiseSqrt();
+            lo = -half;
+            hi = half;
+            X_FB = X_FL * ToIsometry(in.origin);
+            how = "the bounding capsule of its equivalent-inertia box (the mesh '" + path +
+                  "' could not be read)";
+          } else {
             model.warnings.push_back("link '" + link.name + "': mesh '" + m.filename +
-                                     "' could not be loaded; its collision shape is skipped");
+                                     "' could not be read and the link has no inertia to " +
+                                     "size a stand-in; its collision shape is skipped");
             continue;
           }
-          Eigen::Isometry3d X_FB = X_FS;
-          X_FB.translation() = X_FS * (0.5 * (lo + hi));
           cap = BoundingCapsule(X_FB, 0.5 * (hi - lo));
           shape.type = "capsule";
-          shape.X_LS = X_LS;
-          shape.X_LS.translation() = X_LS * (0.5 * (lo + hi));
           // Store the capsule in the link frame L as a z-aligned shape for the simulator.
           const Eigen::Vector3d a_L = X_FL.inverse() * cap.a_F, b_L = X_FL.inverse() * cap.b_F;
           const Eigen::Vector3d axis = b_L - a_L;
@@ -247,7 +262,7 @@ struct Loader {
                                                     : Eigen::Matrix3d::Identity();
           shape.size = Eigen::Vector3d(cap.radius_m, cap.radius_m, axis.norm());
           model.warnings.push_back("link '" + link.name + "': mesh '" + m.filename +
-                                   "' approximated by its bounding capsule (radius " +
+                                   "' approximated by " + how + " (radius " +
                                    std::to_string(cap.radius_m) + " m)");
           break;
         }
