@@ -48,6 +48,7 @@ endif()
 add_library(cropsim_sim
   greenhouse.cpp
   world.cpp
+  plant_joint.cpp
   execution.cpp
   snapshot.cpp
 )

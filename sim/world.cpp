@@ -2,7 +2,6 @@
 
 #include <btBulletDynamicsCommon.h>
 
-#include <BulletDynamics/ConstraintSolver/btGeneric6DofSpring2Constraint.h>
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -16,6 +15,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "sim/plant_joint.h"
 
 static_assert(sizeof(btScalar) == sizeof(double),
               "cropsim needs Bullet in double precision (BT_USE_DOUBLE_PRECISION)");
@@ -123,7 +123,8 @@ struct World::Impl {
 
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
   std::vector<std::unique_ptr<btRigidBody>> bodies;  // every plant part, the ground, the probe
-  std::vector<std::unique_ptr<btTypedConstraint>> constraints;
+  std::vector<std::unique_ptr<PlantJoint>> joints;   // cut ones stay here, out of the world
+  std::vector<PlantSpring> springs;                  // explicit springs of soft joints
   std::unique_ptr<btDefaultMotionState> probe_state;
   btRigidBody* probe = nullptr;
   Eigen::Vector3d probe_force = Eigen::Vector3d::Zero();
@@ -131,7 +132,7 @@ struct World::Impl {
   // Per plant: body indices into `bodies`.
   struct PlantBodies {
     std::vector<btRigidBody*> stem, leaves, fruits;
-    std::vector<btGeneric6DofSpring2Constraint*> peduncles;  // null once cut
+    std::vector<PlantJoint*> peduncles;  // null once cut
     std::vector<bool> cut;
   };
   std::vector<PlantBodies> plants;
@@ -149,7 +150,6 @@ struct World::Impl {
   ContactSummary contacts{};
   std::optional<std::string> diverged;
   int steps = 0;
-  int implicit_joints = 0;
 
   Impl(const SceneSpec& s, const RobotModel& r, const WorldOptions& o)
       : scene(s), robot(r), options(o), data(r) {
@@ -163,8 +163,7 @@ struct World::Impl {
   ~Impl() {
     if (grip) world->removeMultiBodyConstraint(grip.get());
     for (auto& c : arm_constraints) world->removeMultiBodyConstraint(c.get());
-    for (auto& c : constraints)
-      if (c) world->removeConstraint(c.get());
+    for (auto& j : joints) world->removeConstraint(j.get());  // a no-op for cut ones
     for (auto& c : colliders) world->removeCollisionObject(c.get());
     if (arm) world->removeMultiBody(arm.get());
     for (auto& b : bodies) world->removeRigidBody(b.get());
@@ -200,63 +199,38 @@ struct World::Impl {
     return raw;
   }
 
-  /// Sprung joint at frame X_WC between a and b (b null: the world). Linear axes locked;
-  /// angular axes sprung about the rest pose with stiffness k [N·m/rad] and damping c.
+  /// Sprung joint at frame X_WC holding `part` on `base` (null: the world). The point is
+  /// locked; the rotation is sprung about the rest pose with stiffness k [N·m/rad] and
+  /// damping c [N·m·s/rad].
   ///
-  /// Stiff joints (stem segments: 10 g on 10 N·m/rad ring at ~600 rad/s, far beyond what
-  /// explicit spring rows can sample at 240 Hz) are implicit: the angular axes are locked
-  /// with a soft constraint whose ERP and CFM make the solver apply the backward-Euler
-  /// spring-damper impulse, ERP = h k / (h k + c), CFM = D / (h (h k + c)), D the row's
-  /// effective inertia (Bullet scales CFM by it). The sequential-impulse iteration only
-  /// converges for CFM below ~1, i.e. for stiff joints; soft ones (leaves, peduncles, whose
-  /// ω h ≪ 1) use Bullet's explicit spring rows, accurate there.
-  btGeneric6DofSpring2Constraint* AddSpringJoint(btRigidBody* a, btRigidBody* b,
-                                                 const Eigen::Isometry3d& X_WC, double k, double c,
-                                                 int iterations = 0) {
-    std::unique_ptr<btGeneric6DofSpring2Constraint> j;
+  /// Stiff joints (stem segments: 10 g on 10 N·m/rad ring at ~600 rad/s, far beyond what an
+  /// explicit spring can sample at 240 Hz) are implicit: soft angular rows whose ERP and CFM
+  /// make the solver apply the backward-Euler spring-damper impulse (PlantJoint). The
+  /// sequential-impulse iteration only converges for CFM below ~1, i.e. for stiff joints;
+  /// soft ones (leaves, ω h ≪ 1) get explicit spring torques, accurate there.
+  PlantJoint* AddSpringJoint(btRigidBody* part, btRigidBody* base, const Eigen::Isometry3d& X_WC,
+                             double k, double c, int iterations = 0) {
     const btTransform T_WC = Bt(X_WC);
-    if (b) {
-      j = std::make_unique<btGeneric6DofSpring2Constraint>(
-          *a, *b, a->getWorldTransform().inverse() * T_WC, b->getWorldTransform().inverse() * T_WC);
-    } else {
-      j = std::make_unique<btGeneric6DofSpring2Constraint>(*a,
-                                                           a->getWorldTransform().inverse() * T_WC);
-    }
-    j->setLinearLowerLimit(btVector3(0, 0, 0));
-    j->setLinearUpperLimit(btVector3(0, 0, 0));
-    const double h = dt;
-    std::array<double, 3> cfm{};
-    for (int i = 0; i < 3; ++i) {
-      const btVector3 axis = T_WC.getBasis().getColumn(i);
-      double inv = (a->getInvInertiaTensorWorld() * axis).dot(axis);
-      if (b) inv += (b->getInvInertiaTensorWorld() * axis).dot(axis);
-      cfm[i] = (inv > 0 ? 1.0 / inv : 0.0) / (h * (h * k + c));
-    }
-    if (options.implicit_springs && *std::max_element(cfm.begin(), cfm.end()) <= 1.0) {
-      j->setAngularLowerLimit(btVector3(0, 0, 0));
-      j->setAngularUpperLimit(btVector3(0, 0, 0));
-      for (int i = 0; i < 3; ++i) {
-        j->setParam(BT_CONSTRAINT_STOP_ERP, h * k / (h * k + c), 3 + i);
-        j->setParam(BT_CONSTRAINT_STOP_CFM, cfm[i], 3 + i);
-      }
-      ++implicit_joints;
-    } else {
-      j->setAngularLowerLimit(btVector3(1, 1, 1));  // lower > upper: free, the spring rows act
-      j->setAngularUpperLimit(btVector3(-1, -1, -1));
-      // Bullet's clamp of springs too stiff to sample (ω h > 0.25 on its estimate); off only
-      // to test divergence detection. Without it some leaves on light segments blow up.
-      const bool clamp = options.implicit_springs;
-      for (int i = 3; i < 6; ++i) {
-        j->enableSpring(i, true);
-        j->setStiffness(i, k, clamp);
-        j->setDamping(i, c, clamp);
-      }
-      j->setEquilibriumPoint();
+    auto j = std::make_unique<PlantJoint>(*part, base, T_WC);
+    std::array<bool, 3> implicit{false, false, false};
+    if (options.implicit_springs) implicit = j->SetImplicitSpring(k, c, dt);
+    if (!implicit[0] || !implicit[1] || !implicit[2]) {
+      PlantSpring spring;
+      for (int i = 0; i < 3; ++i) spring.axes[i] = !implicit[i];
+      spring.a = base;
+      spring.b = part;
+      spring.q_AC =
+          base ? base->getOrientation().inverse() * T_WC.getRotation() : T_WC.getRotation();
+      spring.q_BC = part->getOrientation().inverse() * T_WC.getRotation();
+      spring.k = k;
+      spring.c = c;
+      spring.joint = j.get();
+      springs.push_back(spring);
     }
     if (iterations > 0) j->setOverrideNumSolverIterations(iterations);
-    btGeneric6DofSpring2Constraint* raw = j.get();
+    PlantJoint* raw = j.get();
     world->addConstraint(raw, true);
-    constraints.push_back(std::move(j));
+    joints.push_back(std::move(j));
     return raw;
   }
 
@@ -296,12 +270,12 @@ struct World::Impl {
     for (double z : plant.wire_pin_z_m) {
       int i = 0;
       while (i + 1 < n_seg && plant.stem[i].p_W_top.z() < z) ++i;
-      const btVector3 p_W = Bt(scene.StemAxisAt(p, z));
-      auto pin = std::make_unique<btPoint2PointConstraint>(
-          *pb.stem[i], pb.stem[i]->getWorldTransform().inverse() * p_W);
+      btTransform T_WP = btTransform::getIdentity();
+      T_WP.setOrigin(Bt(scene.StemAxisAt(p, z)));
+      auto pin = std::make_unique<PlantJoint>(*pb.stem[i], nullptr, T_WP);
       pin->setOverrideNumSolverIterations(options.plant_solver_iterations);
       world->addConstraint(pin.get(), true);
-      constraints.push_back(std::move(pin));
+      joints.push_back(std::move(pin));
     }
     for (int l = 0; l < static_cast<int>(plant.leaves.size()); ++l)
       pb.leaves.push_back(BuildLeaf(p, l, pb));
@@ -334,7 +308,7 @@ struct World::Impl {
                                   m * (L * L + w * w) / 12);
     btRigidBody* body = AddBody(m, inertia, compound, X_WL, kLeaf, p, l);
     const double k = leaf.stiffness_Nm_per_rad;
-    AddSpringJoint(pb.stem[leaf.segment], body, X_WH, k,
+    AddSpringJoint(body, pb.stem[leaf.segment], X_WH, k,
                    Damping(leaf.damping_ratio, k, inertia.y() + m * s_com * s_com));
     return body;
   }
@@ -373,10 +347,9 @@ struct World::Impl {
     X_WA.translation() = fruit.p_W_attach;
     const double k = fruit.stiffness_Nm_per_rad;
     auto* joint =
-        AddSpringJoint(pb->stem[fruit.segment], body, X_WA, k,
+        AddSpringJoint(body, pb->stem[fruit.segment], X_WA, k,
                        Damping(fruit.damping_ratio, k, inertia.x() + m * attach.squaredNorm()),
                        options.plant_solver_iterations);
-    joint->setBreakingImpulseThreshold(fruit.break_force_N * dt);
     pb->fruits.push_back(body);
     pb->peduncles.push_back(joint);
     pb->cut.push_back(false);
@@ -602,6 +575,20 @@ struct World::Impl {
     }
   }
 
+  /// A peduncle pulled harder than its break force lets go. (Bullet's breaking threshold
+  /// would compare each row's impulse, spring rows included, and clamp it there.)
+  void BreakOverloadedPeduncles() {
+    for (int p = 0; p < static_cast<int>(plants.size()); ++p) {
+      PlantBodies& pb = plants[p];
+      for (size_t f = 0; f < pb.peduncles.size(); ++f) {
+        PlantJoint* j = pb.peduncles[f];
+        if (j && j->isEnabled() &&
+            j->ForceOnPart().length() >= scene.plants[p].fruits[f].break_force_N)
+          j->setEnabled(false);
+      }
+    }
+  }
+
   void CheckDivergence() {
     double kinetic = 0;
     for (const auto& b : bodies) {
@@ -684,7 +671,9 @@ void World::SetJointTargets(const Eigen::VectorXd& q_d, const Eigen::VectorXd& q
 
 bool World::Step() {
   if (impl_->diverged) return false;
+  for (const auto& s : impl_->springs) s.Apply();
   impl_->world->stepSimulation(impl_->dt, 0, impl_->dt);
+  impl_->BreakOverloadedPeduncles();
   ++impl_->steps;
   impl_->RecordContacts();
   impl_->CheckDivergence();
@@ -769,8 +758,7 @@ void World::CutPeduncle(const FruitRef& f) {
   auto& pb = impl_->plants[f.plant];
   if (pb.peduncles[f.fruit]) {
     impl_->world->removeConstraint(pb.peduncles[f.fruit]);
-    for (auto& c : impl_->constraints)
-      if (c.get() == pb.peduncles[f.fruit]) c.reset();
+    pb.peduncles[f.fruit]->setEnabled(false);  // stops its spring
     pb.peduncles[f.fruit] = nullptr;
   }
   pb.cut[f.fruit] = true;

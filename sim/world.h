@@ -30,8 +30,8 @@ struct WorldOptions {
   double grip_force_N = 60;           // holding constraint's force limit [N]
   double max_speed_m_s = 20;          // divergence: any body faster than this [m/s]
   double max_kinetic_energy_J = 50;   // divergence: plants' kinetic energy above this [J]
-  bool implicit_springs = true;       // false: Bullet's explicit spring rows, unclamped (unstable
-                                      // for stiff stems: only to test divergence detection)
+  bool implicit_springs = true;       // false: every spring explicit (unstable for stiff
+                                      // stems: only to test divergence detection)
   bool with_arm = true;               // false: plants only (tests)
   double sleep_linear_m_s = 0.02;     // a plant island at rest below these speeds for 2 s
   double sleep_angular_rad_s = 0.05;  // sleeps (Bullet's deactivation) until touched

@@ -66,7 +66,9 @@ void BenchSteps(const std::string& label, const SceneSpec& scene, const RobotMod
   double half_ms[2];
   for (int h = 0; h < 2; ++h) {
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < steps / 2; ++i) world.Step();
+    for (int i = 0; i < steps / 2; ++i)
+      if (!world.Step())
+        throw std::runtime_error(label + ": the simulation diverged (" + *world.diverged() + ")");
     half_ms[h] = 1e3 *
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
                  (steps / 2);
