@@ -49,6 +49,7 @@ add_library(cropsim_sim
   greenhouse.cpp
   world.cpp
   plant_joint.cpp
+  plant_tree_solver.cpp
   execution.cpp
   snapshot.cpp
 )

@@ -34,36 +34,34 @@ std::array<bool, 3> PlantJoint::SetImplicitSpring(double k, double c, double h) 
   return implicit_;
 }
 
-void PlantJoint::getInfo1(btConstraintInfo1* info) {
-  info->m_numConstraintRows = rows_;
-  info->nub = rows_;
+void PlantJoint::SetPredicted(const btScalar* impulses, int rows) {
+  predicted_rows_ = rows;
+  predicted_force_a_.setZero();
+  for (int i = 0; i < rows; ++i) predicted_[i] = impulses[i];
+  // Only the point rows (the first three, along x, y, z) push the part's centre.
+  for (int i = 0; i < 3 && i < rows; ++i) predicted_force_a_[i] = impulses[i];
 }
 
-void PlantJoint::getInfo2(btConstraintInfo2* info) {
-  // Rows come zeroed from the solver; only the non-zero Jacobian entries are written.
+int PlantJoint::Rows(btScalar fps, btScalar erp, Row* rows) const {
   const btTransform& T_WA = m_rbA.getCenterOfMassTransform();
   const btTransform& T_WB = m_rbB.getCenterOfMassTransform();
   const btVector3 a1 = T_WA.getBasis() * frame_a_.getOrigin();
   const btVector3 a2 = T_WB.getBasis() * frame_b_.getOrigin();
   const btVector3 gap = (T_WB.getOrigin() + a2) - (T_WA.getOrigin() + a1);
-  const int s = info->rowskip;
-  auto set3 = [](btScalar* row, const btVector3& v) {
-    row[0] = v.x();
-    row[1] = v.y();
-    row[2] = v.z();
-  };
   // Point rows, as btPoint2PointConstraint: v_A + ω_A × a1 = v_B + ω_B × a2, with
   // Baumgarte feedback of the gap at the world ERP.
   for (int i = 0; i < 3; ++i) {
     btVector3 e(0, 0, 0);
     e[i] = 1;
-    info->m_J1linearAxis[i * s + i] = 1;
-    info->m_J2linearAxis[i * s + i] = -1;
-    set3(info->m_J1angularAxis + i * s, a1.cross(e));
-    set3(info->m_J2angularAxis + i * s, -a2.cross(e));
-    info->m_constraintError[i * s] = info->fps * info->erp * gap[i];
+    Row& r = rows[i];
+    r.lin_a = e;
+    r.ang_a = a1.cross(e);
+    r.lin_b = -e;
+    r.ang_b = -a2.cross(e);
+    r.err = fps * erp * gap[i];
+    r.cfm = 0;
   }
-  if (rows_ == 3) return;
+  if (rows_ == 3) return 3;
   // Spring rows: (ω_A − ω_B)·axis driven by the rotation vector θ from A's joint frame to
   // B's, softened by the CFM into the backward-Euler spring-damper.
   const btMatrix3x3 R_WCa = T_WA.getBasis() * frame_a_.getBasis();
@@ -71,15 +69,52 @@ void PlantJoint::getInfo2(btConstraintInfo2* info) {
   btQuaternion q_error;
   (R_WCb * R_WCa.transpose()).getRotation(q_error);
   const btVector3 theta = RotationVector(q_error);
-  int row = 3;
+  int n = 3;
   for (int k = 0; k < 3; ++k) {
     if (!implicit_[k]) continue;
-    const int r = row++ * s;
+    Row& r = rows[n++];
     const btVector3 axis = R_WCa.getColumn(k);
-    set3(info->m_J1angularAxis + r, axis);
-    set3(info->m_J2angularAxis + r, -axis);
-    info->m_constraintError[r] = info->fps * erp_ * theta.dot(axis);
-    info->cfm[r] = cfm_[k];
+    r.lin_a = r.lin_b = btVector3(0, 0, 0);
+    r.ang_a = axis;
+    r.ang_b = -axis;
+    r.err = fps * erp_ * theta.dot(axis);
+    r.cfm = cfm_[k];
+  }
+  return n;
+}
+
+void PlantJoint::getInfo1(btConstraintInfo1* info) {
+  info->m_numConstraintRows = solver_rows_ ? rows_ : 0;
+  info->nub = info->m_numConstraintRows;
+}
+
+void PlantJoint::getInfo2(btConstraintInfo2* info) {
+  Row rows[kMaxRows];
+  const int n = Rows(info->fps, info->erp, rows);
+  const int s = info->rowskip;
+  auto set3 = [](btScalar* out, const btVector3& v) {
+    out[0] = v.x();
+    out[1] = v.y();
+    out[2] = v.z();
+  };
+  const btMatrix3x3& Ia = m_rbA.getInvInertiaTensorWorld();
+  const btMatrix3x3& Ib = m_rbB.getInvInertiaTensorWorld();
+  for (int i = 0; i < n; ++i) {
+    const Row& r = rows[i];
+    set3(info->m_J1linearAxis + i * s, r.lin_a);
+    set3(info->m_J1angularAxis + i * s, r.ang_a);
+    set3(info->m_J2linearAxis + i * s, r.lin_b);
+    set3(info->m_J2angularAxis + i * s, r.ang_b);
+    info->m_constraintError[i * s] = r.err;
+    if (r.cfm == 0) continue;
+    info->cfm[i * s] = r.cfm;
+    // The predicted impulse is outside the solver's λ; its share of the CFM term
+    // (λ cfm, solver units) goes into the error, which the solver scales by 1 / (J M⁻¹ Jᵀ).
+    if (i < predicted_rows_) {
+      const btScalar jmj = r.lin_a.length2() * m_rbA.getInvMass() + r.ang_a.dot(Ia * r.ang_a) +
+                           r.lin_b.length2() * m_rbB.getInvMass() + r.ang_b.dot(Ib * r.ang_b);
+      info->m_constraintError[i * s] -= predicted_[i] * r.cfm * jmj;
+    }
   }
 }
 

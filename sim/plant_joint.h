@@ -16,6 +16,13 @@ namespace cropsim::sim {
 
 class PlantJoint : public btTypedConstraint {
  public:
+  static constexpr int kMaxRows = 6;
+  /// One constraint row: J_A·(v_A, ω_A) + J_B·(v_B, ω_B) + E λ = err, E = cfm·(J M⁻¹ Jᵀ).
+  struct Row {
+    btVector3 lin_a, ang_a, lin_b, ang_b;
+    btScalar err = 0, cfm = 0;
+  };
+
   /// Joint at world frame T_WC holding a part (body A) on its base (body B; null: the
   /// world); locks the point.
   PlantJoint(btRigidBody& part, btRigidBody* base, const btTransform& T_WC);
@@ -28,8 +35,23 @@ class PlantJoint : public btTypedConstraint {
   /// the axes that got one.
   std::array<bool, 3> SetImplicitSpring(double k, double c, double h);
 
+  /// This step's rows at the bodies' current state (what the solver will see), at rate fps
+  /// [1/s] and the world's ERP; returns their number.
+  int Rows(btScalar fps, btScalar erp, Row* rows) const;
+
+  btRigidBody& part() { return m_rbA; }
+  btRigidBody* base() { return &m_rbB == &getFixedBody() ? nullptr : &m_rbB; }
+
+  /// Impulses [N·s, N·m·s per row] applied ahead of the solver by PlantTreeSolver as
+  /// external forces; the solver's rows then only find the change (contacts), and their CFM
+  /// terms account for the whole impulse. Cleared: none.
+  void SetPredicted(const btScalar* impulses, int rows);
+  void ClearPredicted() { predicted_rows_ = 0; }
+  /// false: the rows are left out of Bullet's solver this step (the prediction is exact).
+  void SetSolverRows(bool on) { solver_rows_ = on; }
+
   /// Force the joint exerted on the part in the last step [N].
-  btVector3 ForceOnPart() const { return feedback_.m_appliedForceBodyA; }
+  btVector3 ForceOnPart() const { return predicted_force_a_ + feedback_.m_appliedForceBodyA; }
 
   void getInfo1(btConstraintInfo1* info) override;
   void getInfo2(btConstraintInfo2* info) override;
@@ -43,6 +65,10 @@ class PlantJoint : public btTypedConstraint {
   btScalar erp_ = 0;
   btScalar cfm_[3] = {0, 0, 0};
   btJointFeedback feedback_;
+  btScalar predicted_[kMaxRows] = {0, 0, 0, 0, 0, 0};
+  int predicted_rows_ = 0;
+  btVector3 predicted_force_a_{0, 0, 0};
+  bool solver_rows_ = true;
 };
 
 /// An explicit rotational spring-damper about the joint frame's axes that have no implicit

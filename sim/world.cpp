@@ -16,6 +16,7 @@
 
 #include "core/error.h"
 #include "sim/plant_joint.h"
+#include "sim/plant_tree_solver.h"
 
 static_assert(sizeof(btScalar) == sizeof(double),
               "cropsim needs Bullet in double precision (BT_USE_DOUBLE_PRECISION)");
@@ -134,8 +135,10 @@ struct World::Impl {
     std::vector<btRigidBody*> stem, leaves, fruits;
     std::vector<PlantJoint*> peduncles;  // null once cut
     std::vector<bool> cut;
+    std::vector<PlantJoint*> joints;  // all of the plant's
   };
   std::vector<PlantBodies> plants;
+  std::vector<PlantTreeSolver> tree_solvers;  // one per plant
 
   // The arm.
   std::unique_ptr<btMultiBody> arm;
@@ -237,6 +240,7 @@ struct World::Impl {
   void BuildPlant(int p) {
     const PlantSpec& plant = scene.plants[p];
     PlantBodies pb;
+    const size_t first_joint = joints.size();
     const int n_seg = static_cast<int>(plant.stem.size());
     // Mass hanging on each segment, for the stem joints' damping.
     std::vector<double> carried(n_seg, 0.0);
@@ -280,6 +284,11 @@ struct World::Impl {
     for (int l = 0; l < static_cast<int>(plant.leaves.size()); ++l)
       pb.leaves.push_back(BuildLeaf(p, l, pb));
     for (int f = 0; f < static_cast<int>(plant.fruits.size()); ++f) BuildFruit(p, f, &pb);
+    for (size_t j = first_joint; j < joints.size(); ++j) pb.joints.push_back(joints[j].get());
+    std::vector<btRigidBody*> parts = pb.stem;
+    parts.insert(parts.end(), pb.leaves.begin(), pb.leaves.end());
+    parts.insert(parts.end(), pb.fruits.begin(), pb.fruits.end());
+    tree_solvers.emplace_back(parts, pb.joints);
     plants.push_back(std::move(pb));
   }
 
@@ -309,7 +318,8 @@ struct World::Impl {
     btRigidBody* body = AddBody(m, inertia, compound, X_WL, kLeaf, p, l);
     const double k = leaf.stiffness_Nm_per_rad;
     AddSpringJoint(body, pb.stem[leaf.segment], X_WH, k,
-                   Damping(leaf.damping_ratio, k, inertia.y() + m * s_com * s_com));
+                   Damping(leaf.damping_ratio, k, inertia.y() + m * s_com * s_com),
+                   options.leaf_solver_iterations);
     return body;
   }
 
@@ -575,6 +585,48 @@ struct World::Impl {
     }
   }
 
+  /// Joint impulses of every awake plant solved exactly ahead of Bullet's step. A plant that
+  /// the arm or the probe may touch this step (within kEngageMargin_m of its bounding box),
+  /// or that touched anything last step, keeps its rows in Bullet's solver for the contacts'
+  /// share; the others are done.
+  void PredictPlantJoints() {
+    constexpr double kEngageMargin_m = 0.05;
+    std::vector<std::pair<btVector3, btVector3>> actors;
+    auto add_actor = [&](const btCollisionObject* o) {
+      btVector3 lo, hi;
+      o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
+      const btVector3 m(kEngageMargin_m, kEngageMargin_m, kEngageMargin_m);
+      actors.emplace_back(lo - m, hi + m);
+    };
+    for (const auto& c : colliders) add_actor(c.get());
+    if (probe) add_actor(probe);
+    std::vector<bool> touched(plants.size(), false);
+    for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {
+      const btPersistentManifold* m = dispatcher.getManifoldByIndexInternal(i);
+      if (m->getNumContacts() == 0) continue;
+      for (const btCollisionObject* o : {m->getBody0(), m->getBody1()}) {
+        const int part = o->getUserIndex();
+        if (part == kStem || part == kLeaf || part == kFruit) touched[o->getUserIndex2()] = true;
+      }
+    }
+    const btScalar erp = world->getSolverInfo().m_erp;
+    for (size_t p = 0; p < plants.size(); ++p) {
+      const bool predicted = tree_solvers[p].Predict(dt, erp);
+      bool engaged = touched[p];
+      if (predicted && !engaged) {
+        btVector3 lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);
+        for (const auto* list : {&plants[p].stem, &plants[p].leaves, &plants[p].fruits})
+          for (const btRigidBody* b : *list) {
+            lo.setMin(b->getBroadphaseHandle()->m_aabbMin);
+            hi.setMax(b->getBroadphaseHandle()->m_aabbMax);
+          }
+        for (const auto& [a_lo, a_hi] : actors)
+          engaged = engaged || TestAabbAgainstAabb2(lo, hi, a_lo, a_hi);
+      }
+      for (PlantJoint* j : plants[p].joints) j->SetSolverRows(!predicted || engaged);
+    }
+  }
+
   /// A peduncle pulled harder than its break force lets go. (Bullet's breaking threshold
   /// would compare each row's impulse, spring rows included, and clamp it there.)
   void BreakOverloadedPeduncles() {
@@ -672,6 +724,7 @@ void World::SetJointTargets(const Eigen::VectorXd& q_d, const Eigen::VectorXd& q
 bool World::Step() {
   if (impl_->diverged) return false;
   for (const auto& s : impl_->springs) s.Apply();
+  if (impl_->options.exact_plant_joints) impl_->PredictPlantJoints();
   impl_->world->stepSimulation(impl_->dt, 0, impl_->dt);
   impl_->BreakOverloadedPeduncles();
   ++impl_->steps;
@@ -814,5 +867,10 @@ Eigen::Vector3d World::ProbeForce() const { return impl_->probe_force; }
 
 int World::body_count() const { return static_cast<int>(impl_->bodies.size()); }
 int World::constraint_count() const { return impl_->world->getNumConstraints(); }
+int World::awake_body_count() const {
+  int n = 0;
+  for (const auto& b : impl_->bodies) n += b->getInvMass() > 0 && b->isActive();
+  return n;
+}
 
 }  // namespace cropsim::sim

@@ -18,10 +18,16 @@
 namespace cropsim::sim {
 
 struct WorldOptions {
-  double rate_hz = 240;  // physics step rate [Hz]
-  int solver_iterations = 10;
-  int plant_solver_iterations = 20;  // stem joints and wire clips: the long chains need more
-                                     // sequential-impulse sweeps than contacts to stay stiff
+  double rate_hz = 240;        // physics step rate [Hz]
+  int solver_iterations = 10;  // contacts and the arm's servos
+  /// Plant joints are solved exactly each step (PlantTreeSolver); a plant the arm may touch
+  /// also keeps its rows in Bullet's sequential impulses for what contacts change, with
+  /// these sweeps. false: Bullet's sequential impulses alone (20 sweeps leave the stem ~20 %
+  /// softer than its springs; PlantSolverConvergence measures it).
+  bool exact_plant_joints = true;
+  int plant_solver_iterations = 12;  // stem, fruit and clip rows of a plant near the arm
+  int leaf_solver_iterations = 4;    // a light leaf on its heavier stem segment converges in a
+                                     // few sweeps
   /// Rotational inertia of stem segments ×this ("armature"): a 10 g segment carrying 200 g
   /// fruits makes the solver ring; its own rotational inertia is negligible in the plant's
   /// dynamics, so raising it keeps the iterations converging without visible cost.
@@ -132,6 +138,7 @@ class World {
   /// Physics step wall time statistics are measured by the caller; these count bodies.
   int body_count() const;
   int constraint_count() const;
+  int awake_body_count() const;  // plant bodies not asleep (Bullet's deactivation)
 
  private:
   struct Impl;

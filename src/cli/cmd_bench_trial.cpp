@@ -62,24 +62,35 @@ void BenchSteps(const std::string& label, const SceneSpec& scene, const RobotMod
   wo.allow_sleeping = sleeping;
   sim::World world(scene, robot, trial::BuiltInReadyPose(), wo);
   world.SetJointTargets(trial::BuiltInReadyPose(), Eigen::VectorXd::Zero(robot.dof()));
-  // Two halves: plants settling (all awake), then at rest (untouched islands asleep).
-  double half_ms[2];
+  // Two halves: plants settling (all awake), then at rest (untouched islands asleep). Each
+  // half is timed in blocks of 50 steps; the median block is robust to other load on the
+  // machine, the mean is the plain average.
+  double half_ms[2], mean_ms = 0;
+  std::vector<double> blocks;
+  constexpr int kBlock = 50;
   for (int h = 0; h < 2; ++h) {
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < steps / 2; ++i)
-      if (!world.Step())
-        throw std::runtime_error(label + ": the simulation diverged (" + *world.diverged() + ")");
-    half_ms[h] = 1e3 *
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
-                 (steps / 2);
+    std::vector<double> half;
+    for (int done = 0; done < steps / 2; done += kBlock) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int i = 0; i < kBlock; ++i)
+        if (!world.Step())
+          throw std::runtime_error(label + ": the simulation diverged (" + *world.diverged() + ")");
+      half.push_back(1e3 *
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
+                     kBlock);
+    }
+    half_ms[h] = Median(half);
+    for (double b : half) mean_ms += b / (2 * half.size());
+    blocks.insert(blocks.end(), half.begin(), half.end());
   }
-  const double step_ms = 0.5 * (half_ms[0] + half_ms[1]);
+  const double step_ms = Median(blocks);
   std::cout << "  " << std::left << std::setw(40) << label << std::right << std::fixed
-            << std::setprecision(4) << std::setw(8) << step_ms << " ms/step (first half "
-            << half_ms[0] << ", second " << half_ms[1] << ")  real-time factor "
+            << std::setprecision(4) << std::setw(8) << step_ms << " ms/step median (mean "
+            << mean_ms << "; halves " << half_ms[0] << ", " << half_ms[1] << ")  real-time factor "
             << std::setprecision(0) << world.dt_s() * 1e3 / step_ms << "x  (" << world.body_count()
-            << " bodies, " << world.constraint_count()
-            << " constraints; goal <= " << std::setprecision(1) << goal_ms << " ms)\n";
+            << " bodies, " << world.awake_body_count() << " awake at the end, "
+            << world.constraint_count() << " constraints; goal <= " << std::setprecision(1)
+            << goal_ms << " ms)\n";
 }
 
 void Run(const BenchArgs& a) {

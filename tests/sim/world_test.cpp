@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "core/scenario.h"
@@ -222,9 +223,12 @@ TEST(SettleToRest, FruitsHangStillOnceSettledUnlikeAfterAFixedHalfSecond) {
     drift_fixed = std::max(drift_fixed, FruitDriftOverOneSecond(fixed, scene, q));
     drift_rest = std::max(drift_rest, FruitDriftOverOneSecond(rest, scene, q));
   }
-  // Fruits are built at their unloaded pose and droop for more than half a second.
-  EXPECT_GT(drift_fixed, 0.005) << "drift after a fixed 0.5 s settle";
+  // Fruits are built at their unloaded pose and still droop after half a second.
+  EXPECT_GT(drift_fixed, 0.003) << "drift after a fixed 0.5 s settle";
+  EXPECT_GT(drift_fixed, 3 * drift_rest) << "SettleToRest waits for the droop to end";
   EXPECT_LT(drift_rest, 0.002) << "drift after SettleToRest";
+  std::printf("fruit drift over 1 s: %.2f mm after 0.5 s, %.2f mm after SettleToRest\n",
+              1e3 * drift_fixed, 1e3 * drift_rest);
   RecordProperty("drift_fixed_mm", std::to_string(drift_fixed * 1000));
   RecordProperty("drift_rest_mm", std::to_string(drift_rest * 1000));
 }

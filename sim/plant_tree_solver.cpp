@@ -1,0 +1,320 @@
+#include "sim/plant_tree_solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include "core/error.h"
+
+namespace cropsim::sim {
+namespace {
+
+// A hard row gets a compliance of kRigid of its own mobility. Between two wire clips the
+// straight stem is over-constrained along its axis: without a compliance the tree pivots
+// there are singular, and a tiny one turns the solver's position feedback on the clips into
+// a large axial tension whose geometric stiffness stiffens the stem sideways (1e-5: up to
+// 2×). At 1e-3 the stem's lateral stiffness matches the independent chain statics
+// (PlantSolverConvergence) and the clips give way by 0.1 % of a row's velocity.
+constexpr double kRigid = 1e-3;
+
+Eigen::Matrix<double, 1, 6> RowOf(const btVector3& lin, const btVector3& ang) {
+  Eigen::Matrix<double, 1, 6> g;
+  g << lin.x(), lin.y(), lin.z(), ang.x(), ang.y(), ang.z();
+  return g;
+}
+
+}  // namespace
+
+PlantTreeSolver::PlantTreeSolver(std::vector<btRigidBody*> bodies, std::vector<PlantJoint*> joints)
+    : bodies_(std::move(bodies)), joints_(std::move(joints)) {
+  rows_.resize(joints_.size());
+  state_.resize(bodies_.size());
+}
+
+void PlantTreeSolver::Build() {
+  built_enabled_.assign(joints_.size(), false);
+  std::unordered_map<const btRigidBody*, int> index;
+  for (int i = 0; i < static_cast<int>(bodies_.size()); ++i) index[bodies_[i]] = i;
+  std::vector<std::vector<int>> body_joints(bodies_.size()), world_joints(bodies_.size());
+  for (int j = 0; j < static_cast<int>(joints_.size()); ++j) {
+    built_enabled_[j] = joints_[j]->isEnabled();
+    if (!built_enabled_[j]) continue;
+    rows_[j].a = index.at(&joints_[j]->part());
+    rows_[j].b = joints_[j]->base() ? index.at(joints_[j]->base()) : -1;
+    if (rows_[j].b < 0) {
+      world_joints[rows_[j].a].push_back(j);
+    } else {
+      body_joints[rows_[j].a].push_back(j);
+      body_joints[rows_[j].b].push_back(j);
+    }
+  }
+  // Depth-first from the lowest stem segment. Parts no longer attached (cut fruits) are
+  // not reached: Bullet alone moves them.
+  body_nodes_.clear();
+  joint_nodes_.clear();
+  postorder_.clear();
+  std::vector<int> body_node(bodies_.size(), -1);
+  auto add_body = [&](int body, int parent) {
+    BodyNode n;
+    n.body = body;
+    n.parent = parent;
+    n.world_joints = world_joints[body];
+    body_nodes_.push_back(std::move(n));
+    return body_node[body] = static_cast<int>(body_nodes_.size()) - 1;
+  };
+  struct Visit {
+    int node;  // as in postorder_
+    size_t next = 0;
+  };
+  std::vector<Visit> stack{{add_body(0, -1)}};
+  while (!stack.empty()) {
+    const int node = stack.back().node;
+    if (node >= 0) {
+      const int body = body_nodes_[node].body;
+      const int from =
+          body_nodes_[node].parent >= 0 ? joint_nodes_[body_nodes_[node].parent].joint : -1;
+      const auto& incident = body_joints[body];
+      size_t& next = stack.back().next;
+      while (next < incident.size() && incident[next] == from) ++next;
+      if (next < incident.size()) {
+        JointNode jn;
+        jn.joint = incident[next++];
+        jn.parent = node;
+        joint_nodes_.push_back(std::move(jn));
+        const int jid = static_cast<int>(joint_nodes_.size()) - 1;
+        body_nodes_[node].children.push_back(jid);
+        stack.push_back({-1 - jid});
+        continue;
+      }
+    } else if (stack.back().next++ == 0) {
+      const int jid = -1 - node;
+      const JointRows& jr = rows_[joint_nodes_[jid].joint];
+      const int other = body_node[jr.a] < 0 ? jr.a : jr.b;
+      CROPSIM_CHECK(body_node[other] < 0, "a plant's joints form a loop");
+      joint_nodes_[jid].child = add_body(other, jid);
+      stack.push_back({joint_nodes_[jid].child});
+      continue;
+    }
+    postorder_.push_back(node);
+    stack.pop_back();
+  }
+  for (BodyNode& n : body_nodes_) n.bare = n.children.empty() && n.world_joints.empty();
+}
+
+template <int R>
+void PlantTreeSolver::FactorJoint(JointNode& n) {
+  const JointRows& jr = rows_[n.joint];
+  Eigen::Matrix<double, R, 6> Gp, Gc;
+  const int pb = body_nodes_[n.parent].body;
+  for (int i = 0; i < R; ++i) {
+    const PlantJoint::Row& r = jr.row[i];
+    Gp.row(i) = pb == jr.a ? RowOf(r.lin_a, r.ang_a) : RowOf(r.lin_b, r.ang_b);
+    Gc.row(i) = pb == jr.a ? RowOf(r.lin_b, r.ang_b) : RowOf(r.lin_a, r.ang_a);
+  }
+  n.G_parent = Gp;
+  n.G_child = Gc;
+  // −D_j = E + G_c D_c⁻¹ G_cᵀ and z_j = G_c D_c⁻¹ z_c − err.
+  const BodyNode& c = body_nodes_[n.child];
+  Eigen::Matrix<double, R, R> negD;
+  Eigen::Matrix<double, R, 1> z;
+  if (c.bare) {  // a leaf or a fruit: D_c = M = diag(m, I)
+    const BodyState& cs = state_[c.body];
+    const auto Gl = Gc.template leftCols<3>();
+    const auto Ga = Gc.template rightCols<3>();
+    negD = cs.inv_m * Gl * Gl.transpose() + Ga * cs.inv_I * Ga.transpose();
+    z = cs.inv_m * Gl * c.z.head<3>() + Ga * (cs.inv_I * c.z.tail<3>());
+  } else {  // with D_c = L Lᵀ and W = L⁻¹ G_cᵀ: G_c D_c⁻¹ G_cᵀ = Wᵀ W
+    Eigen::Matrix<double, 6, R> W = Gc.transpose();
+    for (int i = 0; i < R; ++i) c.llt.SolveLower(W.col(i).data(), 1);
+    V6 w = c.z;
+    c.llt.SolveLower(w.data(), 1);
+    negD = W.transpose() * W;
+    z = W.transpose() * w;
+  }
+  for (int i = 0; i < R; ++i) {
+    negD(i, i) += jr.E[i];
+    z(i) -= jr.row[i].err;
+  }
+  n.z = z;
+  n.llt.Compute(negD);
+}
+
+template <int R>
+void PlantTreeSolver::AccumulateChild(const JointNode& ch, BodyNode* n) const {
+  // D_b += G_pᵀ (−D_j)⁻¹ G_p = Wᵀ W with W = L⁻¹ G_p; z_b −= G_pᵀ (−D_j)⁻¹ z_j.
+  Eigen::Matrix<double, R, 6> W = ch.G_parent;
+  for (int k = 0; k < 6; ++k) ch.llt.SolveLower(W.col(k).data(), 1);
+  n->D.noalias() += W.transpose() * W;
+  Eigen::Matrix<double, R, 1> y = ch.z;
+  ch.llt.Solve(y.data());
+  n->z.noalias() -= ch.G_parent.transpose() * y;
+}
+
+void PlantTreeSolver::Clear() {
+  for (auto* j : joints_) j->ClearPredicted();
+}
+
+bool PlantTreeSolver::Predict(double h, double erp) {
+  if (!bodies_[0]->isActive()) {
+    Clear();
+    return false;
+  }
+  bool changed = body_nodes_.empty();
+  for (size_t j = 0; j < joints_.size() && !changed; ++j)
+    changed = joints_[j]->isEnabled() != built_enabled_[j];
+  if (changed) Build();
+
+  // Per body: mass matrix and the velocity Bullet's solver starts from (damped, plus the
+  // impulse of the accumulated forces and gravity).
+  for (size_t i = 0; i < bodies_.size(); ++i) {
+    const btRigidBody* b = bodies_[i];
+    BodyState& s = state_[i];
+    s.inv_m = b->getInvMass();
+    const btMatrix3x3& R = b->getWorldTransform().getBasis();
+    const btVector3 inv_local = b->getInvInertiaDiagLocal();
+    Eigen::Matrix3d Re;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) Re(r, c) = R[r][c];
+    const Eigen::Vector3d il(inv_local.x(), inv_local.y(), inv_local.z());
+    s.inv_I = Re * il.asDiagonal() * Re.transpose();
+    s.I = Re * il.cwiseInverse().asDiagonal() * Re.transpose();
+    if (damping_h_ != h) {
+      s.damp_lin = std::pow(1 - b->getLinearDamping(), h);
+      s.damp_ang = std::pow(1 - b->getAngularDamping(), h);
+    }
+    const btVector3 v =
+        b->getLinearVelocity() * s.damp_lin + (b->getTotalForce() * s.inv_m + b->getGravity()) * h;
+    const btVector3 w = b->getAngularVelocity() * s.damp_ang;
+    const btVector3 t = b->getTotalTorque();
+    s.v_free.head<3>() << v.x(), v.y(), v.z();
+    s.v_free.tail<3>() =
+        Eigen::Vector3d(w.x(), w.y(), w.z()) + h * s.inv_I * Eigen::Vector3d(t.x(), t.y(), t.z());
+  }
+  damping_h_ = h;
+  auto jmj = [&](const btVector3& lin, const btVector3& ang, int body) {
+    if (body < 0) return 0.0;
+    const Eigen::Vector3d a(ang.x(), ang.y(), ang.z());
+    return lin.length2() * state_[body].inv_m + a.dot(state_[body].inv_I * a);
+  };
+  const double fps = 1 / h;
+  for (int j = 0; j < static_cast<int>(joints_.size()); ++j) {
+    JointRows& jr = rows_[j];
+    jr.n = built_enabled_[j] ? joints_[j]->Rows(fps, erp, jr.row) : 0;
+    for (int i = 0; i < jr.n; ++i) {
+      const PlantJoint::Row& r = jr.row[i];
+      jr.E[i] =
+          std::max(r.cfm, kRigid) * (jmj(r.lin_a, r.ang_a, jr.a) + jmj(r.lin_b, r.ang_b, jr.b));
+    }
+  }
+
+  // Factor and forward substitution, children before parents.
+  for (int id : postorder_) {
+    if (id < 0) {
+      JointNode& n = joint_nodes_[-1 - id];
+      switch (rows_[n.joint].n) {
+        case 3:
+          FactorJoint<3>(n);
+          break;
+        case 4:
+          FactorJoint<4>(n);
+          break;
+        case 5:
+          FactorJoint<5>(n);
+          break;
+        default:
+          FactorJoint<6>(n);
+          break;
+      }
+    } else {
+      BodyNode& n = body_nodes_[id];
+      const BodyState& s = state_[n.body];
+      n.D.setZero();
+      n.D.topLeftCorner<3, 3>().diagonal().setConstant(1 / s.inv_m);
+      n.D.bottomRightCorner<3, 3>() = s.I;
+      n.z = n.D * s.v_free;
+      for (int w : n.world_joints) {
+        const JointRows& jr = rows_[w];
+        for (int i = 0; i < jr.n; ++i) {
+          const Eigen::Matrix<double, 1, 6> g = RowOf(jr.row[i].lin_a, jr.row[i].ang_a);
+          n.D.noalias() += g.transpose() * g / jr.E[i];
+          n.z.noalias() += g.transpose() * (jr.row[i].err / jr.E[i]);
+        }
+      }
+      for (int c : n.children) {
+        const JointNode& ch = joint_nodes_[c];
+        switch (rows_[ch.joint].n) {
+          case 3:
+            AccumulateChild<3>(ch, &n);
+            break;
+          case 4:
+            AccumulateChild<4>(ch, &n);
+            break;
+          case 5:
+            AccumulateChild<5>(ch, &n);
+            break;
+          default:
+            AccumulateChild<6>(ch, &n);
+            break;
+        }
+      }
+      if (!n.bare) n.llt.Compute(n.D);
+    }
+  }
+  // Back substitution, parents before children.
+  for (auto it = postorder_.rbegin(); it != postorder_.rend(); ++it) {
+    if (*it < 0) {
+      JointNode& n = joint_nodes_[-1 - *it];
+      VJ rhs = n.z + n.G_parent.lazyProduct(body_nodes_[n.parent].x);
+      n.llt.Solve(rhs.data());
+      n.x = -rhs;
+    } else {
+      BodyNode& n = body_nodes_[*it];
+      V6 rhs = n.z;
+      if (n.parent >= 0) {
+        const JointNode& p = joint_nodes_[n.parent];
+        rhs.noalias() += p.G_child.transpose().lazyProduct(p.x);
+      }
+      if (n.bare) {
+        const BodyState& s = state_[n.body];
+        n.x.head<3>() = s.inv_m * rhs.head<3>();
+        n.x.tail<3>() = s.inv_I * rhs.tail<3>();
+      } else {
+        n.llt.Solve(rhs.data());
+        n.x = rhs;
+      }
+    }
+  }
+  // The impulses, applied as this step's forces.
+  Clear();
+  auto apply = [&](int j, const double* lambda) {
+    const JointRows& jr = rows_[j];
+    joints_[j]->SetPredicted(lambda, jr.n);
+    btVector3 fa(0, 0, 0), ta(0, 0, 0), fb(0, 0, 0), tb(0, 0, 0);
+    for (int i = 0; i < jr.n; ++i) {
+      fa += jr.row[i].lin_a * lambda[i];
+      ta += jr.row[i].ang_a * lambda[i];
+      fb += jr.row[i].lin_b * lambda[i];
+      tb += jr.row[i].ang_b * lambda[i];
+    }
+    bodies_[jr.a]->applyCentralForce(fa * fps);
+    bodies_[jr.a]->applyTorque(ta * fps);
+    if (jr.b >= 0) {
+      bodies_[jr.b]->applyCentralForce(fb * fps);
+      bodies_[jr.b]->applyTorque(tb * fps);
+    }
+  };
+  for (const JointNode& n : joint_nodes_) apply(n.joint, n.x.data());
+  for (const BodyNode& n : body_nodes_) {
+    for (int w : n.world_joints) {
+      // λ_w = E_w⁻¹ (err_w − G_w x_b)
+      const JointRows& jr = rows_[w];
+      double lambda[PlantJoint::kMaxRows];
+      for (int i = 0; i < jr.n; ++i)
+        lambda[i] = (jr.row[i].err - RowOf(jr.row[i].lin_a, jr.row[i].ang_a).dot(n.x)) / jr.E[i];
+      apply(w, lambda);
+    }
+  }
+  return true;
+}
+
+}  // namespace cropsim::sim

@@ -1,0 +1,138 @@
+#pragma once
+/// Exact joint impulses for one plant each step (internal to sim/).
+///
+/// A plant's bodies and joints form a tree (stem segments in a chain, leaves and fruits
+/// hanging off them, the base and the wire clips tying segments to the world). Sequential
+/// impulses converge slowly on such chains of light segments carrying heavy fruits: at 20
+/// sweeps the fruits hung 6–10 mm below the statics of a 200-sweep solve and the stem gave
+/// ~20 % more under a push. Here the
+/// step's constraint problem, the same rows Bullet would build,
+///     M (v⁺ − v_free) = Gᵀ λ,   G v⁺ + E λ = err,
+/// is solved exactly by block LDLᵀ of its KKT matrix in tree order (Baraff 1996, "Linear-time
+/// dynamics using Lagrange multipliers"): no fill-in, linear in the number of parts. A body
+/// node carries its joints to the world with it, so every pivot block is definite.
+///
+/// The impulses are applied as external forces before Bullet's step. A plant near the arm
+/// keeps its rows in Bullet's solver, which then only adds what contacts change; elsewhere
+/// the rows are left out and the exact solution is the whole answer.
+#include <Eigen/Core>
+#include <cmath>
+#include <vector>
+
+#include "sim/plant_joint.h"
+
+namespace cropsim::sim {
+
+class PlantTreeSolver {
+ public:
+  /// `bodies`: the plant's parts; `joints`: its joints (part and base among `bodies`, or
+  /// the base the world).
+  PlantTreeSolver(std::vector<btRigidBody*> bodies, std::vector<PlantJoint*> joints);
+
+  /// Solves this step's joint impulses from the bodies' state, their accumulated forces
+  /// plus gravity, and Bullet's velocity damping, and applies them as forces for the step of
+  /// h [s]. Joints that no longer hold (cut, broken) are left out. Returns false (nothing
+  /// applied) if the plant is asleep.
+  bool Predict(double h, double erp);
+
+  /// Removes every prediction (the plant's joints are solved by Bullet alone).
+  void Clear();
+
+ private:
+  using M6 = Eigen::Matrix<double, 6, 6>;
+  using V6 = Eigen::Matrix<double, 6, 1>;
+  using VJ = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, 6, 1>;
+  using GJ = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor, 6, 6>;
+  /// Cholesky factor of a small (n ≤ 6) positive definite block; Eigen's LLT goes through
+  /// its general triangular solvers, several times slower at this size.
+  struct SmallLLT {
+    int n = 0;
+    double L[6][6] = {};
+    double inv_diag[6] = {};
+    template <class M>
+    void Compute(const M& A) {
+      n = static_cast<int>(A.rows());
+      for (int j = 0; j < n; ++j) {
+        double d = A(j, j);
+        for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+        const double l = std::sqrt(d);
+        L[j][j] = l;
+        inv_diag[j] = 1 / l;
+        for (int i = j + 1; i < n; ++i) {
+          double v = A(i, j);
+          for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+          L[i][j] = v * inv_diag[j];
+        }
+      }
+    }
+    void SolveLower(double* b, int stride) const {  // in place: b ← L⁻¹ b, b[i·stride]
+      for (int i = 0; i < n; ++i) {
+        double v = b[i * stride];
+        for (int k = 0; k < i; ++k) v -= L[i][k] * b[k * stride];
+        b[i * stride] = v * inv_diag[i];
+      }
+    }
+    void Solve(double* b) const {  // in place: b ← A⁻¹ b
+      for (int i = 0; i < n; ++i) {
+        double v = b[i];
+        for (int k = 0; k < i; ++k) v -= L[i][k] * b[k];
+        b[i] = v * inv_diag[i];
+      }
+      for (int i = n - 1; i >= 0; --i) {
+        double v = b[i];
+        for (int k = i + 1; k < n; ++k) v -= L[k][i] * b[k];
+        b[i] = v * inv_diag[i];
+      }
+    }
+  };
+  /// A body with its joints to the world folded in (their rows have a compliance, so the
+  /// block M + Σ G_wᵀ E_w⁻¹ G_w is positive definite).
+  struct BodyNode {
+    int body = -1;
+    bool bare = false;              // no children, no world joints: D = M, D⁻¹ = M⁻¹
+    int parent = -1;                // joint node, −1 for the root
+    std::vector<int> children;      // joint nodes
+    std::vector<int> world_joints;  // joint indices
+    M6 D = M6::Zero();
+    SmallLLT llt;
+    V6 z = V6::Zero(), x = V6::Zero();
+  };
+  /// A joint between two bodies; its pivot block is negative definite (−E − G D⁻¹ Gᵀ).
+  struct JointNode {
+    int joint = -1;
+    int parent = -1, child = -1;  // body nodes
+    GJ G_parent, G_child;         // the joint's rows on each body
+    SmallLLT llt;                 // of −D
+    VJ z, x;
+  };
+  struct JointRows {
+    int n = 0;
+    PlantJoint::Row row[PlantJoint::kMaxRows];
+    double E[PlantJoint::kMaxRows];
+    int a = -1, b = -1;  // body indices (b −1: the world)
+  };
+  struct BodyState {
+    double inv_m = 0;
+    Eigen::Matrix3d inv_I, I;
+    V6 v_free;
+    double damp_lin = 1, damp_ang = 1;  // Bullet's velocity damping over one step
+  };
+
+  void Build();  // the tree for the joints that currently hold
+  template <int R>
+  void FactorJoint(JointNode& n);
+  template <int R>
+  void AccumulateChild(const JointNode& ch, BodyNode* n) const;
+
+  std::vector<btRigidBody*> bodies_;
+  std::vector<PlantJoint*> joints_;
+  std::vector<bool> built_enabled_;
+  std::vector<BodyNode> body_nodes_;
+  std::vector<JointNode> joint_nodes_;
+  std::vector<int> postorder_;  // ≥ 0: body node, < 0: joint node −1 − index
+  std::vector<JointRows> rows_;
+  std::vector<BodyState> state_;
+  double damping_h_ = 0;  // step the damping factors are for
+};
+
+}  // namespace cropsim::sim
