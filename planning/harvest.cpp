@@ -111,6 +111,7 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
     std::string integrator = o.integrator == IkIntegrator::kEuler ? "euler" : "rk4";
     k->ReadEnum("integrator", &integrator, {"euler", "rk4"});
     o.integrator = integrator == "euler" ? IkIntegrator::kEuler : IkIntegrator::kRungeKutta4;
+    k->Read("saturate_joint_limits", &o.saturate_joint_limits);
     k->Read("max_restarts", &o.max_restarts, 0, 10000);
     k->Read("seed", &o.seed);
     k->Finish();

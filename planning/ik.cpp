@@ -524,38 +524,10 @@ struct Rate {
   bool has_min_self_distance = false;  // the cost evaluation gave it
 };
 
-// The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q), with J# = Jᵀ A⁻¹,
-// A = J Jᵀ + λ² I; leaves FK of q in ws->data. At a step's start (the sample) ∂H/∂q is
-// evaluated into ws->gradient together with the exact smallest capsule distance; the later
-// RK4 stages hold that gradient (zero-order hold over one step) but project it with their own
-// J, so the null-space motion stays in the null space and the task keeps RK4's accuracy.
-// The gradient is only a descent direction: holding it for dt changes the self-motion by
-// O(dt) and saves three self-collision evaluations per step.
-Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
-               const Eigen::VectorXd& q, const IkOptions& o, bool step_start, Workspace* ws,
-               Eigen::VectorXd* qdot) {
-  const int n = model.dof();
-  ForwardKinematicsAndJacobian(model, q, &ws->data);
-  Rate rate;
-  const Vector6d& twist = reference->At(t, &rate.X_BT_d);
-  rate.error = TaskError(rate.X_BT_d, ws->data.X_BT);
-  // Right-hand sides: the task rate ẇ_d + K e and J ∂H/∂qᵀ (zero without a null-space term).
-  Eigen::Matrix<double, 6, 2> rhs = Eigen::Matrix<double, 6, 2>::Zero();
-  rhs.col(0) = twist;
-  rhs.col(0).head<3>() += o.gain_position * rate.error.head<3>();
-  rhs.col(0).tail<3>() += o.gain_orientation * rate.error.tail<3>();
-  const Jacobian& J = ws->data.J;
-  const bool null_space =
-      o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0);
-  if (null_space) {
-    if (step_start) {
-      rate.min_self_distance_m = std::numeric_limits<double>::infinity();
-      CostAfterFk(model, o, q, ws, &ws->gradient, &rate.min_self_distance_m);
-      rate.has_min_self_distance = o.weight_self_collision > 0;
-    }
-    for (int i = 0; i < n; ++i) rhs.col(1) += ws->gradient[i] * J.col(i);
-  }
-
+// q̇ = Jᵀ y_task − k (g − Jᵀ y_g) with y = A⁻¹ rhs, A = J Jᵀ + λ² I: the damped resolved-rate
+// law for the right-hand sides rhs = (ẇ_d + K e, J g); (I − J#J) g without the n×n projector.
+void SolveRate(const Jacobian& J, const Eigen::Matrix<double, 6, 2>& rhs, const IkOptions& o,
+               bool null_space, const Eigen::VectorXd& gradient, Eigen::VectorXd* qdot) {
   Matrix6d A = GramMatrix(J);
   Ldlt6 factors;
   const bool positive = factors.Factor(A);
@@ -579,11 +551,87 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
     // Semi-definite when undamped at a singularity: LDLT's pivoting copes.
     y = A.ldlt().solve(rhs);
   }
-  // q̇ = Jᵀ y_task − k (g − Jᵀ y_g): (I − J#J) g without forming the n×n projector.
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < J.cols(); ++i) {
     const Eigen::Matrix<double, 1, 2> Jty = J.col(i).transpose() * y;
     (*qdot)[i] = Jty[0];
-    if (null_space) (*qdot)[i] -= o.null_space_gain * (ws->gradient[i] - Jty[1]);
+    if (null_space) (*qdot)[i] -= o.null_space_gain * (gradient[i] - Jty[1]);
+  }
+}
+
+// The resolved-rate law q̇ = J# (ẇ_d + K e) − k (I − J# J) ∂H/∂qᵀ at (t, q), with J# = Jᵀ A⁻¹,
+// A = J Jᵀ + λ² I; leaves FK of q in ws->data. At a step's start (the sample) ∂H/∂q is
+// evaluated into ws->gradient together with the exact smallest capsule distance; the later
+// RK4 stages hold that gradient (zero-order hold over one step) but project it with their own
+// J, so the null-space motion stays in the null space and the task keeps RK4's accuracy.
+// The gradient is only a descent direction: holding it for dt changes the self-motion by
+// O(dt) and saves three self-collision evaluations per step.
+Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
+               const Eigen::VectorXd& q, const IkOptions& o, bool step_start, double horizon_s,
+               Workspace* ws, Eigen::VectorXd* qdot) {
+  const int n = model.dof();
+  ForwardKinematicsAndJacobian(model, q, &ws->data);
+  Rate rate;
+  const Vector6d& twist = reference->At(t, &rate.X_BT_d);
+  rate.error = TaskError(rate.X_BT_d, ws->data.X_BT);
+  // Right-hand sides: the task rate ẇ_d + K e and J ∂H/∂qᵀ (zero without a null-space term).
+  Eigen::Matrix<double, 6, 2> rhs = Eigen::Matrix<double, 6, 2>::Zero();
+  rhs.col(0) = twist;
+  rhs.col(0).head<3>() += o.gain_position * rate.error.head<3>();
+  rhs.col(0).tail<3>() += o.gain_orientation * rate.error.tail<3>();
+  const Jacobian& J = ws->data.J;
+  const bool null_space =
+      o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0);
+  if (null_space) {
+    if (step_start) {
+      rate.min_self_distance_m = std::numeric_limits<double>::infinity();
+      CostAfterFk(model, o, q, ws, &ws->gradient, &rate.min_self_distance_m);
+      rate.has_min_self_distance = o.weight_self_collision > 0;
+    }
+    for (int i = 0; i < n; ++i) rhs.col(1) += ws->gradient[i] * J.col(i);
+  }
+
+  SolveRate(J, rhs, o, null_space, ws->gradient, qdot);
+  if (!o.saturate_joint_limits || !(horizon_s > 0)) return rate;
+  // Joint-limit saturation (a simple form of Flacco, De Luca & Khatib 2012, "Motion control of
+  // redundant robots under joint constraints: saturation in the null space"): a joint whose rate
+  // would carry it past a limit within one step is held on the limit, its column leaves J and the
+  // other joints take over the task (the redundant arm usually can). Without it the
+  // integration runs the joint through its limit whenever the task's drift outpaces the
+  // null-space gradient, and a path the arm can follow is reported unreachable.
+  auto bound = [&](int i, double rate_i) {
+    const auto& j = model.joints[i];
+    if (!std::isfinite(j.lower) || !std::isfinite(j.upper)) return rate_i;
+    return std::clamp(rate_i, std::min(0.0, (j.lower - q[i]) / horizon_s),
+                      std::max(0.0, (j.upper - q[i]) / horizon_s));
+  };
+  bool any = false;
+  for (int i = 0; i < n && !any; ++i) any = bound(i, (*qdot)[i]) != (*qdot)[i];
+  if (!any) return rate;
+  ws->J_free = J;
+  ws->free.setConstant(true);
+  ws->dq.setZero(n);  // the held joints' rates
+  Eigen::VectorXd& g_free = ws->projected;
+  g_free = null_space ? ws->gradient : Eigen::VectorXd::Zero(n);
+  for (int pass = 0; pass < n; ++pass) {
+    bool changed = false;
+    for (int i = 0; i < n; ++i) {
+      if (!ws->free[i]) continue;
+      const double b = bound(i, (*qdot)[i]);
+      if (b == (*qdot)[i]) continue;
+      ws->free[i] = false;
+      ws->dq[i] = b;
+      ws->J_free.col(i).setZero();
+      g_free[i] = 0;
+      changed = true;
+    }
+    if (!changed) break;
+    Eigen::Matrix<double, 6, 2> rhs_free = Eigen::Matrix<double, 6, 2>::Zero();
+    rhs_free.col(0) = rhs.col(0) - J * ws->dq;
+    if (null_space)
+      for (int i = 0; i < n; ++i) rhs_free.col(1) += g_free[i] * ws->J_free.col(i);
+    SolveRate(ws->J_free, rhs_free, o, null_space, g_free, qdot);
+    for (int i = 0; i < n; ++i)
+      if (!ws->free[i]) (*qdot)[i] = ws->dq[i];
   }
   return rate;
 }
@@ -625,7 +673,7 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
   Eigen::VectorXd q = q0, k1(n), k2(n), k3(n), k4(n), q_mid(n);
   for (int k = 0; k <= steps; ++k) {
     const double t = k * dt_s;
-    const Rate rate = JointRate(model, &cache, at(t), q, options, true, &ws, &k1);
+    const Rate rate = JointRate(model, &cache, at(t), q, options, true, dt_s, &ws, &k1);
     TrajectoryIkSample s;
     s.position_error_m = rate.error.head<3>().norm();
     s.orientation_error_rad = rate.error.tail<3>().norm();
@@ -649,15 +697,18 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
     if (k == steps) break;
     if (options.integrator == IkIntegrator::kEuler) {
       q += dt_s * k1;
+      if (options.saturate_joint_limits) ClampToLimits(model, &q);
       continue;
     }
     q_mid = q + 0.5 * dt_s * k1;
-    JointRate(model, &cache, at(t + 0.5 * dt_s), q_mid, options, false, &ws, &k2);
+    JointRate(model, &cache, at(t + 0.5 * dt_s), q_mid, options, false, dt_s, &ws, &k2);
     q_mid = q + 0.5 * dt_s * k2;
-    JointRate(model, &cache, at(t + 0.5 * dt_s), q_mid, options, false, &ws, &k3);
+    JointRate(model, &cache, at(t + 0.5 * dt_s), q_mid, options, false, dt_s, &ws, &k3);
     q_mid = q + dt_s * k3;
-    JointRate(model, &cache, at(t + dt_s), q_mid, options, false, &ws, &k4);
+    JointRate(model, &cache, at(t + dt_s), q_mid, options, false, dt_s, &ws, &k4);
     q += dt_s / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    // Each stage keeps its own state within the limits; their blend may overshoot by O(dt²).
+    if (options.saturate_joint_limits) ClampToLimits(model, &q);
   }
   return result;
 }

@@ -41,6 +41,10 @@ struct IkOptions {
   // (Euler drifts by ~1e-5 m at 100 Hz with null-space gain 5, RK4 < 1e-6 m). Its stages hold
   // the step's ∂H/∂q and project it with their own J (see TrackTcpReference).
   IkIntegrator integrator = IkIntegrator::kRungeKutta4;
+  // Trajectory IK: hold a joint on its limit when its rate would carry it past within a step
+  // and let the other joints take over the task (saturation in the null space). Off: the
+  // joints are integrated freely and leaving the limits is only reported.
+  bool saturate_joint_limits = true;
   // Pose IK.
   double tolerance_position_m = 1e-6;
   double tolerance_orientation_rad = 1e-5;
@@ -116,9 +120,11 @@ struct TrajectoryIkResult {
 
 /// Integrates the resolved-rate law at a fixed step dt_s from q0 over [0, duration_s]: samples
 /// at t = k dt_s, k = 0..ceil(duration_s / dt_s), the reference evaluated at min(t, duration_s).
-/// Joints are not clamped: leaving the limits is reported per sample. With RK4, ∂H/∂q is
-/// evaluated once per step (at its start) and held over the stages, each projecting it with
-/// its own J: the TCP keeps RK4's accuracy, the self-motion is an O(dt) descent of H. Throws
+/// With saturate_joint_limits a joint that would leave its limits within a step is held on
+/// the limit and the others take over the task (what they cannot do shows as task error);
+/// without it the joints are not clamped and leaving the limits is reported per sample. With RK4,
+/// ∂H/∂q is evaluated once per step (at its start) and held over the stages, each projecting it
+/// with its own J: the TCP keeps RK4's accuracy, the self-motion is an O(dt) descent of H. Throws
 /// InputError for a bad q0, dt_s ≤ 0, duration_s < 0, K dt_s ≥ 1 or invalid options.
 TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::VectorXd& q0,
                                      const TcpReference& reference, double duration_s, double dt_s,

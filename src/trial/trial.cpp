@@ -535,6 +535,7 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   n["ik"]["weight_self_collision"] = o.weight_self_collision;
   n["ik"]["self_collision_margin_m"] = o.self_collision_margin_m;
   n["ik"]["integrator"] = o.integrator == planning::IkIntegrator::kEuler ? "euler" : "rk4";
+  n["ik"]["saturate_joint_limits"] = o.saturate_joint_limits;
   n["ik"]["max_restarts"] = o.max_restarts;
   n["ik"]["seed"] = o.seed;
   n["sample_rate_hz"] = c.sample_rate_hz;

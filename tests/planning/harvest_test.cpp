@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "core/error.h"
 #include "planning/harvest.h"
 #include "planning/ik.h"
@@ -57,6 +59,42 @@ TEST(PlanHarvest, FrontFruitGivesAFeasibleJointTrajectoryAtTheRequestedRate) {
     EXPECT_GT(r.metrics.path_length_m,
               (l.scene.fruit.p_BC - l.scene.w_start.head<3>()).norm() - 1e-9);
   }
+}
+
+TEST(PlanHarvest, SaturationKeepsTheElbowInItsRangeWhereTheFreeIntegrationRanPastIt) {
+  // A lab trial (crop preset lab, seed of sweep trial 1): a fruit in front of its stem, the
+  // trial's built-in ready pose (trial::BuiltInReadyPose, q5 at 0.87 of its range). Integrated
+  // freely the heuristic path runs q5 1.4 rad past its limit, although the arm is redundant:
+  // held on the limit, the other joints keep the TCP on the path.
+  const RobotModel model = BuiltInArm();
+  Eigen::VectorXd q_start(9);
+  q_start << 0.9887, -1.1521, -0.3677, -0.4183, 2.0617, -1.4514, -0.7456, -0.1784, -1.2115;
+  RobotData data(model);
+  ForwardKinematics(model, q_start, &data);
+  PlanningScene scene;
+  scene.w_start = WFromPose(data.X_BT);
+  scene.fruit.p_BC = Eigen::Vector3d(0.4893, 0.0229, 0.8426);
+  scene.fruit.radius_m = 0.04;
+  scene.stem.p_BA = Eigen::Vector3d(0.5502, -0.0003, 0);
+  scene.stem.direction = Eigen::Vector3d::UnitZ();
+  scene.stem.radius_m = 0.006;
+  PlannerConfig config;
+  config.planner = PlannerKind::kHeuristic;
+  config.sample_rate_hz = 120;
+  config.ik.saturate_joint_limits = false;
+  const PlanResult free_run = PlanHarvest(model, q_start, scene, config);
+  EXPECT_FALSE(free_run.feasibility.within_joint_limits);
+  config.ik.saturate_joint_limits = true;
+  const PlanResult r = PlanHarvest(model, q_start, scene, config);
+  EXPECT_TRUE(r.feasibility.feasible) << r.feasibility.reason;
+  double q5_max = -10;
+  for (const auto& q : r.trajectory.q) {
+    ASSERT_TRUE(model.WithinLimits(q, 0));
+    q5_max = std::max(q5_max, q[4]);
+  }
+  EXPECT_NEAR(q5_max, model.joints[4].upper, 1e-9);  // it is held on the limit for a while
+  ForwardKinematics(model, r.trajectory.q.back(), &data);
+  EXPECT_LT((data.X_BT.translation() - scene.fruit.p_BC).norm(), 0.005);
 }
 
 TEST(PlanHarvest, RejectsAStartConfigurationAwayFromTheScenesStartPose) {

@@ -146,7 +146,10 @@ TEST(TrajectoryIk, DrivingTheLiftPastItsLimitIsFlagged) {
   RobotData data(model);
   ForwardKinematics(model, q0, &data);
   const Eigen::Vector3d p_end = data.X_BT.translation() + Eigen::Vector3d(0, 0, 0.2);
-  const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01);
+  IkOptions free_joints;
+  free_joints.saturate_joint_limits = false;
+  const TrajectoryIkResult r =
+      TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01, free_joints);
   EXPECT_TRUE(r.any_joint_limit_violated);
   EXPECT_FALSE(r.feasible());
   const double upper = model.joints[0].upper;
@@ -158,6 +161,24 @@ TEST(TrajectoryIk, DrivingTheLiftPastItsLimitIsFlagged) {
   // (The stretched arm is singular: the damping costs a little accuracy.)
   EXPECT_LE(r.max_position_error_m, 1e-3);
   EXPECT_GT(r.trajectory.q.back()[0], upper + 0.05);
+}
+
+TEST(TrajectoryIk, SaturationHoldsTheLiftOnItsLimitAndTheShortfallIsTaskError) {
+  // The same motion with saturation (the default): the lift stops at its limit, no joint
+  // leaves its range, and what the arm cannot do shows as position error (unreachable).
+  const RobotModel model = BuiltInArm();
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(9);
+  q0[0] = 1.1;
+  q0[2] = -M_PI / 2;
+  RobotData data(model);
+  ForwardKinematics(model, q0, &data);
+  const Eigen::Vector3d p_end = data.X_BT.translation() + Eigen::Vector3d(0, 0, 0.2);
+  ASSERT_TRUE(IkOptions{}.saturate_joint_limits);
+  const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01);
+  EXPECT_FALSE(r.any_joint_limit_violated);
+  for (const auto& q : r.trajectory.q) ASSERT_TRUE(model.WithinLimits(q, 0));
+  EXPECT_DOUBLE_EQ(r.trajectory.q.back()[0], model.joints[0].upper);
+  EXPECT_GT(r.max_position_error_m, 0.05);
 }
 
 TEST(TrajectoryIk, DrivingTheGripperIntoTheColumnIsFlaggedAsSelfCollision) {

@@ -74,6 +74,20 @@ TEST(TrialEndToEnd, OracleLabFruitBehindTheStemIsHarvestedWithTheHeuristicPlanne
   EXPECT_EQ(r["fruit_side"], "behind");
 }
 
+TEST(TrialEndToEnd, OracleLabFruitsInFrontOfTheStemAreReachableFromTheReadyPose) {
+  // Seeds 1-20, heuristic planner, fruits in front of the stem: the trajectory IK used to run
+  // the elbow (q5) past its limit in 9 of them (outcome unreachable, 9 of 20 harvested); with
+  // joint-limit saturation none is unreachable and 15 are harvested (the rest: grasp missed).
+  int harvested = 0;
+  for (int seed = 1; seed <= 20; ++seed) {
+    const nlohmann::json r = RunRecord(FromYaml(
+        "seed: " + std::to_string(seed) + "\ntarget: {side: front}\nplanner: {name: heuristic}\n"));
+    EXPECT_NE(r["outcome"], "unreachable") << "seed " << seed << ": " << r["reason"];
+    harvested += r["outcome"] == "harvested";
+  }
+  EXPECT_GE(harvested, 14);
+}
+
 TEST(TrialEndToEnd, FruitOutOfReachIsUnreachable) {
   const nlohmann::json r = RunRecord(FromYaml("crop: {row_x_m: 1.35}\n"));
   EXPECT_EQ(r["outcome"], "unreachable") << r["reason"];
