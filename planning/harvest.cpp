@@ -11,6 +11,7 @@
 namespace cropsim::planning {
 
 namespace {
+constexpr double kStemHalfLength_m = 1.0;  // stems as arm obstacles: this far above and below
 double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -108,6 +109,8 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
     k->Read("weight_joint_limits", &o.weight_joint_limits, 0, 1e3);
     k->Read("weight_self_collision", &o.weight_self_collision, 0, 1e3);
     k->Read("self_collision_margin_m", &o.self_collision_margin_m, 0, 1);
+    k->Read("weight_obstacles", &o.weight_obstacles, 0, 1e3);
+    k->Read("obstacle_margin_m", &o.obstacle_margin_m, 1e-4, 1);
     std::string integrator = o.integrator == IkIntegrator::kEuler ? "euler" : "rk4";
     k->ReadEnum("integrator", &integrator, {"euler", "rk4"});
     o.integrator = integrator == "euler" ? IkIntegrator::kEuler : IkIntegrator::kRungeKutta4;
@@ -288,10 +291,20 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   TrajectoryIkResult ik;
   double ratio = 0;
   int worst = -1;
+  // The links keep clear of the stems (the planners only keep the TCP off them): each stem
+  // as a capsule along its axis, 1 m either side of the fruit's height.
+  IkOptions ik_options = config.ik;
+  auto add_stem = [&](const CylinderObstacle& c) {
+    const double z = scene.fruit.p_BC.z();
+    ik_options.obstacles.push_back({c.AxisPointAtHeight(z - kStemHalfLength_m),
+                                    c.AxisPointAtHeight(z + kStemHalfLength_m), c.radius_m});
+  };
+  add_stem(scene.stem);
+  for (const auto& c : scene.other_stems) add_stem(c);
   for (int round = 0; round < config.max_time_scaling_rounds; ++round) {
     res.timing.duration_s = T;
     ik = TrackTcpReference(model, q_start, MakeTcpReference(res.tcp_path, res.timing), T, dt,
-                           config.ik);
+                           ik_options);
     res.metrics.time_scaling_rounds = round + 1;
     ratio = 0;
     worst = -1;

@@ -40,7 +40,8 @@ struct PlannerConfig {
 /// obstacle_margin_m, include_other_obstacles, resample_spacing_m}, limits:
 /// {tcp_speed_max_m_s, tcp_angular_speed_max_rad_s, min_duration_s}, ik: {damping_max,
 /// singular_threshold, gain_position, gain_orientation, null_space_gain, weight_joint_limits,
-/// weight_self_collision, self_collision_margin_m, integrator: euler|rk4, saturate_joint_limits,
+/// weight_self_collision, self_collision_margin_m, weight_obstacles, obstacle_margin_m,
+/// integrator: euler|rk4, saturate_joint_limits,
 /// max_restarts, seed},
 /// and the scalar fields below by their names. Strict: unknown keys are errors. Calls Finish().
 PlannerConfig LoadPlannerConfig(YamlMap& map);

@@ -171,6 +171,30 @@ double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::Vec
       gradient->noalias() -= dH_dd * ws->J_b.topRows<3>().transpose() * n_B;
     }
   }
+  if (o.weight_obstacles > 0 && !o.obstacles.empty()) {
+    const double m = o.obstacle_margin_m;
+    for (const CapsuleModel& cap : model.capsules) {
+      if (cap.frame == 0) continue;  // the base does not move
+      const Eigen::Isometry3d& X_BF = ws->data.X_BF[cap.frame];
+      const Eigen::Vector3d a = X_BF * cap.a_F, b = X_BF * cap.b_F;
+      for (const CapsuleObstacle& ob : o.obstacles) {
+        Eigen::Vector3d p_BL, p_BO;
+        const double d =
+            SegmentSegmentDistance(a, b, ob.a_B, ob.b_B, &p_BL, &p_BO) - cap.radius_m - ob.radius_m;
+        if (d >= m) continue;
+        const double s = (m - d) / m;
+        H += o.weight_obstacles * s * s;
+        if (!gradient) continue;
+        Eigen::Vector3d n_B = p_BL - p_BO;  // ∂d/∂q = n̂ᵀ J_L: the obstacle does not move
+        const double len = n_B.norm();
+        if (len < 1e-12) continue;
+        n_B /= len;
+        PointJacobian(model, ws->data, cap.frame, p_BL, &ws->J_a);
+        gradient->noalias() +=
+            (-2 * o.weight_obstacles * s / m) * ws->J_a.topRows<3>().transpose() * n_B;
+      }
+    }
+  }
   return H;
 }
 
@@ -338,8 +362,14 @@ bool IkOptions::IsValid(std::string* why) const {
     return fail("gain_position and gain_orientation must be >= 0 [1/s]");
   if (!non_negative(null_space_gain))
     return fail("null_space_gain must be >= 0, got " + std::to_string(null_space_gain));
-  if (!non_negative(weight_joint_limits) || !non_negative(weight_self_collision))
-    return fail("weight_joint_limits and weight_self_collision must be >= 0");
+  if (!non_negative(weight_joint_limits) || !non_negative(weight_self_collision) ||
+      !non_negative(weight_obstacles))
+    return fail("weight_joint_limits, weight_self_collision and weight_obstacles must be >= 0");
+  if (!positive(obstacle_margin_m))
+    return fail("obstacle_margin_m must be > 0 [m], got " + std::to_string(obstacle_margin_m));
+  for (const CapsuleObstacle& ob : obstacles)
+    if (!ob.a_B.allFinite() || !ob.b_B.allFinite() || !non_negative(ob.radius_m))
+      return fail("an obstacle capsule has a non-finite end point or a negative radius");
   if (!positive(self_collision_margin_m))
     return fail("self_collision_margin_m must be > 0 [m], got " +
                 std::to_string(self_collision_margin_m));
@@ -580,7 +610,8 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
   rhs.col(0).tail<3>() += o.gain_orientation * rate.error.tail<3>();
   const Jacobian& J = ws->data.J;
   const bool null_space =
-      o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0);
+      o.null_space_gain > 0 && (o.weight_joint_limits > 0 || o.weight_self_collision > 0 ||
+                                (o.weight_obstacles > 0 && !o.obstacles.empty()));
   if (null_space) {
     if (step_start) {
       rate.min_self_distance_m = std::numeric_limits<double>::infinity();

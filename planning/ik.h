@@ -26,6 +26,13 @@ namespace cropsim::planning {
 
 enum class IkIntegrator { kEuler, kRungeKutta4 };
 
+/// A static obstacle for the arm's links, e.g. a stem: the capsule of segment a–b [m] in B.
+struct CapsuleObstacle {
+  Eigen::Vector3d a_B = Eigen::Vector3d::Zero();
+  Eigen::Vector3d b_B = Eigen::Vector3d::Zero();
+  double radius_m = 0;
+};
+
 struct IkOptions {
   // Damped pseudo-inverse (trajectory IK): λ² = λ_max² (1 − (σ_min/ε)²) when σ_min < ε,
   // else 0, with σ_min the smallest singular value of J.
@@ -37,6 +44,12 @@ struct IkOptions {
   double weight_joint_limits = 1.0;       // weight of the Liégeois joint-limit cost in H [-]
   double weight_self_collision = 1.0;     // weight of the self-collision cost in H [-]
   double self_collision_margin_m = 0.05;  // capsule distance below which the cost acts [m]
+  // Clearance of the links from `obstacles` (Maciejewski & Klein 1985: obstacle avoidance as a
+  // null-space objective of a redundant arm). The planners keep only the TCP off the stem; the
+  // forearm reaching past a stem to a fruit behind it is kept off by this term.
+  double weight_obstacles = 1.0;           // weight of the link-obstacle cost in H [-]
+  double obstacle_margin_m = 0.05;         // link-obstacle distance below which the cost acts [m]
+  std::vector<CapsuleObstacle> obstacles;  // per scene (PlanHarvest: the stems), not from YAML
   // RK4 keeps the integration drift of the null-space motion far below the task tolerance
   // (Euler drifts by ~1e-5 m at 100 Hz with null-space gain 5, RK4 < 1e-6 m). Its stages hold
   // the step's ∂H/∂q and project it with their own J (see TrackTcpReference).
@@ -87,11 +100,12 @@ IkResult SolvePoseIk(const RobotModel& model, const Eigen::Isometry3d& X_BT_targ
 /// restart seeds of SolvePoseIk are the successive draws from Rng(options.seed).
 Eigen::VectorXd RandomConfiguration(const RobotModel& model, Rng* rng);
 
-/// The secondary cost H(q) = w_jl H_jl + w_sc H_sc and its gradient ∂H/∂q (may be null);
-/// runs ForwardKinematics of q into data.
+/// The secondary cost H(q) = w_jl H_jl + w_sc H_sc + w_ob H_ob and its gradient ∂H/∂q (may be
+/// null); runs ForwardKinematics of q into data.
 ///   H_jl = (1/n) Σ ((q_i − q̄_i) / (q_max,i − q̄_i))²  over joints with finite limits,
 ///   H_sc = Σ_pairs ((d_m − d) / d_m)²                 over capsule pairs with d < d_m,
-/// with q̄ the mid-range and d_m = self_collision_margin_m.
+///   H_ob = Σ_capsules,obstacles ((d_o − d) / d_o)²    over link–obstacle pairs with d < d_o,
+/// with q̄ the mid-range, d_m = self_collision_margin_m and d_o = obstacle_margin_m.
 double SecondaryCost(const RobotModel& model, const IkOptions& options, const Eigen::VectorXd& q,
                      RobotData* data, Eigen::VectorXd* gradient);
 

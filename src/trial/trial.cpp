@@ -534,6 +534,8 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   n["ik"]["weight_joint_limits"] = o.weight_joint_limits;
   n["ik"]["weight_self_collision"] = o.weight_self_collision;
   n["ik"]["self_collision_margin_m"] = o.self_collision_margin_m;
+  n["ik"]["weight_obstacles"] = o.weight_obstacles;
+  n["ik"]["obstacle_margin_m"] = o.obstacle_margin_m;
   n["ik"]["integrator"] = o.integrator == planning::IkIntegrator::kEuler ? "euler" : "rk4";
   n["ik"]["saturate_joint_limits"] = o.saturate_joint_limits;
   n["ik"]["max_restarts"] = o.max_restarts;

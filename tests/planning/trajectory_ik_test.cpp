@@ -73,6 +73,43 @@ TEST(SecondaryCost, GradientMatchesCentralDifferences) {
   EXPECT_GE(with_collision_term, 30);
 }
 
+TEST(SecondaryCost, ObstacleTermGradientMatchesCentralDifferences) {
+  // A vertical stem-like capsule through the workspace; configurations whose links pass
+  // within the margin of it (but not through its axis) activate the term.
+  const RobotModel model = BuiltInArm();
+  IkOptions options;
+  options.weight_joint_limits = 0;
+  options.weight_self_collision = 0;
+  options.obstacle_margin_m = 0.15;
+  options.obstacles.push_back({Eigen::Vector3d(0.5, 0, 0), Eigen::Vector3d(0.5, 0, 2), 0.006});
+  RobotData data(model), scratch(model);
+  Rng rng(11);
+  int active = 0;
+  for (int trial = 0; trial < 2000 && active < 30; ++trial) {
+    const Eigen::VectorXd q = RandomConfiguration(model, &rng);
+    Eigen::VectorXd gradient;
+    const double H = SecondaryCost(model, options, q, &data, &gradient);
+    if (!(H > 0.05 && H < 1)) continue;  // within the margin, clear of the obstacle
+    ++active;
+    constexpr double h = 1e-6;
+    for (int i = 0; i < model.dof(); ++i) {
+      Eigen::VectorXd qp = q, qm = q;
+      qp[i] += h;
+      qm[i] -= h;
+      const double fd = (SecondaryCost(model, options, qp, &scratch, nullptr) -
+                         SecondaryCost(model, options, qm, &scratch, nullptr)) /
+                        (2 * h);
+      EXPECT_NEAR(gradient[i], fd, 1e-5 * (1 + std::abs(fd)))
+          << "joint " << i << " trial " << trial;
+    }
+  }
+  EXPECT_GE(active, 30);
+  // Without obstacles (or with weight 0) the term is absent.
+  IkOptions none = options;
+  none.weight_obstacles = 0;
+  EXPECT_EQ(SecondaryCost(model, none, RandomConfiguration(model, &rng), &data, nullptr), 0);
+}
+
 TEST(SecondaryCost, JointLimitTermIsZeroAtMidRangeAndOneAtTheLimits) {
   const RobotModel model = BuiltInArm();
   RobotData data(model);

@@ -88,6 +88,22 @@ TEST(TrialEndToEnd, OracleLabFruitsInFrontOfTheStemAreReachableFromTheReadyPose)
   EXPECT_GE(harvested, 14);
 }
 
+TEST(TrialEndToEnd, OracleLabFruitsBehindTheStemAreMostlyHarvestedWithoutHittingIt) {
+  // Seeds 1-20, heuristic planner, fruits behind the stem: the forearm reaching past the stem
+  // brushed it in 12 of them (8 harvested); the IK's link-obstacle term keeps the links off
+  // the stems and 15 are harvested (4 stem collisions remain, 1 grasp missed).
+  int harvested = 0, stem_collisions = 0;
+  for (int seed = 1; seed <= 20; ++seed) {
+    const nlohmann::json r =
+        RunRecord(FromYaml("seed: " + std::to_string(seed) +
+                           "\ntarget: {side: behind}\nplanner: {name: heuristic}\n"));
+    harvested += r["outcome"] == "harvested";
+    stem_collisions += r["outcome"] == "stem_collision";
+  }
+  EXPECT_GE(harvested, 14);
+  EXPECT_LE(stem_collisions, 5);
+}
+
 TEST(TrialEndToEnd, FruitOutOfReachIsUnreachable) {
   const nlohmann::json r = RunRecord(FromYaml("crop: {row_x_m: 1.35}\n"));
   EXPECT_EQ(r["outcome"], "unreachable") << r["reason"];
