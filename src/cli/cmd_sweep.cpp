@@ -76,7 +76,7 @@ void AddSweepCommands(CLI::App& app) {
       "continue after an interruption)");
   sweep
       ->add_option("experiment", args->experiment,
-                   "experiment file, or a built-in name: stem-error, smoke")
+                   "experiment file, or a built-in name: stem-error, smoke, reach")
       ->required();
   sweep->add_option("--out", args->out, "output folder (default: out/NAME)");
   sweep->add_option("--threads", args->threads, "worker threads (default: all cores)");
