@@ -26,6 +26,13 @@ namespace cropsim::planning {
 
 enum class IkIntegrator { kEuler, kRungeKutta4 };
 
+/// A static obstacle for the arm's links, e.g. a stem: the capsule of segment a–b [m] in B.
+struct CapsuleObstacle {
+  Eigen::Vector3d a_B = Eigen::Vector3d::Zero();
+  Eigen::Vector3d b_B = Eigen::Vector3d::Zero();
+  double radius_m = 0;
+};
+
 struct IkOptions {
   // Damped pseudo-inverse (trajectory IK): λ² = λ_max² (1 − (σ_min/ε)²) when σ_min < ε,
   // else 0, with σ_min the smallest singular value of J.
@@ -37,10 +44,20 @@ struct IkOptions {
   double weight_joint_limits = 1.0;       // weight of the Liégeois joint-limit cost in H [-]
   double weight_self_collision = 1.0;     // weight of the self-collision cost in H [-]
   double self_collision_margin_m = 0.05;  // capsule distance below which the cost acts [m]
+  // Clearance of the links from `obstacles` (Maciejewski & Klein 1985: obstacle avoidance as a
+  // null-space objective of a redundant arm). The planners keep only the TCP off the stem; the
+  // forearm reaching past a stem to a fruit behind it is kept off by this term.
+  double weight_obstacles = 1.0;           // weight of the link-obstacle cost in H [-]
+  double obstacle_margin_m = 0.05;         // link-obstacle distance below which the cost acts [m]
+  std::vector<CapsuleObstacle> obstacles;  // per scene (PlanHarvest: the stems), not from YAML
   // RK4 keeps the integration drift of the null-space motion far below the task tolerance
   // (Euler drifts by ~1e-5 m at 100 Hz with null-space gain 5, RK4 < 1e-6 m). Its stages hold
   // the step's ∂H/∂q and project it with their own J (see TrackTcpReference).
   IkIntegrator integrator = IkIntegrator::kRungeKutta4;
+  // Trajectory IK: hold a joint on its limit when its rate would carry it past within a step
+  // and let the other joints take over the task (saturation in the null space). Off: the
+  // joints are integrated freely and leaving the limits is only reported.
+  bool saturate_joint_limits = true;
   // Pose IK.
   double tolerance_position_m = 1e-6;
   double tolerance_orientation_rad = 1e-5;
@@ -83,11 +100,12 @@ IkResult SolvePoseIk(const RobotModel& model, const Eigen::Isometry3d& X_BT_targ
 /// restart seeds of SolvePoseIk are the successive draws from Rng(options.seed).
 Eigen::VectorXd RandomConfiguration(const RobotModel& model, Rng* rng);
 
-/// The secondary cost H(q) = w_jl H_jl + w_sc H_sc and its gradient ∂H/∂q (may be null);
-/// runs ForwardKinematics of q into data.
+/// The secondary cost H(q) = w_jl H_jl + w_sc H_sc + w_ob H_ob and its gradient ∂H/∂q (may be
+/// null); runs ForwardKinematics of q into data.
 ///   H_jl = (1/n) Σ ((q_i − q̄_i) / (q_max,i − q̄_i))²  over joints with finite limits,
 ///   H_sc = Σ_pairs ((d_m − d) / d_m)²                 over capsule pairs with d < d_m,
-/// with q̄ the mid-range and d_m = self_collision_margin_m.
+///   H_ob = Σ_capsules,obstacles ((d_o − d) / d_o)²    over link–obstacle pairs with d < d_o,
+/// with q̄ the mid-range, d_m = self_collision_margin_m and d_o = obstacle_margin_m.
 double SecondaryCost(const RobotModel& model, const IkOptions& options, const Eigen::VectorXd& q,
                      RobotData* data, Eigen::VectorXd* gradient);
 
@@ -116,9 +134,11 @@ struct TrajectoryIkResult {
 
 /// Integrates the resolved-rate law at a fixed step dt_s from q0 over [0, duration_s]: samples
 /// at t = k dt_s, k = 0..ceil(duration_s / dt_s), the reference evaluated at min(t, duration_s).
-/// Joints are not clamped: leaving the limits is reported per sample. With RK4, ∂H/∂q is
-/// evaluated once per step (at its start) and held over the stages, each projecting it with
-/// its own J: the TCP keeps RK4's accuracy, the self-motion is an O(dt) descent of H. Throws
+/// With saturate_joint_limits a joint that would leave its limits within a step is held on
+/// the limit and the others take over the task (what they cannot do shows as task error);
+/// without it the joints are not clamped and leaving the limits is reported per sample. With RK4,
+/// ∂H/∂q is evaluated once per step (at its start) and held over the stages, each projecting it
+/// with its own J: the TCP keeps RK4's accuracy, the self-motion is an O(dt) descent of H. Throws
 /// InputError for a bad q0, dt_s ≤ 0, duration_s < 0, K dt_s ≥ 1 or invalid options.
 TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::VectorXd& q0,
                                      const TcpReference& reference, double duration_s, double dt_s,

@@ -73,6 +73,43 @@ TEST(SecondaryCost, GradientMatchesCentralDifferences) {
   EXPECT_GE(with_collision_term, 30);
 }
 
+TEST(SecondaryCost, ObstacleTermGradientMatchesCentralDifferences) {
+  // A vertical stem-like capsule through the workspace; configurations whose links pass
+  // within the margin of it (but not through its axis) activate the term.
+  const RobotModel model = BuiltInArm();
+  IkOptions options;
+  options.weight_joint_limits = 0;
+  options.weight_self_collision = 0;
+  options.obstacle_margin_m = 0.15;
+  options.obstacles.push_back({Eigen::Vector3d(0.5, 0, 0), Eigen::Vector3d(0.5, 0, 2), 0.006});
+  RobotData data(model), scratch(model);
+  Rng rng(11);
+  int active = 0;
+  for (int trial = 0; trial < 2000 && active < 30; ++trial) {
+    const Eigen::VectorXd q = RandomConfiguration(model, &rng);
+    Eigen::VectorXd gradient;
+    const double H = SecondaryCost(model, options, q, &data, &gradient);
+    if (!(H > 0.05 && H < 1)) continue;  // within the margin, clear of the obstacle
+    ++active;
+    constexpr double h = 1e-6;
+    for (int i = 0; i < model.dof(); ++i) {
+      Eigen::VectorXd qp = q, qm = q;
+      qp[i] += h;
+      qm[i] -= h;
+      const double fd = (SecondaryCost(model, options, qp, &scratch, nullptr) -
+                         SecondaryCost(model, options, qm, &scratch, nullptr)) /
+                        (2 * h);
+      EXPECT_NEAR(gradient[i], fd, 1e-5 * (1 + std::abs(fd)))
+          << "joint " << i << " trial " << trial;
+    }
+  }
+  EXPECT_GE(active, 30);
+  // Without obstacles (or with weight 0) the term is absent.
+  IkOptions none = options;
+  none.weight_obstacles = 0;
+  EXPECT_EQ(SecondaryCost(model, none, RandomConfiguration(model, &rng), &data, nullptr), 0);
+}
+
 TEST(SecondaryCost, JointLimitTermIsZeroAtMidRangeAndOneAtTheLimits) {
   const RobotModel model = BuiltInArm();
   RobotData data(model);
@@ -146,7 +183,10 @@ TEST(TrajectoryIk, DrivingTheLiftPastItsLimitIsFlagged) {
   RobotData data(model);
   ForwardKinematics(model, q0, &data);
   const Eigen::Vector3d p_end = data.X_BT.translation() + Eigen::Vector3d(0, 0, 0.2);
-  const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01);
+  IkOptions free_joints;
+  free_joints.saturate_joint_limits = false;
+  const TrajectoryIkResult r =
+      TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01, free_joints);
   EXPECT_TRUE(r.any_joint_limit_violated);
   EXPECT_FALSE(r.feasible());
   const double upper = model.joints[0].upper;
@@ -158,6 +198,24 @@ TEST(TrajectoryIk, DrivingTheLiftPastItsLimitIsFlagged) {
   // (The stretched arm is singular: the damping costs a little accuracy.)
   EXPECT_LE(r.max_position_error_m, 1e-3);
   EXPECT_GT(r.trajectory.q.back()[0], upper + 0.05);
+}
+
+TEST(TrajectoryIk, SaturationHoldsTheLiftOnItsLimitAndTheShortfallIsTaskError) {
+  // The same motion with saturation (the default): the lift stops at its limit, no joint
+  // leaves its range, and what the arm cannot do shows as position error (unreachable).
+  const RobotModel model = BuiltInArm();
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(9);
+  q0[0] = 1.1;
+  q0[2] = -M_PI / 2;
+  RobotData data(model);
+  ForwardKinematics(model, q0, &data);
+  const Eigen::Vector3d p_end = data.X_BT.translation() + Eigen::Vector3d(0, 0, 0.2);
+  ASSERT_TRUE(IkOptions{}.saturate_joint_limits);
+  const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01);
+  EXPECT_FALSE(r.any_joint_limit_violated);
+  for (const auto& q : r.trajectory.q) ASSERT_TRUE(model.WithinLimits(q, 0));
+  EXPECT_DOUBLE_EQ(r.trajectory.q.back()[0], model.joints[0].upper);
+  EXPECT_GT(r.max_position_error_m, 0.05);
 }
 
 TEST(TrajectoryIk, DrivingTheGripperIntoTheColumnIsFlaggedAsSelfCollision) {
