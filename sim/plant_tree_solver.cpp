@@ -17,6 +17,11 @@ namespace {
 // (PlantSolverConvergence) and the clips give way by 0.1 % of a row's velocity.
 constexpr double kRigid = 1e-3;
 
+// The factorisation is kept while no part has turned by more than this since it was made
+// (translation does not change the rows); the right-hand side is this step's. The matrix is
+// then within ~0.1 % of the step's, far below what the sequential impulses leave.
+constexpr double kRefactorAngle_rad = 1e-3;
+
 Eigen::Matrix<double, 1, 6> RowOf(const btVector3& lin, const btVector3& ang) {
   Eigen::Matrix<double, 1, 6> g;
   g << lin.x(), lin.y(), lin.z(), ang.x(), ang.y(), ang.z();
@@ -29,6 +34,7 @@ PlantTreeSolver::PlantTreeSolver(std::vector<btRigidBody*> bodies, std::vector<P
     : bodies_(std::move(bodies)), joints_(std::move(joints)) {
   rows_.resize(joints_.size());
   state_.resize(bodies_.size());
+  R_factored_.resize(bodies_.size());
 }
 
 void PlantTreeSolver::Build() {
@@ -113,41 +119,100 @@ void PlantTreeSolver::FactorJoint(JointNode& n) {
   }
   n.G_parent = Gp;
   n.G_child = Gc;
-  // −D_j = E + G_c D_c⁻¹ G_cᵀ and z_j = G_c D_c⁻¹ z_c − err.
+  // −D_j = E + G_c D_c⁻¹ G_cᵀ.
   const BodyNode& c = body_nodes_[n.child];
   Eigen::Matrix<double, R, R> negD;
-  Eigen::Matrix<double, R, 1> z;
   if (c.bare) {  // a leaf or a fruit: D_c = M = diag(m, I)
     const BodyState& cs = state_[c.body];
     const auto Gl = Gc.template leftCols<3>();
     const auto Ga = Gc.template rightCols<3>();
     negD = cs.inv_m * Gl * Gl.transpose() + Ga * cs.inv_I * Ga.transpose();
-    z = cs.inv_m * Gl * c.z.head<3>() + Ga * (cs.inv_I * c.z.tail<3>());
   } else {  // with D_c = L Lᵀ and W = L⁻¹ G_cᵀ: G_c D_c⁻¹ G_cᵀ = Wᵀ W
     Eigen::Matrix<double, 6, R> W = Gc.transpose();
     for (int i = 0; i < R; ++i) c.llt.SolveLower(W.col(i).data(), 1);
-    V6 w = c.z;
-    c.llt.SolveLower(w.data(), 1);
     negD = W.transpose() * W;
-    z = W.transpose() * w;
   }
-  for (int i = 0; i < R; ++i) {
-    negD(i, i) += jr.E[i];
-    z(i) -= jr.row[i].err;
-  }
-  n.z = z;
+  for (int i = 0; i < R; ++i) negD(i, i) += jr.E[i];
   n.llt.Compute(negD);
 }
 
 template <int R>
 void PlantTreeSolver::AccumulateChild(const JointNode& ch, BodyNode* n) const {
-  // D_b += G_pᵀ (−D_j)⁻¹ G_p = Wᵀ W with W = L⁻¹ G_p; z_b −= G_pᵀ (−D_j)⁻¹ z_j.
+  // D_b += G_pᵀ (−D_j)⁻¹ G_p = Wᵀ W with W = L⁻¹ G_p.
   Eigen::Matrix<double, R, 6> W = ch.G_parent;
   for (int k = 0; k < 6; ++k) ch.llt.SolveLower(W.col(k).data(), 1);
   n->D.noalias() += W.transpose() * W;
-  Eigen::Matrix<double, R, 1> y = ch.z;
-  ch.llt.Solve(y.data());
-  n->z.noalias() -= ch.G_parent.transpose() * y;
+}
+
+void PlantTreeSolver::Factor() {
+  for (int id : postorder_) {
+    if (id < 0) {
+      JointNode& n = joint_nodes_[-1 - id];
+      switch (rows_[n.joint].n) {
+        case 3:
+          FactorJoint<3>(n);
+          break;
+        case 4:
+          FactorJoint<4>(n);
+          break;
+        case 5:
+          FactorJoint<5>(n);
+          break;
+        default:
+          FactorJoint<6>(n);
+          break;
+      }
+      continue;
+    }
+    BodyNode& n = body_nodes_[id];
+    const BodyState& s = state_[n.body];
+    n.D.setZero();
+    n.D.topLeftCorner<3, 3>().diagonal().setConstant(1 / s.inv_m);
+    n.D.bottomRightCorner<3, 3>() = s.I;
+    n.world_G.clear();
+    n.world_E.clear();
+    for (int w : n.world_joints) {
+      const JointRows& jr = rows_[w];
+      for (int i = 0; i < jr.n; ++i) {
+        const Eigen::Matrix<double, 1, 6> g = RowOf(jr.row[i].lin_a, jr.row[i].ang_a);
+        n.D.noalias() += g.transpose() * g / jr.E[i];
+        n.world_G.push_back(g);
+        n.world_E.push_back(jr.E[i]);
+      }
+    }
+    for (int c : n.children) {
+      const JointNode& ch = joint_nodes_[c];
+      switch (rows_[ch.joint].n) {
+        case 3:
+          AccumulateChild<3>(ch, &n);
+          break;
+        case 4:
+          AccumulateChild<4>(ch, &n);
+          break;
+        case 5:
+          AccumulateChild<5>(ch, &n);
+          break;
+        default:
+          AccumulateChild<6>(ch, &n);
+          break;
+      }
+    }
+    if (!n.bare) n.llt.Compute(n.D);
+  }
+  for (size_t i = 0; i < bodies_.size(); ++i)
+    R_factored_[i] = bodies_[i]->getWorldTransform().getBasis();
+}
+
+bool PlantTreeSolver::TurnedSinceFactor() const {
+  // 3 − tr(R R_fᵀ) = 2 (1 − cos θ) ≈ θ².
+  for (size_t i = 0; i < bodies_.size(); ++i) {
+    const btMatrix3x3& R = bodies_[i]->getWorldTransform().getBasis();
+    const btMatrix3x3& F = R_factored_[i];
+    double tr = 0;
+    for (int r = 0; r < 3; ++r) tr += R[r].dot(F[r]);
+    if (3 - tr > kRefactorAngle_rad * kRefactorAngle_rad) return true;
+  }
+  return false;
 }
 
 void PlantTreeSolver::Clear() {
@@ -207,57 +272,42 @@ bool PlantTreeSolver::Predict(double h, double erp) {
     }
   }
 
-  // Factor and forward substitution, children before parents.
+  if (changed || TurnedSinceFactor()) Factor();
+
+  // Forward substitution, children before parents, with this step's errors and velocities.
   for (int id : postorder_) {
-    if (id < 0) {
+    if (id < 0) {  // z_j = G_c D_c⁻¹ z_c − err
       JointNode& n = joint_nodes_[-1 - id];
-      switch (rows_[n.joint].n) {
-        case 3:
-          FactorJoint<3>(n);
-          break;
-        case 4:
-          FactorJoint<4>(n);
-          break;
-        case 5:
-          FactorJoint<5>(n);
-          break;
-        default:
-          FactorJoint<6>(n);
-          break;
+      const JointRows& jr = rows_[n.joint];
+      const BodyNode& c = body_nodes_[n.child];
+      V6 zc = c.z;
+      if (c.bare) {
+        const BodyState& cs = state_[c.body];
+        zc.head<3>() *= cs.inv_m;
+        zc.tail<3>() = cs.inv_I * c.z.tail<3>();
+      } else {
+        c.llt.Solve(zc.data());
       }
-    } else {
-      BodyNode& n = body_nodes_[id];
-      const BodyState& s = state_[n.body];
-      n.D.setZero();
-      n.D.topLeftCorner<3, 3>().diagonal().setConstant(1 / s.inv_m);
-      n.D.bottomRightCorner<3, 3>() = s.I;
-      n.z = n.D * s.v_free;
-      for (int w : n.world_joints) {
-        const JointRows& jr = rows_[w];
-        for (int i = 0; i < jr.n; ++i) {
-          const Eigen::Matrix<double, 1, 6> g = RowOf(jr.row[i].lin_a, jr.row[i].ang_a);
-          n.D.noalias() += g.transpose() * g / jr.E[i];
-          n.z.noalias() += g.transpose() * (jr.row[i].err / jr.E[i]);
-        }
-      }
-      for (int c : n.children) {
-        const JointNode& ch = joint_nodes_[c];
-        switch (rows_[ch.joint].n) {
-          case 3:
-            AccumulateChild<3>(ch, &n);
-            break;
-          case 4:
-            AccumulateChild<4>(ch, &n);
-            break;
-          case 5:
-            AccumulateChild<5>(ch, &n);
-            break;
-          default:
-            AccumulateChild<6>(ch, &n);
-            break;
-        }
-      }
-      if (!n.bare) n.llt.Compute(n.D);
+      n.z = n.G_child.lazyProduct(zc);
+      for (int i = 0; i < jr.n; ++i) n.z(i) -= jr.row[i].err;
+      continue;
+    }
+    // z_b = M v_free + Σ G_wᵀ err_w / E_w − Σ G_pᵀ (−D_j)⁻¹ z_j
+    BodyNode& n = body_nodes_[id];
+    const BodyState& s = state_[n.body];
+    n.z.head<3>() = s.v_free.head<3>() / s.inv_m;
+    n.z.tail<3>() = s.I * s.v_free.tail<3>();
+    int k = 0;
+    for (int w : n.world_joints) {
+      const JointRows& jr = rows_[w];
+      for (int i = 0; i < jr.n; ++i, ++k)
+        n.z.noalias() += n.world_G[k].transpose() * (jr.row[i].err / n.world_E[k]);
+    }
+    for (int c : n.children) {
+      const JointNode& ch = joint_nodes_[c];
+      VJ y = ch.z;
+      ch.llt.Solve(y.data());
+      n.z.noalias() -= ch.G_parent.transpose().lazyProduct(y);
     }
   }
   // Back substitution, parents before children.
@@ -305,12 +355,13 @@ bool PlantTreeSolver::Predict(double h, double erp) {
   };
   for (const JointNode& n : joint_nodes_) apply(n.joint, n.x.data());
   for (const BodyNode& n : body_nodes_) {
+    int k = 0;
     for (int w : n.world_joints) {
       // λ_w = E_w⁻¹ (err_w − G_w x_b)
       const JointRows& jr = rows_[w];
       double lambda[PlantJoint::kMaxRows];
-      for (int i = 0; i < jr.n; ++i)
-        lambda[i] = (jr.row[i].err - RowOf(jr.row[i].lin_a, jr.row[i].ang_a).dot(n.x)) / jr.E[i];
+      for (int i = 0; i < jr.n; ++i, ++k)
+        lambda[i] = (jr.row[i].err - n.world_G[k].dot(n.x)) / n.world_E[k];
       apply(w, lambda);
     }
   }

@@ -93,6 +93,8 @@ class PlantTreeSolver {
     int parent = -1;                // joint node, −1 for the root
     std::vector<int> children;      // joint nodes
     std::vector<int> world_joints;  // joint indices
+    std::vector<Eigen::Matrix<double, 1, 6>> world_G;  // their rows and compliances, as
+    std::vector<double> world_E;                       // factored
     M6 D = M6::Zero();
     SmallLLT llt;
     V6 z = V6::Zero(), x = V6::Zero();
@@ -123,6 +125,8 @@ class PlantTreeSolver {
   void FactorJoint(JointNode& n);
   template <int R>
   void AccumulateChild(const JointNode& ch, BodyNode* n) const;
+  void Factor();                   // pivot blocks and their factors, at the current rows
+  bool TurnedSinceFactor() const;  // some part turned more than the refactor angle
 
   std::vector<btRigidBody*> bodies_;
   std::vector<PlantJoint*> joints_;
@@ -132,7 +136,8 @@ class PlantTreeSolver {
   std::vector<int> postorder_;  // ≥ 0: body node, < 0: joint node −1 − index
   std::vector<JointRows> rows_;
   std::vector<BodyState> state_;
-  double damping_h_ = 0;  // step the damping factors are for
+  double damping_h_ = 0;                 // step the damping factors are for
+  std::vector<btMatrix3x3> R_factored_;  // each body's orientation at the last Factor()
 };
 
 }  // namespace cropsim::sim

@@ -585,45 +585,38 @@ struct World::Impl {
     }
   }
 
-  /// Joint impulses of every awake plant solved exactly ahead of Bullet's step. A plant that
-  /// the arm or the probe may touch this step (within kEngageMargin_m of its bounding box),
-  /// or that touched anything last step, keeps its rows in Bullet's solver for the contacts'
-  /// share; the others are done.
+  /// Joint impulses of every awake plant solved exactly ahead of Bullet's step. A plant with
+  /// a part in the broadphase's overlapping pairs with the arm or the probe (within about
+  /// 4 cm: Bullet pads each box by its 2 cm contact threshold), or touching the ground, keeps
+  /// its rows in Bullet's solver for the contacts' share; the others are done. The pairs are
+  /// the last step's: a part would have to close 4 cm in one step (10 m/s) to be touched
+  /// unseen.
   void PredictPlantJoints() {
-    constexpr double kEngageMargin_m = 0.05;
-    std::vector<std::pair<btVector3, btVector3>> actors;
-    auto add_actor = [&](const btCollisionObject* o) {
-      btVector3 lo, hi;
-      o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
-      const btVector3 m(kEngageMargin_m, kEngageMargin_m, kEngageMargin_m);
-      actors.emplace_back(lo - m, hi + m);
+    std::vector<char> engaged(plants.size(), 0);
+    auto plant_of = [](const btCollisionObject* o) {
+      const int part = o->getUserIndex();
+      return part == kStem || part == kLeaf || part == kFruit ? o->getUserIndex2() : -1;
     };
-    for (const auto& c : colliders) add_actor(c.get());
-    if (probe) add_actor(probe);
-    std::vector<bool> touched(plants.size(), false);
-    for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {
+    auto actor = [](const btCollisionObject* o) {
+      return o->getUserIndex() == kArm || o->getUserIndex() == kProbe;
+    };
+    const btBroadphasePairArray& pairs = world->getPairCache()->getOverlappingPairArray();
+    for (int i = 0; i < pairs.size(); ++i) {
+      const auto* a = static_cast<const btCollisionObject*>(pairs[i].m_pProxy0->m_clientObject);
+      const auto* b = static_cast<const btCollisionObject*>(pairs[i].m_pProxy1->m_clientObject);
+      if (actor(a) && plant_of(b) >= 0) engaged[plant_of(b)] = 1;
+      if (actor(b) && plant_of(a) >= 0) engaged[plant_of(a)] = 1;
+    }
+    for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {  // the ground's box is endless
       const btPersistentManifold* m = dispatcher.getManifoldByIndexInternal(i);
       if (m->getNumContacts() == 0) continue;
-      for (const btCollisionObject* o : {m->getBody0(), m->getBody1()}) {
-        const int part = o->getUserIndex();
-        if (part == kStem || part == kLeaf || part == kFruit) touched[o->getUserIndex2()] = true;
-      }
+      for (const btCollisionObject* o : {m->getBody0(), m->getBody1()})
+        if (plant_of(o) >= 0) engaged[plant_of(o)] = 1;
     }
     const btScalar erp = world->getSolverInfo().m_erp;
     for (size_t p = 0; p < plants.size(); ++p) {
       const bool predicted = tree_solvers[p].Predict(dt, erp);
-      bool engaged = touched[p];
-      if (predicted && !engaged) {
-        btVector3 lo(1e30, 1e30, 1e30), hi(-1e30, -1e30, -1e30);
-        for (const auto* list : {&plants[p].stem, &plants[p].leaves, &plants[p].fruits})
-          for (const btRigidBody* b : *list) {
-            lo.setMin(b->getBroadphaseHandle()->m_aabbMin);
-            hi.setMax(b->getBroadphaseHandle()->m_aabbMax);
-          }
-        for (const auto& [a_lo, a_hi] : actors)
-          engaged = engaged || TestAabbAgainstAabb2(lo, hi, a_lo, a_hi);
-      }
-      for (PlantJoint* j : plants[p].joints) j->SetSolverRows(!predicted || engaged);
+      for (PlantJoint* j : plants[p].joints) j->SetSolverRows(!predicted || engaged[p]);
     }
   }
 

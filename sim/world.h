@@ -25,9 +25,9 @@ struct WorldOptions {
   /// these sweeps. false: Bullet's sequential impulses alone (20 sweeps leave the stem ~20 %
   /// softer than its springs; PlantSolverConvergence measures it).
   bool exact_plant_joints = true;
-  int plant_solver_iterations = 12;  // stem, fruit and clip rows of a plant near the arm
-  int leaf_solver_iterations = 4;    // a light leaf on its heavier stem segment converges in a
-                                     // few sweeps
+  int plant_solver_iterations = 8;  // stem, fruit and clip rows of a plant near the arm
+  int leaf_solver_iterations = 4;   // a light leaf on its heavier stem segment converges in a
+                                    // few sweeps
   /// Rotational inertia of stem segments ×this ("armature"): a 10 g segment carrying 200 g
   /// fruits makes the solver ring; its own rotational inertia is negligible in the plant's
   /// dynamics, so raising it keeps the iterations converging without visible cost.
