@@ -34,12 +34,12 @@ std::array<bool, 3> PlantJoint::SetImplicitSpring(double k, double c, double h) 
   return implicit_;
 }
 
-void PlantJoint::SetPredicted(const btScalar* impulses, int rows) {
+void PlantJoint::SetPredicted(const btScalar* impulses, int rows, btScalar step_s) {
   predicted_rows_ = rows;
   predicted_force_a_.setZero();
   for (int i = 0; i < rows; ++i) predicted_[i] = impulses[i];
   // Only the point rows (the first three, along x, y, z) push the part's centre.
-  for (int i = 0; i < 3 && i < rows; ++i) predicted_force_a_[i] = impulses[i];
+  for (int i = 0; i < 3 && i < rows; ++i) predicted_force_a_[i] = impulses[i] / step_s;
 }
 
 int PlantJoint::Rows(btScalar fps, btScalar erp, Row* rows) const {

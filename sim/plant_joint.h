@@ -45,8 +45,11 @@ class PlantJoint : public btTypedConstraint {
   /// Impulses [N·s, N·m·s per row] applied ahead of the solver by PlantTreeSolver as
   /// external forces; the solver's rows then only find the change (contacts), and their CFM
   /// terms account for the whole impulse. Cleared: none.
-  void SetPredicted(const btScalar* impulses, int rows);
-  void ClearPredicted() { predicted_rows_ = 0; }
+  void SetPredicted(const btScalar* impulses, int rows, btScalar step_s);
+  void ClearPredicted() {
+    predicted_rows_ = 0;
+    predicted_force_a_.setZero();
+  }
   /// false: the rows are left out of Bullet's solver this step (the prediction is exact).
   void SetSolverRows(bool on) { solver_rows_ = on; }
 

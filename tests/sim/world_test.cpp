@@ -233,6 +233,30 @@ TEST(SettleToRest, FruitsHangStillOnceSettledUnlikeAfterAFixedHalfSecond) {
   RecordProperty("drift_rest_mm", std::to_string(drift_rest * 1000));
 }
 
+/// Hangs a fruit with the given pull-off force, settles, and reports whether it fell off.
+bool FruitFallsOff(double break_force_N) {
+  SceneSpec scene = LabScene(1);
+  for (auto& f : scene.plants[0].fruits) f.break_force_N = 1000;
+  FruitSpec& fruit = scene.plants[0].fruits[0];
+  fruit.break_force_N = break_force_N;
+  World w(scene, BuiltInArm(), Eigen::VectorXd(), PlantsOnly());
+  const double z0 = fruit.p_W_center.z();
+  if (!Settle(w, Eigen::VectorXd(), 1.0)) ADD_FAILURE() << *w.diverged();
+  const bool off = w.FruitsKnockedOff() == 1 && !w.PeduncleIntact({0, 0});
+  if (off) {
+    EXPECT_LT(w.FruitPose({0, 0}).translation().z(), z0 - 0.1) << "a loose fruit falls";
+  }
+  return off;
+}
+
+TEST(FruitKnockOff, PeduncleBreaksWhenItsLoadExceedsThePullOffForce) {
+  // The peduncle carries the fruit's weight m g (1.5–2.5 N): a pull-off force below it breaks
+  // the peduncle, one well above it holds.
+  const double weight_N = LabScene(1).plants[0].fruits[0].mass_kg * kG;
+  EXPECT_TRUE(FruitFallsOff(0.5 * weight_N));
+  EXPECT_FALSE(FruitFallsOff(3 * weight_N));
+}
+
 TEST(WorldDivergence, ExplicitStiffSpringsAtALowRateAreReportedNotCrashed) {
   const SceneSpec scene = LabScene(1);
   const RobotModel robot = BuiltInArm();
