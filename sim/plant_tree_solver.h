@@ -4,7 +4,7 @@
 /// A plant's bodies and joints form a tree (stem segments in a chain, leaves and fruits
 /// hanging off them, the base and the wire clips tying segments to the world). Sequential
 /// impulses converge slowly on such chains of light segments carrying heavy fruits: at 20
-/// sweeps the fruits hung 6–10 mm below the statics of a 200-sweep solve and the stem gave
+/// sweeps the settled fruits were 6–10 mm off the statics of a 200-sweep solve and the stem gave
 /// ~20 % more under a push. Here the
 /// step's constraint problem, the same rows Bullet would build,
 ///     M (v⁺ − v_free) = Gᵀ λ,   G v⁺ + E λ = err,
