@@ -12,8 +12,10 @@ btVector3 RotationVector(const btQuaternion& q_in) {
   return v * (2 * std::atan2(s, q.w()) / s);
 }
 
-PlantJoint::PlantJoint(btRigidBody& part, btRigidBody* base, const btTransform& T_WC)
-    : btTypedConstraint(D6_SPRING_2_CONSTRAINT_TYPE, part, base ? *base : getFixedBody()) {
+PlantJoint::PlantJoint(btRigidBody& part, btRigidBody* base, btRigidBody& world,
+                       const btTransform& T_WC)
+    : btTypedConstraint(D6_SPRING_2_CONSTRAINT_TYPE, part, base ? *base : world),
+      to_world_(base == nullptr) {
   frame_a_ = part.getCenterOfMassTransform().inverse() * T_WC;
   frame_b_ = base ? base->getCenterOfMassTransform().inverse() * T_WC : T_WC;
   setJointFeedback(&feedback_);

@@ -23,9 +23,10 @@ class PlantJoint : public btTypedConstraint {
     btScalar err = 0, cfm = 0;
   };
 
-  /// Joint at world frame T_WC holding a part (body A) on its base (body B; null: the
-  /// world); locks the point.
-  PlantJoint(btRigidBody& part, btRigidBody* base, const btTransform& T_WC);
+  /// Joint at world frame T_WC holding a part (body A) on its base (body B), or, base null,
+  /// on `world`: a static body of this world alone. (Bullet's shared getFixedBody() would
+  /// have every world, on every thread, add its constraint references to one object.)
+  PlantJoint(btRigidBody& part, btRigidBody* base, btRigidBody& world, const btTransform& T_WC);
 
   /// Holds the relative rotation about each of the frame's axes with a spring k [N·m/rad]
   /// and damper c [N·m·s/rad], implicit at step h [s]: ERP = h k / (h k + c),
@@ -40,7 +41,7 @@ class PlantJoint : public btTypedConstraint {
   int Rows(btScalar fps, btScalar erp, Row* rows) const;
 
   btRigidBody& part() { return m_rbA; }
-  btRigidBody* base() { return &m_rbB == &getFixedBody() ? nullptr : &m_rbB; }
+  btRigidBody* base() { return to_world_ ? nullptr : &m_rbB; }
 
   /// Impulses [N·s, N·m·s per row] applied ahead of the solver by PlantTreeSolver as
   /// external forces; the solver's rows then only find the change (contacts), and their CFM
@@ -63,6 +64,7 @@ class PlantJoint : public btTypedConstraint {
 
  private:
   btTransform frame_a_, frame_b_;  // joint frame in each body's centre-of-mass frame
+  bool to_world_ = false;
   std::array<bool, 3> implicit_{false, false, false};
   int rows_ = 3;
   btScalar erp_ = 0;

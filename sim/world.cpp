@@ -124,8 +124,11 @@ struct World::Impl {
 
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
   std::vector<std::unique_ptr<btRigidBody>> bodies;  // every plant part, the ground, the probe
-  std::vector<std::unique_ptr<PlantJoint>> joints;   // cut ones stay here, out of the world
-  std::vector<PlantSpring> springs;                  // explicit springs of soft joints
+  // The static partner of joints to the world (plant bases, wire clips); not in the world.
+  std::unique_ptr<btRigidBody> anchor =
+      std::make_unique<btRigidBody>(btRigidBody::btRigidBodyConstructionInfo(0, nullptr, nullptr));
+  std::vector<std::unique_ptr<PlantJoint>> joints;  // cut ones stay here, out of the world
+  std::vector<PlantSpring> springs;                 // explicit springs of soft joints
   std::unique_ptr<btDefaultMotionState> probe_state;
   btRigidBody* probe = nullptr;
   Eigen::Vector3d probe_force = Eigen::Vector3d::Zero();
@@ -214,7 +217,7 @@ struct World::Impl {
   PlantJoint* AddSpringJoint(btRigidBody* part, btRigidBody* base, const Eigen::Isometry3d& X_WC,
                              double k, double c, int iterations = 0) {
     const btTransform T_WC = Bt(X_WC);
-    auto j = std::make_unique<PlantJoint>(*part, base, T_WC);
+    auto j = std::make_unique<PlantJoint>(*part, base, *anchor, T_WC);
     std::array<bool, 3> implicit{false, false, false};
     if (options.implicit_springs) implicit = j->SetImplicitSpring(k, c, dt);
     if (!implicit[0] || !implicit[1] || !implicit[2]) {
@@ -276,7 +279,7 @@ struct World::Impl {
       while (i + 1 < n_seg && plant.stem[i].p_W_top.z() < z) ++i;
       btTransform T_WP = btTransform::getIdentity();
       T_WP.setOrigin(Bt(scene.StemAxisAt(p, z)));
-      auto pin = std::make_unique<PlantJoint>(*pb.stem[i], nullptr, T_WP);
+      auto pin = std::make_unique<PlantJoint>(*pb.stem[i], nullptr, *anchor, T_WP);
       pin->setOverrideNumSolverIterations(options.plant_solver_iterations);
       world->addConstraint(pin.get(), true);
       joints.push_back(std::move(pin));
