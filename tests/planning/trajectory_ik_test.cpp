@@ -39,6 +39,23 @@ double SmallestSingularValue(const RobotModel& model, const Eigen::VectorXd& q) 
   return Eigen::JacobiSVD<Eigen::MatrixXd>(data.J).singularValues().minCoeff();
 }
 
+/// The analytic gradient of H against central differences of H, joint by joint.
+void ExpectGradientMatchesCentralDifferences(const RobotModel& model, const IkOptions& options,
+                                             const Eigen::VectorXd& q,
+                                             const Eigen::VectorXd& gradient, int trial) {
+  RobotData scratch(model);
+  constexpr double h = 1e-6;
+  for (int i = 0; i < model.dof(); ++i) {
+    Eigen::VectorXd qp = q, qm = q;
+    qp[i] += h;
+    qm[i] -= h;
+    const double fd = (SecondaryCost(model, options, qp, &scratch, nullptr) -
+                       SecondaryCost(model, options, qm, &scratch, nullptr)) /
+                      (2 * h);
+    EXPECT_NEAR(gradient[i], fd, 1e-5 * (1 + std::abs(fd))) << "joint " << i << " trial " << trial;
+  }
+}
+
 TEST(SecondaryCost, GradientMatchesCentralDifferences) {
   const RobotModel model = BuiltInArm();
   RobotData data(model);
@@ -58,17 +75,7 @@ TEST(SecondaryCost, GradientMatchesCentralDifferences) {
     limits_only.weight_self_collision = 0;
     RobotData scratch(model);
     EXPECT_GT(H, SecondaryCost(model, limits_only, q, &scratch, nullptr));
-    constexpr double h = 1e-6;
-    for (int i = 0; i < model.dof(); ++i) {
-      Eigen::VectorXd qp = q, qm = q;
-      qp[i] += h;
-      qm[i] -= h;
-      const double fd = (SecondaryCost(model, options, qp, &scratch, nullptr) -
-                         SecondaryCost(model, options, qm, &scratch, nullptr)) /
-                        (2 * h);
-      EXPECT_NEAR(gradient[i], fd, 1e-5 * (1 + std::abs(fd)))
-          << "joint " << i << " trial " << trial;
-    }
+    ExpectGradientMatchesCentralDifferences(model, options, q, gradient, trial);
   }
   EXPECT_GE(with_collision_term, 30);
 }
@@ -82,7 +89,7 @@ TEST(SecondaryCost, ObstacleTermGradientMatchesCentralDifferences) {
   options.weight_self_collision = 0;
   options.obstacle_margin_m = 0.15;
   options.obstacles.push_back({Eigen::Vector3d(0.5, 0, 0), Eigen::Vector3d(0.5, 0, 2), 0.006});
-  RobotData data(model), scratch(model);
+  RobotData data(model);
   Rng rng(11);
   int active = 0;
   for (int trial = 0; trial < 2000 && active < 30; ++trial) {
@@ -91,17 +98,7 @@ TEST(SecondaryCost, ObstacleTermGradientMatchesCentralDifferences) {
     const double H = SecondaryCost(model, options, q, &data, &gradient);
     if (!(H > 0.05 && H < 1)) continue;  // within the margin, clear of the obstacle
     ++active;
-    constexpr double h = 1e-6;
-    for (int i = 0; i < model.dof(); ++i) {
-      Eigen::VectorXd qp = q, qm = q;
-      qp[i] += h;
-      qm[i] -= h;
-      const double fd = (SecondaryCost(model, options, qp, &scratch, nullptr) -
-                         SecondaryCost(model, options, qm, &scratch, nullptr)) /
-                        (2 * h);
-      EXPECT_NEAR(gradient[i], fd, 1e-5 * (1 + std::abs(fd)))
-          << "joint " << i << " trial " << trial;
-    }
+    ExpectGradientMatchesCentralDifferences(model, options, q, gradient, trial);
   }
   EXPECT_GE(active, 30);
   // Without obstacles (or with weight 0) the term is absent.
@@ -174,19 +171,23 @@ TEST(TrajectoryIk, TracksAStraightLineAndItsJointRatesReproduceTheTwist) {
   EXPECT_LE((r.trajectory.w_d[mid].head<3>() - 0.5 * (X0.translation() + p_end)).norm(), 1e-12);
 }
 
-TEST(TrajectoryIk, DrivingTheLiftPastItsLimitIsFlagged) {
-  // Arm straight up with the lift near its top: only the lift can raise the TCP further.
-  const RobotModel model = BuiltInArm();
+/// Arm straight up with the lift near its top, the TCP raised 0.2 m in 2 s: only the lift
+/// can raise it further.
+TrajectoryIkResult RaiseTheStretchedArm(const RobotModel& model, const IkOptions& options) {
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(9);
   q0[0] = 1.1;
   q0[2] = -M_PI / 2;
   RobotData data(model);
   ForwardKinematics(model, q0, &data);
   const Eigen::Vector3d p_end = data.X_BT.translation() + Eigen::Vector3d(0, 0, 0.2);
+  return TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01, options);
+}
+
+TEST(TrajectoryIk, DrivingTheLiftPastItsLimitIsFlagged) {
+  const RobotModel model = BuiltInArm();
   IkOptions free_joints;
   free_joints.saturate_joint_limits = false;
-  const TrajectoryIkResult r =
-      TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01, free_joints);
+  const TrajectoryIkResult r = RaiseTheStretchedArm(model, free_joints);
   EXPECT_TRUE(r.any_joint_limit_violated);
   EXPECT_FALSE(r.feasible());
   const double upper = model.joints[0].upper;
@@ -204,14 +205,8 @@ TEST(TrajectoryIk, SaturationHoldsTheLiftOnItsLimitAndTheShortfallIsTaskError) {
   // The same motion with saturation (the default): the lift stops at its limit, no joint
   // leaves its range, and what the arm cannot do shows as position error (unreachable).
   const RobotModel model = BuiltInArm();
-  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(9);
-  q0[0] = 1.1;
-  q0[2] = -M_PI / 2;
-  RobotData data(model);
-  ForwardKinematics(model, q0, &data);
-  const Eigen::Vector3d p_end = data.X_BT.translation() + Eigen::Vector3d(0, 0, 0.2);
   ASSERT_TRUE(IkOptions{}.saturate_joint_limits);
-  const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01);
+  const TrajectoryIkResult r = RaiseTheStretchedArm(model, IkOptions{});
   EXPECT_FALSE(r.any_joint_limit_violated);
   for (const auto& q : r.trajectory.q) ASSERT_TRUE(model.WithinLimits(q, 0));
   EXPECT_DOUBLE_EQ(r.trajectory.q.back()[0], model.joints[0].upper);
