@@ -36,12 +36,15 @@ std::array<bool, 3> PlantJoint::SetImplicitSpring(double k, double c, double h) 
   return implicit_;
 }
 
-void PlantJoint::SetPredicted(const btScalar* impulses, int rows, btScalar step_s) {
-  predicted_rows_ = rows;
+void PlantJoint::SetPredicted(const btScalar* impulses, const Row* rows, int n, btScalar step_s) {
+  predicted_rows_ = n;
   predicted_force_a_.setZero();
-  for (int i = 0; i < rows; ++i) predicted_[i] = impulses[i];
+  for (int i = 0; i < n; ++i) {
+    predicted_[i] = impulses[i];
+    predicted_row_[i] = rows[i];
+  }
   // Only the point rows (the first three, along x, y, z) push the part's centre.
-  for (int i = 0; i < 3 && i < rows; ++i) predicted_force_a_[i] = impulses[i] / step_s;
+  for (int i = 0; i < 3 && i < n; ++i) predicted_force_a_[i] = impulses[i] / step_s;
 }
 
 int PlantJoint::Rows(btScalar fps, btScalar erp, Row* rows) const {
@@ -91,8 +94,10 @@ void PlantJoint::getInfo1(btConstraintInfo1* info) {
 }
 
 void PlantJoint::getInfo2(btConstraintInfo2* info) {
-  Row rows[kMaxRows];
-  const int n = Rows(info->fps, info->erp, rows);
+  // With a prediction this step, its rows are this step's rows: the bodies have not moved.
+  Row computed[kMaxRows];
+  const int n = predicted_rows_ > 0 ? predicted_rows_ : Rows(info->fps, info->erp, computed);
+  const Row* rows = predicted_rows_ > 0 ? predicted_row_ : computed;
   const int s = info->rowskip;
   auto set3 = [](btScalar* out, const btVector3& v) {
     out[0] = v.x();

@@ -44,9 +44,10 @@ class PlantJoint : public btTypedConstraint {
   btRigidBody* base() { return to_world_ ? nullptr : &m_rbB; }
 
   /// Impulses [N·s, N·m·s per row] applied ahead of the solver by PlantTreeSolver as
-  /// external forces; the solver's rows then only find the change (contacts), and their CFM
-  /// terms account for the whole impulse. Cleared: none.
-  void SetPredicted(const btScalar* impulses, int rows, btScalar step_s);
+  /// external forces, for the `rows` it computed this step; the solver's rows then only find
+  /// the change (contacts), and their CFM terms account for the whole impulse. The rows are
+  /// kept for this step's getInfo2 (the bodies have not moved since). Cleared: none.
+  void SetPredicted(const btScalar* impulses, const Row* rows, int n, btScalar step_s);
   void ClearPredicted() {
     predicted_rows_ = 0;
     predicted_force_a_.setZero();
@@ -71,6 +72,7 @@ class PlantJoint : public btTypedConstraint {
   btScalar cfm_[3] = {0, 0, 0};
   btJointFeedback feedback_;
   btScalar predicted_[kMaxRows] = {0, 0, 0, 0, 0, 0};
+  Row predicted_row_[kMaxRows];
   int predicted_rows_ = 0;
   btVector3 predicted_force_a_{0, 0, 0};
   bool solver_rows_ = true;

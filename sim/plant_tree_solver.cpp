@@ -345,7 +345,7 @@ bool PlantTreeSolver::Predict(double h, double erp) {
   Clear();
   auto apply = [&](int j, const double* lambda) {
     const JointRows& jr = rows_[j];
-    joints_[j]->SetPredicted(lambda, jr.n, h);
+    joints_[j]->SetPredicted(lambda, jr.row, jr.n, h);
     btVector3 fa(0, 0, 0), ta(0, 0, 0), fb(0, 0, 0), tb(0, 0, 0);
     for (int i = 0; i < jr.n; ++i) {
       fa += jr.row[i].lin_a * lambda[i];
