@@ -6,9 +6,11 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS robots/crops9.urd
 
 add_library(cropsim_core
   config.cpp
+  depth_frame.cpp
   error.cpp
   geometry.cpp
   random.cpp
+  render_geometry.cpp
   scenario.cpp
   scene.cpp
   robot_model.cpp
