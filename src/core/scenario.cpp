@@ -175,9 +175,17 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     s.planner["name"] = s.planner_name;
   }
   if (auto m = root.Child("stem_estimate")) {
-    m->ReadEnum("mode", &s.stem_estimate.mode, {"oracle", "injected"});
-    m->Read("error_m", &s.stem_estimate.error_m, 0, 1);
-    m->ReadEnum("direction", &s.stem_estimate.direction, {"random", "radial", "lateral"});
+    StemEstimateConfig& e = s.stem_estimate;
+    m->ReadEnum("mode", &e.mode, {"oracle", "injected", "perceived"});
+    m->ReadEnum("distribution", &e.distribution, {"fixed", "normal"});
+    m->Read("error_m", &e.error_m, 0, 1);
+    m->ReadEnum("direction", &e.direction, {"random", "radial", "lateral"});
+    m->Read("sigma_along_ray_m", &e.sigma_along_ray_m, 0, 0.5);
+    m->Read("sigma_across_ray_m", &e.sigma_across_ray_m, 0, 0.5);
+    m->Read("sigma_tilt_deg", &e.sigma_tilt_deg, 0, 45);
+    m->Read("sigma_radius_m", &e.sigma_radius_m, 0, 0.05);
+    m->Read("sigma_fruit_m", &e.sigma_fruit_m, 0, 0.2);
+    m->Read("wrong_association_p", &e.wrong_association_p, 0, 1);
     m->Finish();
   }
   if (auto m = root.Child("thresholds")) {
@@ -294,9 +302,17 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   doc["target"]["index"] = s.target.index;
   doc["target"]["side"] = s.target.side;
   doc["planner"] = YAML::Clone(s.planner);
-  doc["stem_estimate"]["mode"] = s.stem_estimate.mode;
-  doc["stem_estimate"]["error_m"] = s.stem_estimate.error_m;
-  doc["stem_estimate"]["direction"] = s.stem_estimate.direction;
+  const StemEstimateConfig& e = s.stem_estimate;
+  doc["stem_estimate"]["mode"] = e.mode;
+  doc["stem_estimate"]["distribution"] = e.distribution;
+  doc["stem_estimate"]["error_m"] = e.error_m;
+  doc["stem_estimate"]["direction"] = e.direction;
+  doc["stem_estimate"]["sigma_along_ray_m"] = e.sigma_along_ray_m;
+  doc["stem_estimate"]["sigma_across_ray_m"] = e.sigma_across_ray_m;
+  doc["stem_estimate"]["sigma_tilt_deg"] = e.sigma_tilt_deg;
+  doc["stem_estimate"]["sigma_radius_m"] = e.sigma_radius_m;
+  doc["stem_estimate"]["sigma_fruit_m"] = e.sigma_fruit_m;
+  doc["stem_estimate"]["wrong_association_p"] = e.wrong_association_p;
   const ThresholdConfig& t = s.thresholds;
   doc["thresholds"]["grasp_position_m"] = t.grasp_position_m;
   doc["thresholds"]["grasp_angle_deg"] = t.grasp_angle_deg;

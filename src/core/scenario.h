@@ -83,10 +83,22 @@ struct TargetConfig {
   std::string side = "any";    // front | behind | any, relative to the robot
 };
 
+/// What the planner is told of the stem and the fruit (the scene estimator's mode).
 struct StemEstimateConfig {
-  std::string mode = "oracle";       // oracle | injected
-  double error_m = 0;                // injected offset magnitude
-  std::string direction = "random";  // random | radial (towards the robot) | lateral
+  std::string mode = "oracle";  // oracle | injected | perceived (eye-in-hand camera + perception)
+  /// injected: `fixed` moves the stem axis by error_m in `direction`; `normal` draws the error
+  /// per trial from the sigmas below (field-like: depth along the camera ray dominates).
+  std::string distribution = "fixed";  // fixed | normal
+  double error_m = 0;                  // fixed: offset magnitude [m]
+  std::string direction = "random";    // fixed: random | radial (±, along the ray) | lateral (±)
+  /// normal: standard deviations. Published greenhouse stereo depth accuracy is ±4.5 cm
+  /// (about 2σ), lateral errors are a few millimetres (parameters.md "Perception error").
+  double sigma_along_ray_m = 0.02;     // along the horizontal ray robot → stem [m]
+  double sigma_across_ray_m = 0.004;   // across it [m]
+  double sigma_tilt_deg = 2;           // axis tilt, random azimuth [deg]
+  double sigma_radius_m = 0.001;       // radius error [m]
+  double sigma_fruit_m = 0.003;        // fruit centre, each axis [m]
+  double wrong_association_p = 0;      // chance the fruit is tied to the nearest other stem
 };
 
 struct ThresholdConfig {

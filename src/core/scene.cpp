@@ -1,6 +1,9 @@
 #include "core/scene.h"
 
 #include <algorithm>
+#include <cstring>
+
+#include "core/random.h"
 
 namespace cropsim {
 
@@ -38,6 +41,53 @@ Eigen::Vector3d SceneSpec::StemAxisAt(int plant, double z) const {
     if (z <= z1 && z1 > z0) return s.p_W_bottom + (z - z0) / (z1 - z0) * (s.p_W_top - s.p_W_bottom);
   }
   return stem.back().p_W_top;
+}
+
+namespace {
+struct Bytes {
+  std::string out;
+  void Add(double x) { out.append(reinterpret_cast<const char*>(&x), sizeof x); }
+  void Add(const Eigen::Vector3d& v) {
+    for (int i = 0; i < 3; ++i) Add(v[i]);
+  }
+};
+}  // namespace
+
+std::string SceneDigest(const SceneSpec& scene) {
+  Bytes b;
+  for (const PlantSpec& p : scene.plants) {
+    b.Add(p.p_W_base.x());
+    b.Add(p.p_W_base.y());
+    for (const auto& s : p.stem) {
+      b.Add(s.p_W_bottom);
+      b.Add(s.p_W_top);
+      b.Add(s.radius_m);
+      b.Add(s.mass_kg);
+    }
+    for (double z : p.wire_pin_z_m) b.Add(z);
+    b.Add(p.stem_stiffness_Nm_per_rad);
+    b.Add(p.stem_damping_ratio);
+    for (const auto& l : p.leaves) {
+      b.Add(l.segment);
+      b.Add(l.p_W_attach);
+      for (double x : {l.azimuth_rad, l.pitch_down_rad, l.petiole_length_m, l.petiole_radius_m,
+                       l.blade_length_m, l.blade_width_m, l.blade_thickness_m, l.mass_kg,
+                       l.stiffness_Nm_per_rad, l.damping_ratio})
+        b.Add(x);
+    }
+    for (const auto& f : p.fruits) {
+      b.Add(f.segment);
+      b.Add(f.p_W_center);
+      b.Add(f.p_W_attach);
+      for (double x : {f.length_m, f.diameter_m, f.mass_kg, f.peduncle_length_m,
+                       f.peduncle_diameter_m, f.stiffness_Nm_per_rad, f.damping_ratio,
+                       f.break_force_N})
+        b.Add(x);
+    }
+  }
+  for (int i = 0; i < 16; ++i) b.Add(scene.X_WB.matrix()(i / 4, i % 4));
+  b.Add(scene.ground_z_m);
+  return HexDigest(b.out);
 }
 
 }  // namespace cropsim

@@ -4,6 +4,7 @@
 /// world frame W: z up, the plant row runs along y, the robot base faces +x towards the row.
 /// The simulator builds its Bullet world from it; the oracle reads stems and fruits from it.
 #include <Eigen/Geometry>
+#include <string>
 #include <vector>
 
 namespace cropsim {
@@ -84,5 +85,9 @@ struct SceneSpec {
   /// Point of a plant's stem axis at height z (on the segment polyline; clamped to its ends).
   Eigen::Vector3d StemAxisAt(int plant, double z) const;
 };
+
+/// FNV-1a 64 over every number of the scene (16 hex digits): equal digests, equal plants.
+/// Paired cells of an experiment grow plants with the same digest.
+std::string SceneDigest(const SceneSpec& scene);
 
 }  // namespace cropsim

@@ -78,6 +78,7 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
     if (levels.size() == 0)
       fm.Fail("levels", "is an empty list; a factor needs at least one level");
     for (const auto& l : levels) f.levels.push_back(YAML::Clone(l));
+    fm.Read("paired", &f.paired);
     fm.Finish();
     e.factors.push_back(std::move(f));
   }
@@ -92,8 +93,8 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
       << YAML::Value << YAML::BeginSeq;
   for (const auto& f : e.factors) {
     out << YAML::BeginMap << YAML::Key << "path" << YAML::Value << f.path << YAML::Key << "label"
-        << YAML::Value << f.label << YAML::Key << "levels" << YAML::Value << YAML::Flow
-        << YAML::BeginSeq;
+        << YAML::Value << f.label << YAML::Key << "paired" << YAML::Value << f.paired
+        << YAML::Key << "levels" << YAML::Value << YAML::Flow << YAML::BeginSeq;
     for (const auto& l : f.levels) out << l;
     out << YAML::EndSeq << YAML::EndMap;
   }
@@ -220,15 +221,24 @@ TrialSpec MakeTrial(const Experiment& e, int index) {
   t.index = index;
   t.cell = index / e.trials_per_cell;
   t.repetition = index % e.trials_per_cell;
-  t.seed = DeriveSeed(e.seed, "trial", static_cast<uint64_t>(index));
   t.factors = CellFactors(e, t.cell);
   t.scenario = YAML::Clone(e.base_scenario);
   int rest = t.cell;
+  // Paired design (common random numbers): the seed depends on the repetition and on the
+  // levels of unpaired factors only, so every level of a paired factor sees the same plants.
+  uint64_t unpaired_cell = 0, unpaired_radix = 1;
   for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
     const int n = static_cast<int>(e.factors[i].levels.size());
     SetPath(t.scenario, e.factors[i].path, e.factors[i].levels[rest % n]);
+    if (!e.factors[i].paired) {
+      unpaired_cell += unpaired_radix * static_cast<uint64_t>(rest % n);
+      unpaired_radix *= static_cast<uint64_t>(n);
+    }
     rest /= n;
   }
+  t.seed = DeriveSeed(e.seed, "trial",
+                      static_cast<uint64_t>(t.repetition) +
+                          static_cast<uint64_t>(e.trials_per_cell) * unpaired_cell);
   t.scenario["seed"] = t.seed;
   return t;
 }

@@ -1,7 +1,8 @@
 #pragma once
 /// Experiments: a base scenario and factors with levels, crossed into cells of repeated
 /// trials. Every trial's scenario and seed follow from the experiment file and the trial's
-/// index alone, so any trial can be rerun by itself.
+/// index alone, so any trial can be rerun by itself. The design is paired by default:
+/// repetition k of every cell grows the same plants (common random numbers).
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
@@ -16,6 +17,9 @@ struct Factor {
   std::string path;                // e.g. "stem_estimate.error_m"
   std::string label;               // for tables and plots; defaults to the path
   std::vector<YAML::Node> levels;  // at least one
+  /// true (default): every level sees the same plants and random draws (the trial seed does
+  /// not depend on this factor's level); false: each level draws its own.
+  bool paired = true;
 };
 
 struct Experiment {
@@ -48,7 +52,7 @@ struct TrialSpec {
   int index = 0;           // global trial index, 0 .. num_trials − 1
   int cell = 0;            // cell index
   int repetition = 0;      // within the cell
-  uint64_t seed = 0;       // derived from the experiment seed and the index
+  uint64_t seed = 0;       // from the experiment seed, the repetition and unpaired levels
   nlohmann::json factors;  // {path: level} of the cell
   YAML::Node scenario;     // the base scenario with the cell's levels and "seed" applied
 };

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -16,6 +17,7 @@
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
 #include "sim/world.h"
+#include "trial/scene_estimate.h"
 
 namespace cropsim::trial {
 namespace {
@@ -26,8 +28,6 @@ using nlohmann::json;
 double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
-
-json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
 /// The scenario's `planner` mapping in the planning library's layout (`name` is its `planner`).
 YAML::Node PlannerNode(const Scenario& s) {
@@ -84,7 +84,7 @@ Side FruitSide(const Eigen::Vector3d& p_WF, const Eigen::Vector3d& p_WS,
 
 const char* SideName(Side s) { return s == Side::kFront ? "front" : "behind"; }
 
-/// Fruits that the target selector may pick, nearest the robot first.
+/// Every real fruit on the requested side, nearest the robot first (target.index = each).
 std::vector<int> Candidates(const Scenario& s, const SceneSpec& scene) {
   const int n = scene.FruitCount();
   if (s.target.index != "auto" && s.target.index != "each") {
@@ -111,35 +111,16 @@ std::vector<int> Candidates(const Scenario& s, const SceneSpec& scene) {
   return out;
 }
 
-/// Direction of the stem axis near height z in W (from the simulated segments).
-Eigen::Vector3d StemDirection(const sim::World& world, int plant, double z) {
-  const Eigen::Vector3d d = world.StemAxisAt(plant, z + 0.03) - world.StemAxisAt(plant, z - 0.03);
-  return d.norm() > 1e-9 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d::UnitZ();
-}
-
-Eigen::Vector3d InjectedOffset(const Scenario& s, const Eigen::Vector3d& p_WS,
-                               const Eigen::Vector3d& p_Wbase) {
-  if (s.stem_estimate.mode == "oracle" || s.stem_estimate.error_m == 0)
-    return Eigen::Vector3d::Zero();
-  Rng rng(DeriveSeed(s.seed, "stem_estimate"));
-  Eigen::Vector2d radial = (p_Wbase - p_WS).head<2>();
-  radial = radial.norm() > 1e-9 ? Eigen::Vector2d(radial.normalized()) : Eigen::Vector2d::UnitX();
-  Eigen::Vector2d dir;
-  if (s.stem_estimate.direction == "radial") {
-    dir = radial;
-  } else if (s.stem_estimate.direction == "lateral") {
-    dir = Eigen::Vector2d(-radial.y(), radial.x()) * (rng.Uniform() < 0.5 ? -1.0 : 1.0);
-  } else {
-    const double a = rng.Uniform(-std::numbers::pi, std::numbers::pi);
-    dir = Eigen::Vector2d(std::cos(a), std::sin(a));
-  }
-  return s.stem_estimate.error_m * Eigen::Vector3d(dir.x(), dir.y(), 0);
+/// Side of the fruit seen from the robot, against the stem it hangs from (as estimated).
+Side EstimatedSide(const SceneEstimate& e, int fruit, const Eigen::Vector3d& base) {
+  const EstimatedFruit& f = e.fruits[fruit];
+  if (f.stem < 0) return Side::kFront;
+  return FruitSide(f.p_W_center, e.stems[f.stem].AxisAt(f.p_W_center.z()), base);
 }
 
 struct Planned {
-  int index = -1;
-  FruitRef ref;
-  Eigen::Vector3d p_W_fruit, stem_true, stem_estimate;
+  int index = -1;  // estimated fruit
+  SceneEstimate estimate;  // what the planner was given (injected errors drawn for this target)
   Side side = Side::kFront;
   planning::PlanningScene scene;
   planning::PlanResult plan;
@@ -153,44 +134,49 @@ struct Planned {
   }
 };
 
-Planned PlanFor(const Scenario& s, const SceneSpec& scene, const sim::World& world,
+planning::CylinderObstacle CylinderAt(const EstimatedStem& stem, double z,
+                                      const Eigen::Isometry3d& X_BW) {
+  planning::CylinderObstacle c;
+  c.p_BA = X_BW * stem.AxisAt(z);
+  c.direction = X_BW.linear() * stem.DirectionAt(z);
+  c.radius_m = stem.RadiusAt(z);
+  return c;
+}
+
+/// The planning scene of one estimated fruit, built from the estimate alone.
+planning::PlanningScene PlanningSceneFor(const SceneEstimate& e, int index,
+                                         const Eigen::Isometry3d& X_WB, const Vector6d& w_start) {
+  const Eigen::Isometry3d X_BW = X_WB.inverse();
+  const EstimatedFruit& f = e.fruits[index];
+  const double z = f.p_W_center.z();
+  planning::PlanningScene ps;
+  ps.w_start = w_start;
+  ps.fruit.p_BC = X_BW * f.p_W_center;
+  ps.fruit.radius_m = f.radius_m;
+  ps.stem = CylinderAt(e.stems[f.stem], z, X_BW);
+  for (int k = 0; k < static_cast<int>(e.stems.size()); ++k)
+    if (k != f.stem) ps.other_stems.push_back(CylinderAt(e.stems[k], z, X_BW));
+  for (int k = 0; k < static_cast<int>(e.fruits.size()); ++k) {
+    if (k == index) continue;
+    planning::SphereObstacle o;
+    o.p_BC = X_BW * e.fruits[k].p_W_center;
+    o.radius_m = e.fruits[k].radius_m;
+    ps.other_fruits.push_back(o);
+  }
+  return ps;
+}
+
+Planned PlanFor(const SceneEstimate& estimate, int index, const Eigen::Isometry3d& X_WB,
                 const RobotModel& robot, const Eigen::VectorXd& q0,
-                const planning::PlannerConfig& config, int index) {
+                const planning::PlannerConfig& config) {
   Planned p;
   p.index = index;
-  p.ref = scene.FruitByIndex(index);
-  const Eigen::Isometry3d X_BW = scene.X_WB.inverse();
-  const Eigen::Vector3d base = scene.X_WB.translation();
-  p.p_W_fruit = world.FruitPose(p.ref).translation();
-  p.stem_true = world.StemAxisAt(p.ref.plant, p.p_W_fruit.z());
-  p.stem_estimate = p.stem_true + InjectedOffset(s, p.stem_true, base);
-  p.side = FruitSide(p.p_W_fruit, p.stem_true, base);
-
-  planning::PlanningScene& ps = p.scene;
+  p.estimate = estimate;
+  p.side = EstimatedSide(estimate, index, X_WB.translation());
   RobotData data(robot);
   ForwardKinematics(robot, q0, &data);
-  ps.w_start = WFromPose(data.X_BT);
-  ps.fruit.p_BC = X_BW * p.p_W_fruit;
-  ps.fruit.radius_m = 0.5 * scene.fruit(p.ref).diameter_m;
-  ps.stem.p_BA = X_BW * p.stem_estimate;
-  ps.stem.direction = X_BW.linear() * StemDirection(world, p.ref.plant, p.p_W_fruit.z());
-  ps.stem.radius_m = scene.plants[p.ref.plant].stem[scene.fruit(p.ref).segment].radius_m;
-  for (int k = 0; k < static_cast<int>(scene.plants.size()); ++k) {
-    if (k != p.ref.plant) {
-      planning::CylinderObstacle c;
-      c.p_BA = X_BW * world.StemAxisAt(k, p.p_W_fruit.z());
-      c.direction = X_BW.linear() * StemDirection(world, k, p.p_W_fruit.z());
-      c.radius_m = scene.plants[k].stem.front().radius_m;
-      ps.other_stems.push_back(c);
-    }
-    for (int f = 0; f < static_cast<int>(scene.plants[k].fruits.size()); ++f) {
-      if (k == p.ref.plant && f == p.ref.fruit) continue;
-      planning::SphereObstacle o;
-      o.p_BC = X_BW * world.FruitPose({k, f}).translation();
-      o.radius_m = 0.5 * scene.plants[k].fruits[f].diameter_m;
-      ps.other_fruits.push_back(o);
-    }
-  }
+  planning::PlanningScene& ps = p.scene;
+  ps = PlanningSceneFor(estimate, index, X_WB, WFromPose(data.X_BT));
   p.scene_problem = planning::ValidatePlanningScene(ps);
   // Reachability first ("no IK" = unreachable), with the goal heading the planner will end
   // on: radial towards the stem (heuristic) or along the straight line; navfn's final
@@ -278,44 +264,62 @@ json IkJson(const planning::PlanResult& plan) {
           {"reason", f.reason}};
 }
 
-json RunOne(const Scenario& s, const TrialOptions& options) {
-  const auto t_total = Clock::now();
-  json timings = json::object();
+/// The state one trial carries from stage to stage. The stages run in order; each returns
+/// false when the trial's record is final (an outcome was decided).
+struct TrialRun {
+  const Scenario& s;
+  const TrialOptions& options;
+  Clock::time_point t_total = Clock::now();
   RobotModel owned;
-  const RobotModel* robot = options.robot;
-  if (!robot) {
-    owned = LoadTrialRobot(s);
-    robot = &owned;
+  const RobotModel* robot = nullptr;
+  planning::PlannerConfig planner;
+  Eigen::VectorXd q0;
+  SceneSpec scene;  // the truth: physics and scoring only
+  std::unique_ptr<sim::World> world;
+  TrialRecord rec;
+  /// Where the estimate was seen from: the camera of the frontal view, or the robot base.
+  Eigen::Vector3d p_W_view = Eigen::Vector3d::Zero();
+  SceneEstimate estimate;
+  std::vector<int> candidates;  // estimated fruits the selector may pick, in order
+  std::vector<Planned> tried;
+  const Planned* chosen = nullptr;
+  FruitRef target_truth;  // the real fruit the chosen estimate shows
+  sim::ExecutionResult executed;
+
+  TrialRun(const Scenario& scenario, const TrialOptions& o) : s(scenario), options(o) {}
+  void Time(const char* stage, Clock::time_point t0) { rec.timings_s[stage] += Since(t0); }
+  bool Fail(sim::Outcome outcome, const std::string& reason) {
+    return Fail(sim::OutcomeName(outcome), reason);
   }
-  const planning::PlannerConfig planner = PlannerFromScenario(s);
-  const Eigen::VectorXd q0 = StartConfiguration(s, *robot);
+  bool Fail(const std::string& outcome, const std::string& reason) {
+    rec.outcome = outcome;
+    rec.reason = reason;
+    return false;
+  }
+};
 
+/// Scene generation, the world, and settling until the plants hang at rest.
+bool StageSettle(TrialRun& r) {
+  const Scenario& s = r.s;
+  if (!(r.robot = r.options.robot)) {
+    r.owned = LoadTrialRobot(s);
+    r.robot = &r.owned;
+  }
+  r.planner = PlannerFromScenario(s);
+  r.q0 = StartConfiguration(s, *r.robot);
   auto t = Clock::now();
-  const SceneSpec scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
-  timings["scene"] = Since(t);
-  const std::vector<int> candidates = Candidates(s, scene);
-
-  json rec;
-  rec["outcome"] = "";
-  rec["reason"] = "";
-  rec["seed"] = s.seed;
-  rec["scenario_digest"] = ScenarioDigest(s);
-  rec["crop_preset"] = s.crop.preset;
-  rec["planner"] = s.planner_name;
-  rec["stem_estimate_mode"] = s.stem_estimate.mode;
-  // Every key is present in every record (null or -1 where a stage did not run).
-  for (const char* k : {"target", "fruit_center_m", "fruit_side", "stem_true_m", "stem_estimate_m",
-                        "stem_error_m", "planner_status", "planner_metrics", "ik"})
-    rec[k] = nullptr;
-  rec["tracking_error_m"] = -1.0;
-  rec["tracking_error_rms_m"] = -1.0;
-  rec["grasp_position_error_m"] = -1.0;
-  rec["grasp_residual_m"] = -1.0;
-  rec["p_TF_grasp_m"] = nullptr;
-  rec["grasp_angle_error_deg"] = -1.0;
-  rec["cycle_time_s"] = 0.0;
-  rec["contacts"] = ContactsJson(sim::ContactSummary{});
-  rec["fruits_knocked_off"] = 0;
+  r.scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
+  r.Time("scene", t);
+  TrialRecord& rec = r.rec;
+  rec.seed = s.seed;
+  rec.scenario_digest = ScenarioDigest(s);
+  rec.scene_digest = SceneDigest(r.scene);
+  rec.crop_preset = s.crop.preset;
+  rec.planner = s.planner_name;
+  rec.stem_estimate_mode = s.stem_estimate.mode;
+  rec.estimate.mode = s.stem_estimate.mode;
+  rec.contacts = ContactsJson(sim::ContactSummary{});
+  r.p_W_view = r.scene.X_WB.translation();
 
   t = Clock::now();
   sim::WorldOptions wo;
@@ -326,116 +330,159 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   wo.max_speed_m_s = s.physics.max_speed_m_s;
   wo.max_kinetic_energy_J = s.physics.max_kinetic_energy_J;
   wo.implicit_springs = s.physics.implicit_springs;
-  sim::World world(scene, *robot, q0, wo);
-  timings["build"] = Since(t);
+  r.world = std::make_unique<sim::World>(r.scene, *r.robot, r.q0, wo);
+  r.Time("build", t);
   t = Clock::now();
   // The planner must see the plant as it hangs, not as it was generated: settle_s is the
-  // minimum, then until every plant body is at rest (the oracle's fruit and stem positions).
+  // minimum, then until every plant body is at rest.
   sim::SettleToRestOptions so;
   so.min_s = s.physics.settle_s;
   so.max_s = std::max(so.max_s, s.physics.settle_s);
-  const sim::SettleToRestResult settle = sim::SettleToRest(world, q0, so);
-  const bool settled = settle.ok;
-  timings["settle"] = Since(t);
-  rec["physics"] = {{"rate_hz", s.physics.rate_hz},
-                    {"bodies", world.body_count()},
-                    {"constraints", world.constraint_count()},
-                    {"settle_s", settle.time_s},
-                    {"settled_at_rest", settle.at_rest},
-                    {"settle_max_stem_fruit_speed_m_s", settle.max_stem_fruit_speed_m_s}};
+  const sim::SettleToRestResult settle = sim::SettleToRest(*r.world, r.q0, so);
+  r.Time("settle", t);
+  rec.physics = {{"rate_hz", s.physics.rate_hz},
+                 {"bodies", r.world->body_count()},
+                 {"constraints", r.world->constraint_count()},
+                 {"settle_s", settle.time_s},
+                 {"settled_at_rest", settle.at_rest},
+                 {"settle_max_stem_fruit_speed_m_s", settle.max_stem_fruit_speed_m_s}};
+  if (!settle.ok)
+    return r.Fail(sim::Outcome::kSimulationDiverged,
+                  "simulation diverged while the plants settled: " + *r.world->diverged());
+  return true;
+}
 
-  auto finish = [&](json& r) {
-    r["physics"]["steps"] = world.steps();
-    if (options.include_timings) {
-      timings["total"] = Since(t_total);
-      r["timings_s"] = timings;
-    }
-    return r;
-  };
-  if (!settled) {
-    rec["outcome"] = sim::OutcomeName(sim::Outcome::kSimulationDiverged);
-    rec["reason"] = "simulation diverged while the plants settled: " + *world.diverged();
-    return finish(rec);
-  }
-  if (candidates.empty()) {
-    rec["outcome"] = sim::OutcomeName(sim::Outcome::kUnreachable);
-    rec["reason"] = "no fruit on side '" + s.target.side + "' of its stem among " +
-                    std::to_string(scene.FruitCount()) + " fruits";
-    return finish(rec);
-  }
+/// What the planner will know. Oracle and injected read the settled world; the injected
+/// error is drawn per target in StageSelect (it depends on which fruit is the target).
+bool StageEstimate(TrialRun& r) {
+  const auto t = Clock::now();
+  r.estimate = OracleEstimate(r.scene, *r.world);
+  r.estimate.mode = r.s.stem_estimate.mode;
+  r.Time("estimate", t);
+  return true;
+}
 
-  // Target selection: the first candidate the planner reaches ("auto"), or the given one.
-  t = Clock::now();
-  std::vector<Planned> tried;
-  for (int index : candidates) {
-    tried.push_back(PlanFor(s, scene, world, *robot, q0, planner, index));
-    if (tried.back().ok()) break;
+/// Candidate targets from the estimate: the given fruit, or every estimated fruit on the
+/// requested side (against its estimated stem), nearest the robot first.
+bool StageSelectCandidates(TrialRun& r) {
+  const Scenario& s = r.s;
+  const SceneEstimate& e = r.estimate;
+  const Eigen::Vector3d base = r.scene.X_WB.translation();
+  const int n = static_cast<int>(e.fruits.size());
+  if (s.target.index != "auto" && s.target.index != "each") {
+    // A numbered target names a real fruit (the experimenter's choice); the oracle and
+    // injected estimates list the scene's fruits in the same order.
+    const int index = std::stoi(s.target.index);
+    const int count = r.scene.FruitCount();
+    if (index >= count)
+      throw InputError(s.source + ": key 'target.index': value " + s.target.index +
+                       " does not exist; the scene has " + std::to_string(count) + " fruits (0.." +
+                       std::to_string(count - 1) + ")");
+    r.candidates = {index};
+    return true;
   }
-  timings["plan"] = Since(t);
-  const Planned& p = tried.back().ok() ? tried.back() : tried.front();
+  std::vector<std::pair<double, int>> order;
+  for (int i = 0; i < n; ++i) {
+    if (e.fruits[i].stem < 0) continue;
+    const Side side = EstimatedSide(e, i, base);
+    if (s.target.side != "any" && s.target.side != SideName(side)) continue;
+    order.emplace_back((e.fruits[i].p_W_center - base).head<2>().norm(), i);
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& o : order) r.candidates.push_back(o.second);
+  if (r.candidates.empty())
+    return r.Fail(sim::Outcome::kUnreachable,
+                  "no fruit on side '" + s.target.side + "' of its stem among " +
+                      std::to_string(n) + " fruits");
+  return true;
+}
+
+/// Target selection and planning: the first candidate the planner reaches ("auto"), or the
+/// given one. The injected error is drawn for each candidate's stem.
+bool StagePlan(TrialRun& r) {
+  const auto t = Clock::now();
+  for (int index : r.candidates) {
+    SceneEstimate e = r.estimate;
+    if (r.s.stem_estimate.mode == "injected")
+      InjectError(r.s.stem_estimate, r.s.seed, index, r.p_W_view, &e);
+    r.tried.push_back(PlanFor(e, index, r.scene.X_WB, *r.robot, r.q0, r.planner));
+    if (r.tried.back().ok()) break;
+  }
+  r.Time("plan", t);
+  r.chosen = r.tried.back().ok() ? &r.tried.back() : &r.tried.front();
   double plan_wall = 0;
-  for (const auto& c : tried) plan_wall += c.plan.metrics.total_time_s;
-  timings["planner_internal"] = plan_wall;
-  rec["target"] = {{"index", p.index},
-                   {"plant", p.ref.plant},
-                   {"fruit", p.ref.fruit},
-                   {"candidates_tried", tried.size()}};
-  rec["fruit_center_m"] = Vec(p.p_W_fruit);
-  rec["fruit_side"] = SideName(p.side);
-  rec["stem_true_m"] = Vec(p.stem_true);
-  rec["stem_estimate_m"] = Vec(p.stem_estimate);
-  rec["stem_error_m"] = (p.stem_estimate - p.stem_true).norm();
-  rec["planner_status"] =
-      p.scene_problem.empty() ? planning::PlannerStatusName(p.plan.status) : "invalid_scene";
-  rec["planner_metrics"] = MetricsJson(p.plan.metrics);
-  rec["ik"] = IkJson(p.plan);
-  rec["contacts"] = ContactsJson(world.contacts());
-  if (p.goal_ik) {
-    rec["ik"]["goal_reachable"] = p.goal_ik->converged();
-    rec["ik"]["goal_status"] = planning::IkStatusName(p.goal_ik->status);
-    rec["ik"]["goal_position_error_m"] = p.goal_ik->position_error_m;
-    rec["ik"]["goal_attempts"] = p.goal_ik->attempts;
+  for (const auto& c : r.tried) plan_wall += c.plan.metrics.total_time_s;
+  r.rec.timings_s["planner_internal"] = plan_wall;
+  const Planned& p = *r.chosen;
+  TrialRecord& rec = r.rec;
+  // Scoring against the truth (never read before this point).
+  r.target_truth = r.estimate.mode == "perceived"
+                       ? MatchFruitToTruth(p.estimate.fruits[p.index], r.scene, *r.world)
+                       : r.scene.FruitByIndex(p.index);
+  rec.estimate = ScoreEstimate(p.estimate, p.index, r.target_truth, r.scene, *r.world, r.p_W_view);
+  rec.target_index = p.index;
+  rec.candidates_tried = static_cast<int>(r.tried.size());
+  rec.fruit_side = SideName(p.side);
+  if (r.target_truth.valid()) {
+    rec.target_plant = r.target_truth.plant;
+    rec.target_fruit = r.target_truth.fruit;
+    const Eigen::Vector3d p_WF = r.world->FruitPose(r.target_truth).translation();
+    rec.fruit_center_m = p_WF;
+    rec.stem_true_m = r.world->StemAxisAt(r.target_truth.plant, p_WF.z());
+    const EstimatedFruit& f = p.estimate.fruits[p.index];
+    if (f.stem >= 0) rec.stem_estimate_m = p.estimate.stems[f.stem].AxisAt(p_WF.z());
+    rec.stem_error_m = rec.estimate.stem_error_m;
   }
+  rec.planner_status =
+      p.scene_problem.empty() ? planning::PlannerStatusName(p.plan.status) : "invalid_scene";
+  rec.planner_metrics = MetricsJson(p.plan.metrics);
+  rec.ik = IkJson(p.plan);
+  if (p.goal_ik) {
+    rec.ik["goal_reachable"] = p.goal_ik->converged();
+    rec.ik["goal_status"] = planning::IkStatusName(p.goal_ik->status);
+    rec.ik["goal_position_error_m"] = p.goal_ik->position_error_m;
+    rec.ik["goal_attempts"] = p.goal_ik->attempts;
+  }
+  if (!r.target_truth.valid())
+    return r.Fail("fruit_not_detected", "the selected fruit " + std::to_string(p.index) +
+                                            " of the estimate matches no real fruit within 5 cm");
   if (p.unreachable()) {
-    rec["ik"]["feasible"] = false;
-    rec["ik"]["reason"] = std::string("no IK solution for the grasp pose: ") +
-                          planning::IkStatusName(p.goal_ik->status);
-    rec["outcome"] = sim::OutcomeName(sim::Outcome::kUnreachable);
+    rec.ik["feasible"] = false;
+    rec.ik["reason"] = std::string("no IK solution for the grasp pose: ") +
+                       planning::IkStatusName(p.goal_ik->status);
     std::ostringstream out;
     out << "no IK solution for the grasp pose of fruit " << p.index << " ("
         << planning::IkStatusName(p.goal_ik->status) << ", residual " << p.goal_ik->position_error_m
         << " m after " << p.goal_ik->attempts << " attempts)";
-    rec["reason"] = out.str();
-    return finish(rec);
+    return r.Fail(sim::Outcome::kUnreachable, out.str());
   }
-  if (!p.scene_problem.empty()) {
-    rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
-    rec["reason"] = "planning scene: " + p.scene_problem;
-    return finish(rec);
-  }
-  if (p.plan.status != planning::PlannerStatus::kSuccess) {
-    rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
-    rec["reason"] = std::string("planner ") + planning::PlannerStatusName(p.plan.status) + ": " +
-                    p.plan.message;
-    return finish(rec);
-  }
-  if (p.plan.trajectory.empty()) {
-    rec["outcome"] = sim::OutcomeName(sim::Outcome::kPlannerFailed);
-    rec["reason"] = "the planner returned an empty trajectory: " + p.plan.feasibility.reason;
-    return finish(rec);
-  }
+  if (!p.scene_problem.empty())
+    return r.Fail(sim::Outcome::kPlannerFailed, "planning scene: " + p.scene_problem);
+  if (p.plan.status != planning::PlannerStatus::kSuccess)
+    return r.Fail(sim::Outcome::kPlannerFailed, std::string("planner ") +
+                                                    planning::PlannerStatusName(p.plan.status) +
+                                                    ": " + p.plan.message);
+  if (p.plan.trajectory.empty())
+    return r.Fail(sim::Outcome::kPlannerFailed,
+                  "the planner returned an empty trajectory: " + p.plan.feasibility.reason);
   if (!p.plan.feasibility.feasible) {
-    rec["outcome"] = sim::OutcomeName(sim::Outcome::kUnreachable);
-    rec["reason"] = "no feasible joint trajectory to fruit " + std::to_string(p.index) + ": " +
-                    p.plan.feasibility.reason;
+    std::string reason = "no feasible joint trajectory to fruit " + std::to_string(p.index) +
+                         ": " + p.plan.feasibility.reason;
     if (!p.plan.feasibility.within_joint_limits) {
-      const std::string worst = WorstJointLimitExcess(*robot, p.plan.trajectory);
-      if (!worst.empty()) rec["reason"] = rec["reason"].get<std::string>() + " (" + worst + ")";
+      const std::string worst = WorstJointLimitExcess(*r.robot, p.plan.trajectory);
+      if (!worst.empty()) reason += " (" + worst + ")";
     }
-    return finish(rec);
+    return r.Fail(sim::Outcome::kUnreachable, reason);
   }
+  return true;
+}
 
-  world.SetTarget(p.ref);
+/// Approach, grasp, cut and carry in Bullet, on the real fruit the estimate showed.
+bool StageExecute(TrialRun& r) {
+  const Scenario& s = r.s;
+  sim::World& world = *r.world;
+  world.SetTarget(r.target_truth);
   world.ResetContacts();
   sim::ExecutionOptions eo;
   eo.grasp_position_m = s.thresholds.grasp_position_m;
@@ -444,40 +491,64 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   eo.stem_impulse_Ns = s.thresholds.stem_impulse_Ns;
   eo.hold_distance_m = s.thresholds.hold_distance_m;
   eo.grasp_hold_s = s.physics.grasp_hold_s;
-  const sim::ExecutionResult ex = sim::ExecuteHarvest(world, *robot, p.plan.trajectory, p.ref, eo);
-  timings["approach"] = ex.approach_wall_s;
-  if (ex.carry_wall_s > 0) timings["carry"] = ex.carry_wall_s;  // only when grasped
-  rec["outcome"] = sim::OutcomeName(ex.outcome);
-  rec["reason"] = ex.reason;
-  rec["tracking_error_m"] = ex.tracking_error_max_m;
-  rec["tracking_error_rms_m"] = ex.tracking_error_rms_m;
-  rec["grasp_position_error_m"] = ex.grasp_position_error_m;
-  rec["grasp_residual_m"] = ex.grasp_residual_m;
-  if (ex.grasp_residual_m >= 0) rec["p_TF_grasp_m"] = Vec(ex.p_TF_grasp);
-  rec["grasp_angle_error_deg"] =
-      ex.grasp_angle_error_rad < 0 ? -1.0 : ex.grasp_angle_error_rad * 180 / std::numbers::pi;
-  rec["cycle_time_s"] = ex.cycle_time_s;
-  rec["contacts"] = ContactsJson(ex.contacts);
-  rec["fruits_knocked_off"] = ex.fruits_knocked_off;
+  r.executed = sim::ExecuteHarvest(world, *r.robot, r.chosen->plan.trajectory, r.target_truth, eo);
+  r.rec.timings_s["approach"] = r.executed.approach_wall_s;
+  if (r.executed.carry_wall_s > 0) r.rec.timings_s["carry"] = r.executed.carry_wall_s;
+  return true;
+}
 
-  if (!options.snapshot_png.empty()) {
-    t = Clock::now();
-    sim::SnapshotInput in;
-    in.scene = &scene;
-    in.robot = robot;
-    const auto& traj = p.plan.trajectory;
-    for (int k = 0; k <= 5; ++k)
-      in.arm_configurations.push_back(traj.q[(traj.q.size() - 1) * k / 5]);
-    in.p_W_tcp_path = ex.p_W_tcp;
-    in.target = p.ref;
-    in.p_W_stem_estimate = p.stem_estimate;
-    in.title = "cropsim trial: " + s.crop.preset + ", planner " + s.planner_name + ", fruit " +
-               std::to_string(p.index) + " (" + SideName(p.side) + "), outcome " +
-               rec["outcome"].get<std::string>();
-    sim::WriteSnapshot(in, options.snapshot_png);
-    timings["snapshot"] = Since(t);
+/// The harvest outcome and its metrics.
+void StageEvaluate(TrialRun& r) {
+  const sim::ExecutionResult& ex = r.executed;
+  TrialRecord& rec = r.rec;
+  rec.outcome = sim::OutcomeName(ex.outcome);
+  rec.reason = ex.reason;
+  rec.tracking_error_m = ex.tracking_error_max_m;
+  rec.tracking_error_rms_m = ex.tracking_error_rms_m;
+  rec.grasp_position_error_m = ex.grasp_position_error_m;
+  rec.grasp_residual_m = ex.grasp_residual_m;
+  if (ex.grasp_residual_m >= 0) rec.p_TF_grasp_m = ex.p_TF_grasp;
+  rec.grasp_angle_error_deg =
+      ex.grasp_angle_error_rad < 0 ? -1.0 : ex.grasp_angle_error_rad * 180 / std::numbers::pi;
+  rec.cycle_time_s = rec.view_time_s + ex.cycle_time_s;
+  rec.contacts = ContactsJson(ex.contacts);
+  rec.fruits_knocked_off = ex.fruits_knocked_off;
+}
+
+void WriteTrialSnapshot(TrialRun& r) {
+  const auto t = Clock::now();
+  const Planned& p = *r.chosen;
+  sim::SnapshotInput in;
+  in.scene = &r.scene;
+  in.robot = r.robot;
+  const auto& traj = p.plan.trajectory;
+  for (int k = 0; k <= 5; ++k) in.arm_configurations.push_back(traj.q[(traj.q.size() - 1) * k / 5]);
+  in.p_W_tcp_path = r.executed.p_W_tcp;
+  in.target = r.target_truth;
+  if (r.rec.stem_estimate_m) in.p_W_stem_estimate = *r.rec.stem_estimate_m;
+  in.title = "cropsim trial: " + r.s.crop.preset + ", planner " + r.s.planner_name + ", fruit " +
+             std::to_string(p.index) + " (" + SideName(p.side) + "), outcome " + r.rec.outcome;
+  sim::WriteSnapshot(in, r.options.snapshot_png);
+  r.Time("snapshot", t);
+}
+
+TrialRecord RunOne(const Scenario& s, const TrialOptions& options) {
+  TrialRun r(s, options);
+  const bool executed = StageSettle(r) && StageEstimate(r) && StageSelectCandidates(r) &&
+                        StagePlan(r) && StageExecute(r);
+  if (executed) {
+    StageEvaluate(r);
+    if (!options.snapshot_png.empty()) WriteTrialSnapshot(r);
   }
-  return finish(rec);
+  if (r.world) {
+    if (!executed) r.rec.contacts = ContactsJson(r.world->contacts());
+    r.rec.physics["steps"] = r.world->steps();
+  }
+  if (options.include_timings)
+    r.rec.timings_s["total"] = Since(r.t_total);
+  else
+    r.rec.timings_s.clear();
+  return r.rec;
 }
 
 }  // namespace
@@ -551,11 +622,15 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   return ScenarioToYamlString(full);
 }
 
-json RunTrial(const Scenario& scenario, const TrialOptions& options) {
+TrialRecord RunTrialRecord(const Scenario& scenario, const TrialOptions& options) {
   if (scenario.target.index != "each") return RunOne(scenario, options);
   Scenario one = scenario;
   one.target.index = "auto";
   return RunOne(one, options);
+}
+
+json RunTrial(const Scenario& scenario, const TrialOptions& options) {
+  return RunTrialRecord(scenario, options).ToJson();
 }
 
 std::vector<json> RunTrials(const Scenario& scenario, const TrialOptions& options) {
@@ -568,7 +643,7 @@ std::vector<json> RunTrials(const Scenario& scenario, const TrialOptions& option
     one.target.index = std::to_string(index);
     TrialOptions o = options;
     if (!o.snapshot_png.empty()) o.snapshot_png.clear();
-    out.push_back(RunOne(one, o));
+    out.push_back(RunOne(one, o).ToJson());
   }
   return out;
 }

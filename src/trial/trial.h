@@ -1,8 +1,10 @@
 #pragma once
-/// One trial end to end (architecture.md "One trial, as data"): scenario → procedural
-/// greenhouse → Bullet world, settled → target selection and the planner's view of the scene
-/// (oracle, or oracle plus an injected stem offset) → PlanHarvest → execution in Bullet →
-/// harvest outcome → one JSON record. The only module that knows both sim and planning.
+/// One trial end to end (architecture.md "One trial, as data"), as named stages: settle
+/// (scene → Bullet world → plants at rest), look (perceived mode: viewing poses, frames),
+/// estimate (SceneEstimate: oracle, injected error or perception), select (candidates from
+/// the estimate only), plan (PlanHarvest on the estimate), execute (Bullet) and evaluate
+/// (outcome) → one TrialRecord. The truth is read only to run physics and to score the
+/// estimate. The only module that knows both sim and planning.
 ///
 /// Thread safety: RunTrial may be called concurrently from several threads; each call owns
 /// its Bullet world; a RobotModel passed in TrialOptions is only read.
@@ -16,6 +18,7 @@
 
 #include "core/robot_model.h"
 #include "core/scenario.h"
+#include "core/trial_record.h"
 
 namespace cropsim::trial {
 
@@ -39,6 +42,8 @@ std::string EffectiveScenarioYaml(const Scenario& scenario);
 /// Runs one trial. For target.index = "each" it runs the first fruit on the requested side;
 /// use RunTrials for all of them. Expected failures are the record's `outcome`; bad input
 /// throws InputError.
+TrialRecord RunTrialRecord(const Scenario& scenario, const TrialOptions& options = {});
+/// RunTrialRecord as its JSON line.
 nlohmann::json RunTrial(const Scenario& scenario, const TrialOptions& options = {});
 
 /// One record per target: for target.index = "each", every fruit on `side` (nearest the

@@ -49,15 +49,32 @@ TEST(Experiment, TrialAppliesLevelsAndSeedToTheBaseScenario) {
   EXPECT_FALSE(e.base_scenario["planner"]);
 }
 
-TEST(Experiment, TrialSeedsAreDistinctAndDependOnlyOnSeedAndIndex) {
+TEST(Experiment, PairedCellsShareTheSeedOfEachRepetition) {
   const Experiment a = LoadExperimentString(kExperiment, "a.yaml");
   const Experiment b = LoadExperimentString(kExperiment, "b.yaml");
   std::set<uint64_t> seeds;
   for (int k = 0; k < a.num_trials(); ++k) {
     EXPECT_EQ(MakeTrial(a, k).seed, MakeTrial(b, k).seed);
+    // Repetition r of every cell has the seed of repetition r of cell 0.
+    EXPECT_EQ(MakeTrial(a, k).seed, MakeTrial(a, k % a.trials_per_cell).seed);
     seeds.insert(MakeTrial(a, k).seed);
   }
-  EXPECT_EQ(seeds.size(), 24u);
+  EXPECT_EQ(seeds.size(), 4u);  // one per repetition
+}
+
+TEST(Experiment, UnpairedFactorDrawsItsOwnSeedsPerLevel) {
+  std::string text = kExperiment;
+  text.replace(text.find("    levels: [heuristic"), 4, "    paired: false\n    ");
+  const Experiment e = LoadExperimentString(text, "u.yaml");
+  ASSERT_FALSE(e.factors[0].paired);
+  ASSERT_TRUE(e.factors[1].paired);
+  std::set<uint64_t> seeds;
+  for (int k = 0; k < e.num_trials(); ++k) seeds.insert(MakeTrial(e, k).seed);
+  EXPECT_EQ(seeds.size(), 12u);  // 3 planners × 4 repetitions; the error levels stay paired
+  // Cells 0 and 1 differ only in the paired error level: same seeds.
+  EXPECT_EQ(MakeTrial(e, 0).seed, MakeTrial(e, 4).seed);
+  // Cells 0 and 2 differ in the unpaired planner: different seeds.
+  EXPECT_NE(MakeTrial(e, 0).seed, MakeTrial(e, 8).seed);
 }
 
 TEST(Experiment, DigestChangesWhenTheExperimentChanges) {

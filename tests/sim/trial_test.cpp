@@ -122,12 +122,15 @@ TEST(TrialEndToEnd, InjectedStemErrorHasTheRequestedMagnitudeAndDirection) {
       FromYaml("seed: 1\nstem_estimate: {mode: injected, error_m: 0.03, direction: radial}\n"));
   EXPECT_NEAR(r["stem_error_m"].get<double>(), 0.03, 1e-12);
   const auto t = r["stem_true_m"], e = r["stem_estimate_m"];
-  // Radial: towards the robot base at the origin, horizontal.
+  // Radial: along the line from the robot base at the origin to the stem, either sign.
   const double dx = e[0].get<double>() - t[0].get<double>(),
                dy = e[1].get<double>() - t[1].get<double>();
   const double tx = -t[0].get<double>(), ty = -t[1].get<double>();
-  EXPECT_NEAR((dx * tx + dy * ty) / (0.03 * std::hypot(tx, ty)), 1.0, 1e-9);
-  EXPECT_EQ(e[2].get<double>(), t[2].get<double>());
+  EXPECT_NEAR(std::abs(dx * tx + dy * ty) / (0.03 * std::hypot(tx, ty)), 1.0, 1e-9);
+  EXPECT_NEAR(e[2].get<double>(), t[2].get<double>(), 1e-12);
+  // The record splits it along the viewing ray (all of it) and across it (none).
+  EXPECT_NEAR(std::abs(r["estimate"]["stem_error_along_ray_m"].get<double>()), 0.03, 1e-9);
+  EXPECT_NEAR(r["estimate"]["stem_error_across_ray_m"].get<double>(), 0.0, 1e-9);
 }
 
 TEST(TrialDeterminism, SameScenarioAndSeedGiveAByteIdenticalRecord) {

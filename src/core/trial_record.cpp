@@ -1,0 +1,221 @@
+#include "core/trial_record.h"
+
+#include <algorithm>
+#include <cmath>
+#include <variant>
+
+#include "core/error.h"
+
+namespace cropsim {
+namespace {
+
+using nlohmann::json;
+
+/// One field of a struct: its key and a member pointer. The same table reads and writes.
+template <typename S>
+struct Field {
+  const char* key;
+  std::variant<double S::*, int S::*, bool S::*, std::string S::*, uint64_t S::*> member;
+};
+
+/// NaN and ±inf are not JSON numbers: they are written as null and read back as NaN.
+json Number(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+template <typename S>
+void WriteFields(const S& s, const std::vector<Field<S>>& fields, json* out) {
+  for (const auto& f : fields)
+    std::visit(
+        [&](auto m) {
+          using T = std::decay_t<decltype(s.*m)>;
+          if constexpr (std::is_same_v<T, double>)
+            (*out)[f.key] = Number(s.*m);
+          else
+            (*out)[f.key] = s.*m;
+        },
+        f.member);
+}
+
+[[noreturn]] void Bad(const std::string& where, const char* key, const json& value,
+                      const char* expected) {
+  throw InputError("trial record: key '" + where + key + "': value " + value.dump() +
+                   ", expected " + expected);
+}
+
+template <typename S>
+void ReadFields(const json& j, const std::vector<Field<S>>& fields, const std::string& where,
+                S* s) {
+  for (const auto& f : fields) {
+    if (!j.contains(f.key))
+      throw InputError("trial record: key '" + where + f.key + "' is missing");
+    const json& v = j.at(f.key);
+    std::visit(
+        [&](auto m) {
+          using T = std::decay_t<decltype(s->*m)>;
+          if constexpr (std::is_same_v<T, double>) {
+            if (v.is_null())
+              s->*m = NAN;
+            else if (v.is_number())
+              s->*m = v.get<double>();
+            else
+              Bad(where, f.key, v, "a number or null");
+          } else if constexpr (std::is_same_v<T, bool>) {
+            if (!v.is_boolean()) Bad(where, f.key, v, "true or false");
+            s->*m = v.get<bool>();
+          } else if constexpr (std::is_same_v<T, std::string>) {
+            if (!v.is_string()) Bad(where, f.key, v, "a string");
+            s->*m = v.get<std::string>();
+          } else {
+            if (!v.is_number_integer()) Bad(where, f.key, v, "an integer");
+            s->*m = v.get<T>();
+          }
+        },
+        f.member);
+  }
+}
+
+const std::vector<Field<EstimateRecord>>& EstimateFields() {
+  using E = EstimateRecord;
+  static const std::vector<Field<E>> fields = {
+      {"mode", &E::mode},
+      {"stem_detected", &E::stem_detected},
+      {"fruit_detected", &E::fruit_detected},
+      {"association_correct", &E::association_correct},
+      {"stem_error_m", &E::stem_error_m},
+      {"stem_error_along_ray_m", &E::stem_error_along_ray_m},
+      {"stem_error_across_ray_m", &E::stem_error_across_ray_m},
+      {"stem_tilt_error_deg", &E::stem_tilt_error_deg},
+      {"stem_radius_error_m", &E::stem_radius_error_m},
+      {"fruit_center_error_m", &E::fruit_center_error_m},
+      {"fruit_radius_error_m", &E::fruit_radius_error_m},
+      {"views", &E::views},
+      {"frames", &E::frames},
+      {"note", &E::note},
+  };
+  return fields;
+}
+
+const std::vector<Field<TrialRecord>>& RecordFields() {
+  using R = TrialRecord;
+  static const std::vector<Field<R>> fields = {
+      {"outcome", &R::outcome},
+      {"reason", &R::reason},
+      {"seed", &R::seed},
+      {"scenario_digest", &R::scenario_digest},
+      {"scene_digest", &R::scene_digest},
+      {"crop_preset", &R::crop_preset},
+      {"planner", &R::planner},
+      {"stem_estimate_mode", &R::stem_estimate_mode},
+      {"fruit_side", &R::fruit_side},
+      {"stem_error_m", &R::stem_error_m},
+      {"planner_status", &R::planner_status},
+      {"tracking_error_m", &R::tracking_error_m},
+      {"tracking_error_rms_m", &R::tracking_error_rms_m},
+      {"grasp_position_error_m", &R::grasp_position_error_m},
+      {"grasp_residual_m", &R::grasp_residual_m},
+      {"grasp_angle_error_deg", &R::grasp_angle_error_deg},
+      {"cycle_time_s", &R::cycle_time_s},
+      {"view_time_s", &R::view_time_s},
+      {"fruits_knocked_off", &R::fruits_knocked_off},
+  };
+  return fields;
+}
+
+json Vec(const std::optional<Eigen::Vector3d>& v) {
+  if (!v) return nullptr;
+  return json::array({Number(v->x()), Number(v->y()), Number(v->z())});
+}
+
+std::optional<Eigen::Vector3d> ReadVec(const json& j, const char* key) {
+  if (!j.contains(key)) throw InputError(std::string("trial record: key '") + key + "' is missing");
+  const json& v = j.at(key);
+  if (v.is_null()) return std::nullopt;
+  if (!v.is_array() || v.size() != 3) Bad("", key, v, "null or an array of 3 numbers");
+  Eigen::Vector3d out;
+  for (int i = 0; i < 3; ++i) out[i] = v[i].is_number() ? v[i].get<double>() : NAN;
+  return out;
+}
+
+}  // namespace
+
+const std::vector<std::string>& TrialOutcomeNames() {
+  static const std::vector<std::string> names = {
+      "harvested",          "stem_collision",     "stem_damage",         "grasp_missed",
+      "cut_missed",         "unreachable",        "planner_failed",      "fruit_knocked_off",
+      "stem_not_detected",  "fruit_not_detected", "view_unreachable",    "simulation_diverged",
+      "internal_error",
+  };
+  return names;
+}
+
+bool IsTrialOutcome(const std::string& name) {
+  const auto& n = TrialOutcomeNames();
+  return std::find(n.begin(), n.end(), name) != n.end();
+}
+
+json TrialRecord::ToJson() const {
+  json j = json::object();
+  WriteFields(*this, RecordFields(), &j);
+  j["target"] = target_index < 0 ? json(nullptr)
+                                 : json{{"index", target_index},
+                                        {"plant", target_plant},
+                                        {"fruit", target_fruit},
+                                        {"candidates_tried", candidates_tried}};
+  j["fruit_center_m"] = Vec(fruit_center_m);
+  j["stem_true_m"] = Vec(stem_true_m);
+  j["stem_estimate_m"] = Vec(stem_estimate_m);
+  j["p_TF_grasp_m"] = Vec(p_TF_grasp_m);
+  json e = json::object();
+  WriteFields(estimate, EstimateFields(), &e);
+  j["estimate"] = e;
+  j["planner_metrics"] = planner_metrics;
+  j["ik"] = ik;
+  j["contacts"] = contacts;
+  j["physics"] = physics;
+  if (!timings_s.empty()) j["timings_s"] = timings_s;
+  return j;
+}
+
+TrialRecord TrialRecord::FromJson(const json& j) {
+  if (!j.is_object()) throw InputError("trial record: expected a JSON object, got " + j.dump());
+  TrialRecord r;
+  ReadFields(j, RecordFields(), "", &r);
+  if (!IsTrialOutcome(r.outcome))
+    throw InputError("trial record: key 'outcome': value '" + r.outcome +
+                     "' is not a documented outcome");
+  const json& t = j.contains("target") ? j.at("target") : json(nullptr);
+  if (t.is_object()) {
+    r.target_index = t.value("index", -1);
+    r.target_plant = t.value("plant", -1);
+    r.target_fruit = t.value("fruit", -1);
+    r.candidates_tried = t.value("candidates_tried", 0);
+  }
+  r.fruit_center_m = ReadVec(j, "fruit_center_m");
+  r.stem_true_m = ReadVec(j, "stem_true_m");
+  r.stem_estimate_m = ReadVec(j, "stem_estimate_m");
+  r.p_TF_grasp_m = ReadVec(j, "p_TF_grasp_m");
+  if (!j.contains("estimate") || !j.at("estimate").is_object())
+    throw InputError("trial record: key 'estimate' is missing or not an object");
+  ReadFields(j.at("estimate"), EstimateFields(), "estimate.", &r.estimate);
+  r.planner_metrics = j.value("planner_metrics", json(nullptr));
+  r.ik = j.value("ik", json(nullptr));
+  r.contacts = j.value("contacts", json(nullptr));
+  r.physics = j.value("physics", json(nullptr));
+  if (j.contains("timings_s") && j.at("timings_s").is_object())
+    for (const auto& [k, v] : j.at("timings_s").items())
+      if (v.is_number()) r.timings_s[k] = v.get<double>();
+  return r;
+}
+
+TrialRecord TrialRecord::InternalError(const std::string& message) {
+  TrialRecord r;
+  r.outcome = "internal_error";
+  r.reason = message;
+  r.estimate.stem_detected = r.estimate.fruit_detected = r.estimate.association_correct = false;
+  r.estimate.stem_error_m = r.estimate.stem_error_along_ray_m = r.estimate.stem_error_across_ray_m =
+      NAN;
+  r.estimate.stem_tilt_error_deg = r.estimate.stem_radius_error_m = NAN;
+  r.estimate.fruit_center_error_m = r.estimate.fruit_radius_error_m = NAN;
+  return r;
+}
+
+}  // namespace cropsim

@@ -1,0 +1,90 @@
+#pragma once
+/// The record of one trial as a typed struct with one serializer (architecture.md "Results"):
+/// the trial pipeline fills it, the sweep writes it as one JSON line, the report and the
+/// datasets read it back with FromJson; nobody re-types its keys. Sub-objects that belong to
+/// one module (planner metrics, IK feasibility, contacts, physics) are that module's own
+/// serialisation, kept as JSON values here so core does not depend on planning or sim.
+#include <Eigen/Core>
+#include <cstdint>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cropsim {
+
+/// Version of the record layout; bumped whenever a key changes meaning or disappears.
+/// 2: typed record, `estimate` block, scene digest, internal_error and perception outcomes.
+inline constexpr int kTrialRecordSchemaVersion = 2;
+
+/// Every documented outcome (parameters.md "Harvest outcome"), "harvested" first.
+const std::vector<std::string>& TrialOutcomeNames();
+bool IsTrialOutcome(const std::string& name);
+
+/// What the planner was told of the target's stem and fruit, against the truth at the time
+/// the estimate was made (fruit height; W frame). Errors are NaN where nothing was found.
+struct EstimateRecord {
+  std::string mode = "oracle";     // oracle | injected | perceived
+  bool stem_detected = true;       // a stem was found for the target fruit
+  bool fruit_detected = true;      // the target fruit was found
+  bool association_correct = true; // the fruit was tied to its own stem
+  /// Stem axis at the fruit's height: horizontal distance estimate − truth [m], and its parts
+  /// along the horizontal viewing ray (camera to stem; + away from the camera) and across it.
+  double stem_error_m = 0;
+  double stem_error_along_ray_m = 0;
+  double stem_error_across_ray_m = 0;
+  double stem_tilt_error_deg = 0;   // angle between estimated and true axis directions
+  double stem_radius_error_m = 0;   // estimate − truth
+  double fruit_center_error_m = 0;  // |estimate − truth|
+  double fruit_radius_error_m = 0;  // estimate − truth
+  int views = 0;                    // viewing poses visited (perceived)
+  int frames = 0;                   // frames fused (perceived)
+  std::string note;                 // what perception said (status, ambiguity), if anything
+};
+
+struct TrialRecord {
+  std::string outcome;  // one of TrialOutcomeNames()
+  std::string reason;   // why, in words (empty for harvested)
+  uint64_t seed = 0;
+  std::string scenario_digest;  // FNV-1a of the effective scenario
+  std::string scene_digest;     // FNV-1a of the generated plants (equal across paired cells)
+  std::string crop_preset;
+  std::string planner;
+  std::string stem_estimate_mode;
+  // Target (index −1 until selection ran).
+  int target_index = -1;
+  int target_plant = -1;
+  int target_fruit = -1;
+  int candidates_tried = 0;
+  std::optional<Eigen::Vector3d> fruit_center_m;   // true fruit centre in W at planning time
+  std::string fruit_side;                          // front | behind | "" before selection
+  std::optional<Eigen::Vector3d> stem_true_m;      // true stem axis at fruit height, W
+  std::optional<Eigen::Vector3d> stem_estimate_m;  // the planner's stem axis there, W
+  double stem_error_m = -1;  // = estimate.stem_error_m once estimated; −1 before
+  EstimateRecord estimate;
+  std::string planner_status;  // PlannerStatusName, "invalid_scene", or "" if not run
+  nlohmann::json planner_metrics;  // planning::PlanMetricsJson, null if not run
+  nlohmann::json ik;               // feasibility and goal IK, null if not run
+  double tracking_error_m = -1;
+  double tracking_error_rms_m = -1;
+  double grasp_position_error_m = -1;
+  double grasp_residual_m = -1;
+  std::optional<Eigen::Vector3d> p_TF_grasp_m;
+  double grasp_angle_error_deg = -1;
+  double cycle_time_s = 0;  // simulated: viewing motion + approach + grasp + carry
+  double view_time_s = 0;   // simulated time of the viewing motion (perceived)
+  nlohmann::json contacts;  // per category, sim's serialisation
+  int fruits_knocked_off = 0;
+  nlohmann::json physics;   // rates, bodies, settling
+  /// Wall-clock seconds per stage: the only non-deterministic part; empty when left out.
+  std::map<std::string, double> timings_s;
+
+  nlohmann::json ToJson() const;
+  /// Throws InputError naming the key if a required key is missing or has the wrong type.
+  static TrialRecord FromJson(const nlohmann::json& j);
+  /// A record for a trial that threw: every key present, outcome internal_error.
+  static TrialRecord InternalError(const std::string& message);
+};
+
+}  // namespace cropsim
