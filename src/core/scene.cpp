@@ -79,9 +79,9 @@ std::string SceneDigest(const SceneSpec& scene) {
       b.Add(f.segment);
       b.Add(f.p_W_center);
       b.Add(f.p_W_attach);
-      for (double x : {f.length_m, f.diameter_m, f.mass_kg, f.peduncle_length_m,
-                       f.peduncle_diameter_m, f.stiffness_Nm_per_rad, f.damping_ratio,
-                       f.break_force_N})
+      for (double x :
+           {f.length_m, f.diameter_m, f.mass_kg, f.peduncle_length_m, f.peduncle_diameter_m,
+            f.stiffness_Nm_per_rad, f.damping_ratio, f.break_force_N})
         b.Add(x);
     }
   }

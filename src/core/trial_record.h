@@ -25,10 +25,10 @@ bool IsTrialOutcome(const std::string& name);
 /// What the planner was told of the target's stem and fruit, against the truth at the time
 /// the estimate was made (fruit height; W frame). Errors are NaN where nothing was found.
 struct EstimateRecord {
-  std::string mode = "oracle";     // oracle | injected | perceived
-  bool stem_detected = true;       // a stem was found for the target fruit
-  bool fruit_detected = true;      // the target fruit was found
-  bool association_correct = true; // the fruit was tied to its own stem
+  std::string mode = "oracle";      // oracle | injected | perceived
+  bool stem_detected = true;        // a stem was found for the target fruit
+  bool fruit_detected = true;       // the target fruit was found
+  bool association_correct = true;  // the fruit was tied to its own stem
   /// Stem axis at the fruit's height: horizontal distance estimate − truth [m], and its parts
   /// along the horizontal viewing ray (camera to stem; + away from the camera) and across it.
   double stem_error_m = 0;
@@ -63,7 +63,7 @@ struct TrialRecord {
   std::optional<Eigen::Vector3d> stem_estimate_m;  // the planner's stem axis there, W
   double stem_error_m = -1;  // = estimate.stem_error_m once estimated; −1 before
   EstimateRecord estimate;
-  std::string planner_status;  // PlannerStatusName, "invalid_scene", or "" if not run
+  std::string planner_status;      // PlannerStatusName, "invalid_scene", or "" if not run
   nlohmann::json planner_metrics;  // planning::PlanMetricsJson, null if not run
   nlohmann::json ik;               // feasibility and goal IK, null if not run
   double tracking_error_m = -1;
@@ -76,7 +76,7 @@ struct TrialRecord {
   double view_time_s = 0;   // simulated time of the viewing motion (perceived)
   nlohmann::json contacts;  // per category, sim's serialisation
   int fruits_knocked_off = 0;
-  nlohmann::json physics;   // rates, bodies, settling
+  nlohmann::json physics;  // rates, bodies, settling
   /// Wall-clock seconds per stage: the only non-deterministic part; empty when left out.
   std::map<std::string, double> timings_s;
 

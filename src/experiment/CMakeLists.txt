@@ -10,6 +10,7 @@ add_library(cropsim_experiment
   experiment.cpp
   runner.cpp
   report.cpp
+  statistics.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_experiments.cpp
 )
 add_library(cropsim::experiment ALIAS cropsim_experiment)

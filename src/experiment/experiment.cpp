@@ -93,8 +93,8 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
       << YAML::Value << YAML::BeginSeq;
   for (const auto& f : e.factors) {
     out << YAML::BeginMap << YAML::Key << "path" << YAML::Value << f.path << YAML::Key << "label"
-        << YAML::Value << f.label << YAML::Key << "paired" << YAML::Value << f.paired
-        << YAML::Key << "levels" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+        << YAML::Value << f.label << YAML::Key << "paired" << YAML::Value << f.paired << YAML::Key
+        << "levels" << YAML::Value << YAML::Flow << YAML::BeginSeq;
     for (const auto& l : f.levels) out << l;
     out << YAML::EndSeq << YAML::EndMap;
   }

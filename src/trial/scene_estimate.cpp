@@ -87,7 +87,8 @@ void InjectError(const StemEstimateConfig& c, uint64_t seed, int target,
   const double angle = rng.Uniform(-std::numbers::pi, std::numbers::pi);
   const double sign = rng.Uniform() < 0.5 ? -1.0 : 1.0;
   const double n_along = rng.Normal(), n_across = rng.Normal();
-  const double n_tilt = rng.Normal(), tilt_azimuth = rng.Uniform(-std::numbers::pi, std::numbers::pi);
+  const double n_tilt = rng.Normal(),
+               tilt_azimuth = rng.Uniform(-std::numbers::pi, std::numbers::pi);
   const double n_radius = rng.Normal();
   const Eigen::Vector3d n_fruit(rng.Normal(), rng.Normal(), rng.Normal());
   const double u_association = rng.Uniform();

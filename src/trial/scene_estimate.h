@@ -22,9 +22,9 @@ namespace cropsim::trial {
 /// A stem as a polyline of axis points in W (bottom → top) and a radius.
 struct EstimatedStem {
   std::vector<Eigen::Vector3d> axis_W;  // at least two points, increasing z [m]
-  double radius_m = 0.006;            // where radii_m is empty [m]
-  std::vector<double> radii_m;        // per axis point (a tapering stem), or empty [m]
-  double fit_quality = 1;  // [0, 1]: 1 for the oracle, inlier share for perception
+  double radius_m = 0.006;              // where radii_m is empty [m]
+  std::vector<double> radii_m;          // per axis point (a tapering stem), or empty [m]
+  double fit_quality = 1;               // [0, 1]: 1 for the oracle, inlier share for perception
   /// Axis point at height z: linear on the polyline, extrapolated along the end pieces.
   Eigen::Vector3d AxisAt(double z) const;
   /// Radius at height z (linear on the polyline when radii_m is given).

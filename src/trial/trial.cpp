@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <memory>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -119,7 +119,7 @@ Side EstimatedSide(const SceneEstimate& e, int fruit, const Eigen::Vector3d& bas
 }
 
 struct Planned {
-  int index = -1;  // estimated fruit
+  int index = -1;          // estimated fruit
   SceneEstimate estimate;  // what the planner was given (injected errors drawn for this target)
   Side side = Side::kFront;
   planning::PlanningScene scene;
@@ -392,9 +392,9 @@ bool StageSelectCandidates(TrialRun& r) {
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& o : order) r.candidates.push_back(o.second);
   if (r.candidates.empty())
-    return r.Fail(sim::Outcome::kUnreachable,
-                  "no fruit on side '" + s.target.side + "' of its stem among " +
-                      std::to_string(n) + " fruits");
+    return r.Fail(sim::Outcome::kUnreachable, "no fruit on side '" + s.target.side +
+                                                  "' of its stem among " + std::to_string(n) +
+                                                  " fruits");
   return true;
 }
 
@@ -467,8 +467,8 @@ bool StagePlan(TrialRun& r) {
     return r.Fail(sim::Outcome::kPlannerFailed,
                   "the planner returned an empty trajectory: " + p.plan.feasibility.reason);
   if (!p.plan.feasibility.feasible) {
-    std::string reason = "no feasible joint trajectory to fruit " + std::to_string(p.index) +
-                         ": " + p.plan.feasibility.reason;
+    std::string reason = "no feasible joint trajectory to fruit " + std::to_string(p.index) + ": " +
+                         p.plan.feasibility.reason;
     if (!p.plan.feasibility.within_joint_limits) {
       const std::string worst = WorstJointLimitExcess(*r.robot, p.plan.trajectory);
       if (!worst.empty()) reason += " (" + worst + ")";

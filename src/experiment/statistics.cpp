@@ -1,0 +1,167 @@
+#include "experiment/statistics.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "core/random.h"
+#include "experiment/report.h"
+
+namespace cropsim::experiment {
+
+double McNemarExactP(int b, int c) {
+  const int n = b + c;
+  if (n == 0) return 1.0;
+  const int k = std::min(b, c);
+  // P(X ≤ k) for X ~ Binomial(n, ½), summed in logs to stay exact for large n.
+  double cdf = 0;
+  for (int i = 0; i <= k; ++i)
+    cdf += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) -
+                    n * std::log(2.0));
+  return std::min(1.0, 2 * cdf);
+}
+
+PairedComparison ComparePaired(const std::vector<PairedOutcome>& pairs) {
+  PairedComparison r;
+  for (const auto& p : pairs) {
+    if (p.level && p.baseline)
+      ++r.both;
+    else if (p.level)
+      ++r.only_level;
+    else if (p.baseline)
+      ++r.only_baseline;
+    else
+      ++r.neither;
+  }
+  r.pairs = static_cast<int>(pairs.size());
+  const int n = r.pairs;
+  r.mcnemar_p = McNemarExactP(r.only_level, r.only_baseline);
+  if (n == 0) {
+    r.lo = -1;
+    r.hi = 1;
+    return r;
+  }
+  const double a = r.both, b = r.only_level, c = r.only_baseline, d = r.neither;
+  const double p1 = (a + b) / n, p2 = (a + c) / n;
+  r.level_rate = p1;
+  r.baseline_rate = p2;
+  r.difference = p1 - p2;
+  const Interval w1 = WilsonInterval(r.both + r.only_level, n);
+  const Interval w2 = WilsonInterval(r.both + r.only_baseline, n);
+  const double denom = (a + b) * (c + d) * (a + c) * (b + d);
+  const double phi = denom > 0 ? (a * d - b * c) / std::sqrt(denom) : 0.0;
+  const double l1 = p1 - w1.lo, u1 = w1.hi - p1, l2 = p2 - w2.lo, u2 = w2.hi - p2;
+  const double delta = std::sqrt(std::max(0.0, l1 * l1 - 2 * phi * l1 * u2 + u2 * u2));
+  const double eps = std::sqrt(std::max(0.0, u1 * u1 - 2 * phi * u1 * l2 + l2 * l2));
+  r.lo = std::max(-1.0, r.difference - delta);
+  r.hi = std::min(1.0, r.difference + eps);
+  return r;
+}
+
+double LogisticFit::Predict(double x) const { return 1 / (1 + std::exp(-(b0 + b1 * x))); }
+
+LogisticFit FitLogistic(const std::vector<double>& x, const std::vector<int>& y) {
+  LogisticFit f;
+  f.n = static_cast<int>(std::min(x.size(), y.size()));
+  if (f.n < 3) {
+    f.note = "fewer than 3 trials";
+    return f;
+  }
+  int ones = 0;
+  double x_min = x[0], x_max = x[0];
+  for (int i = 0; i < f.n; ++i) {
+    ones += y[i] != 0;
+    x_min = std::min(x_min, x[i]);
+    x_max = std::max(x_max, x[i]);
+  }
+  if (ones == 0 || ones == f.n) {
+    f.note = ones == 0 ? "no successes" : "no failures";
+    f.b0 = ones == 0 ? -INFINITY : INFINITY;
+    return f;
+  }
+  if (x_max - x_min < 1e-12) {
+    f.note = "the covariate does not vary";
+    return f;
+  }
+  Eigen::Vector2d beta(std::log(static_cast<double>(ones) / (f.n - ones)), 0);
+  Eigen::Matrix2d info = Eigen::Matrix2d::Identity();
+  for (f.iterations = 1; f.iterations <= 100; ++f.iterations) {
+    Eigen::Vector2d grad = Eigen::Vector2d::Zero();
+    info.setZero();
+    for (int i = 0; i < f.n; ++i) {
+      const double p = 1 / (1 + std::exp(-(beta[0] + beta[1] * x[i])));
+      const Eigen::Vector2d xi(1, x[i]);
+      grad += (y[i] - p) * xi;
+      info += p * (1 - p) * xi * xi.transpose();
+    }
+    const Eigen::Vector2d step = info.ldlt().solve(grad);
+    beta += step;
+    if (!beta.allFinite() || std::abs(beta[1]) > 1e8) {
+      f.note = "no finite maximum (the outcomes are separated by the covariate)";
+      break;
+    }
+    if (step.norm() < 1e-10 * (1 + beta.norm())) {
+      f.converged = true;
+      break;
+    }
+  }
+  f.b0 = beta[0];
+  f.b1 = beta[1];
+  if (f.converged) {
+    info.setZero();
+    f.log_likelihood = 0;
+    for (int i = 0; i < f.n; ++i) {
+      const double p = f.Predict(x[i]);
+      const Eigen::Vector2d xi(1, x[i]);
+      info += p * (1 - p) * xi * xi.transpose();
+      f.log_likelihood += y[i] ? std::log(p) : std::log(1 - p);
+    }
+    const Eigen::Matrix2d cov = info.inverse();
+    f.se_b0 = std::sqrt(cov(0, 0));
+    f.se_b1 = std::sqrt(cov(1, 1));
+    f.cov_b0_b1 = cov(0, 1);
+  }
+  return f;
+}
+
+namespace {
+/// Largest x in [0, x_max] with P(x) ≥ P(0) − drop for coefficients (b0, b1).
+double ToleranceOf(double b0, double b1, double drop, double x_max, bool* reached) {
+  const double p0 = 1 / (1 + std::exp(-b0));
+  const double target = p0 - drop;
+  *reached = false;
+  if (b1 >= 0 || target <= 0) return x_max;
+  const double x = (std::log(target / (1 - target)) - b0) / b1;
+  if (x >= x_max) return x_max;
+  *reached = true;
+  return std::max(0.0, x);
+}
+}  // namespace
+
+Tolerance ToleranceFromFit(const LogisticFit& fit, double drop, double x_max, uint64_t seed,
+                           int draws) {
+  Tolerance t;
+  if (!fit.converged) {
+    t.value = t.lo = t.hi = NAN;
+    return t;
+  }
+  t.value = ToleranceOf(fit.b0, fit.b1, drop, x_max, &t.reached);
+  // Parametric bootstrap: β ~ N(β̂, Σ) through the Cholesky factor of Σ.
+  const double s0 = fit.se_b0;
+  const double r = s0 > 0 ? fit.cov_b0_b1 / s0 : 0.0;
+  const double s1 = std::sqrt(std::max(0.0, fit.se_b1 * fit.se_b1 - r * r));
+  Rng rng(DeriveSeed(seed, "tolerance"));
+  std::vector<double> v;
+  v.reserve(draws);
+  for (int k = 0; k < draws; ++k) {
+    const double z0 = rng.Normal(), z1 = rng.Normal();
+    bool reached = false;
+    v.push_back(ToleranceOf(fit.b0 + s0 * z0, fit.b1 + r * z0 + s1 * z1, drop, x_max, &reached));
+  }
+  std::sort(v.begin(), v.end());
+  t.lo = v[static_cast<size_t>(0.025 * (draws - 1))];
+  t.hi = v[static_cast<size_t>(0.975 * (draws - 1))];
+  return t;
+}
+
+}  // namespace cropsim::experiment

@@ -1,0 +1,106 @@
+#include "experiment/statistics.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/random.h"
+
+namespace cropsim::experiment {
+namespace {
+
+std::vector<PairedOutcome> Pairs(int a, int b, int c, int d) {
+  std::vector<PairedOutcome> p;
+  p.insert(p.end(), a, {true, true});
+  p.insert(p.end(), b, {true, false});
+  p.insert(p.end(), c, {false, true});
+  p.insert(p.end(), d, {false, false});
+  return p;
+}
+
+TEST(McNemar, ExactPValueMatchesTheBinomialTest) {
+  // scipy.stats.binomtest(k, n, 0.5).pvalue, two-sided.
+  EXPECT_NEAR(McNemarExactP(1, 7), 0.0703125, 1e-12);
+  EXPECT_NEAR(McNemarExactP(17, 3), 0.0025768280029296875, 1e-12);
+  EXPECT_DOUBLE_EQ(McNemarExactP(10, 10), 1.0);
+  EXPECT_DOUBLE_EQ(McNemarExactP(0, 0), 1.0);
+}
+
+TEST(PairedDifference, CountsRatesAndNewcombeIntervalByHand) {
+  // a = 30, b = 2, c = 8, d = 10 (n = 50): Δ = (2 − 8)/50 = −0.12. Newcombe's method 10,
+  // computed separately in Python: Wilson 95 % intervals of 32/50 [0.5014, 0.7586] and 38/50
+  // [0.6259, 0.8570], φ = (300 − 16)/√(32·18·38·12) = 0.5541, δ = 0.1171, ε = 0.1201
+  // → [−0.2371, 0.0001].
+  const PairedComparison r = ComparePaired(Pairs(30, 2, 8, 10));
+  EXPECT_EQ(r.pairs, 50);
+  EXPECT_NEAR(r.level_rate, 0.64, 1e-12);
+  EXPECT_NEAR(r.baseline_rate, 0.76, 1e-12);
+  EXPECT_NEAR(r.difference, -0.12, 1e-12);
+  EXPECT_NEAR(r.lo, -0.23712460687, 1e-9);
+  EXPECT_NEAR(r.hi, 0.00011230109, 1e-9);
+  EXPECT_NEAR(r.mcnemar_p, McNemarExactP(2, 8), 1e-15);
+}
+
+TEST(PairedDifference, IntervalCoversTheTrueDifferenceAboutNinetyFivePercentOfTheTime) {
+  // Correlated pairs: baseline success 0.8; the level loses 10 points on shared plants.
+  Rng rng(7);
+  int covered = 0;
+  const int runs = 2000, n = 60;
+  for (int k = 0; k < runs; ++k) {
+    std::vector<PairedOutcome> p;
+    for (int i = 0; i < n; ++i) {
+      const double u = rng.Uniform();
+      p.push_back({u < 0.7, u < 0.8});
+    }
+    const PairedComparison r = ComparePaired(p);
+    covered += r.lo <= -0.1 && -0.1 <= r.hi;
+  }
+  const double coverage = static_cast<double>(covered) / runs;
+  EXPECT_GT(coverage, 0.93);
+  EXPECT_LT(coverage, 0.985);
+}
+
+const std::vector<double> kX = [] {
+  std::vector<double> x;
+  for (int r = 0; r < 6; ++r)
+    for (int i = 0; i < 10; ++i) x.push_back(0.005 * i);
+  return x;
+}();
+const std::vector<int> kY = {1, 1, 1, 1, 1, 1, 0, 1, 0, 0, 1, 1, 1, 1, 0, 1, 1, 0, 0, 0,
+                             1, 1, 1, 1, 1, 0, 1, 0, 1, 0, 1, 1, 0, 1, 1, 1, 0, 0, 0, 0,
+                             1, 1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 0, 1, 1, 1, 0, 1, 1, 0, 0};
+
+TEST(Logistic, FitMatchesStatsmodelsOnAKnownDataSet) {
+  // statsmodels.api.Logit(y, add_constant(x)).fit(): params, bse, llf, cov_params.
+  const LogisticFit f = FitLogistic(kX, kY);
+  ASSERT_TRUE(f.converged) << f.note;
+  EXPECT_NEAR(f.b0, 3.56333023, 1e-6);
+  EXPECT_NEAR(f.b1, -114.83882569, 1e-5);
+  EXPECT_NEAR(f.se_b0, 0.91091007, 1e-6);
+  EXPECT_NEAR(f.se_b1, 30.15297446, 1e-5);
+  EXPECT_NEAR(f.cov_b0_b1, -25.5341963, 1e-5);
+  EXPECT_NEAR(f.log_likelihood, -27.312657426236612, 1e-8);
+}
+
+TEST(Logistic, SeparatedOrConstantOutcomesSayWhyThereIsNoFit) {
+  EXPECT_FALSE(FitLogistic({0, 0.01, 0.02, 0.03}, {1, 1, 0, 0}).converged);
+  EXPECT_NE(FitLogistic({0, 0.01, 0.02}, {1, 1, 1}).note.find("no failures"), std::string::npos);
+  EXPECT_NE(FitLogistic({0.01, 0.01, 0.01}, {1, 0, 1}).note.find("does not vary"),
+            std::string::npos);
+}
+
+TEST(Tolerance, IsWhereTheFittedSuccessHasDroppedFivePoints) {
+  const LogisticFit f = FitLogistic(kX, kY);
+  const Tolerance t = ToleranceFromFit(f, 0.05, 0.045);
+  ASSERT_TRUE(t.reached);
+  EXPECT_NEAR(f.Predict(t.value), f.Predict(0) - 0.05, 1e-9);
+  EXPECT_LE(t.lo, t.value);
+  EXPECT_GE(t.hi, t.value);
+  // A flat or rising curve never drops: the tolerance is the searched range, not reached.
+  LogisticFit flat = f;
+  flat.b1 = 0;
+  EXPECT_FALSE(ToleranceFromFit(flat, 0.05, 0.045).reached);
+}
+
+}  // namespace
+}  // namespace cropsim::experiment
