@@ -11,6 +11,7 @@ add_library(cropsim_experiment
   runner.cpp
   report.cpp
   statistics.cpp
+  analysis.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_experiments.cpp
 )
 add_library(cropsim::experiment ALIAS cropsim_experiment)

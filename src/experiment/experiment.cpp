@@ -65,9 +65,25 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
   for (size_t i = 0; i < factors.size(); ++i) {
     auto& fm = factors[i];
     Factor f;
-    fm.Read("path", &f.path);
-    if (!ValidPathSyntax(f.path))
-      fm.Fail("path", "'" + f.path + "' is not a dotted scenario path like 'planner.name'");
+    // One path, or several set together by each level (a list of values, one per path).
+    if (fm.Has("paths")) {
+      if (fm.Has("path")) fm.Fail("paths", "give either 'path' or 'paths', not both");
+      YAML::Node ps = fm.Raw("paths");
+      if (!ps.IsSequence() || ps.size() < 2)
+        fm.Fail("paths", "must be a list of two or more dotted scenario paths");
+      for (const auto& p : ps) {
+        const std::string path = p.IsScalar() ? p.as<std::string>() : "";
+        if (!ValidPathSyntax(path))
+          fm.Fail("paths", "'" + path + "' is not a dotted scenario path like 'planner.name'");
+        f.paths.push_back(path);
+        f.path += (f.path.empty() ? "" : "+") + path;
+      }
+    } else {
+      fm.Read("path", &f.path);
+      if (!ValidPathSyntax(f.path))
+        fm.Fail("path", "'" + f.path + "' is not a dotted scenario path like 'planner.name'");
+      f.paths = {f.path};
+    }
     if (seen.count(f.path)) fm.Fail("path", "factor '" + f.path + "' is given twice");
     seen.insert(f.path);
     f.label = f.path;
@@ -77,7 +93,13 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
       fm.Fail("levels", "must be a list of values (e.g. [0, 0.01, 0.02])");
     if (levels.size() == 0)
       fm.Fail("levels", "is an empty list; a factor needs at least one level");
-    for (const auto& l : levels) f.levels.push_back(YAML::Clone(l));
+    for (const auto& l : levels) {
+      if (f.paths.size() > 1 && (!l.IsSequence() || l.size() != f.paths.size()))
+        fm.Fail("levels", "each level of a factor with " + std::to_string(f.paths.size()) +
+                              " paths must be a list of " + std::to_string(f.paths.size()) +
+                              " values, one per path");
+      f.levels.push_back(YAML::Clone(l));
+    }
     fm.Read("paired", &f.paired);
     fm.Finish();
     e.factors.push_back(std::move(f));
@@ -92,9 +114,13 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
       << YAML::Key << "scenario" << YAML::Value << e.base_scenario << YAML::Key << "factors"
       << YAML::Value << YAML::BeginSeq;
   for (const auto& f : e.factors) {
-    out << YAML::BeginMap << YAML::Key << "path" << YAML::Value << f.path << YAML::Key << "label"
-        << YAML::Value << f.label << YAML::Key << "paired" << YAML::Value << f.paired << YAML::Key
-        << "levels" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    out << YAML::BeginMap;
+    if (f.paths.size() > 1)
+      out << YAML::Key << "paths" << YAML::Value << YAML::Flow << f.paths;
+    else
+      out << YAML::Key << "path" << YAML::Value << f.path;
+    out << YAML::Key << "label" << YAML::Value << f.label << YAML::Key << "paired" << YAML::Value
+        << f.paired << YAML::Key << "levels" << YAML::Value << YAML::Flow << YAML::BeginSeq;
     for (const auto& l : f.levels) out << l;
     out << YAML::EndSeq << YAML::EndMap;
   }
@@ -229,7 +255,12 @@ TrialSpec MakeTrial(const Experiment& e, int index) {
   uint64_t unpaired_cell = 0, unpaired_radix = 1;
   for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
     const int n = static_cast<int>(e.factors[i].levels.size());
-    SetPath(t.scenario, e.factors[i].path, e.factors[i].levels[rest % n]);
+    const Factor& f = e.factors[i];
+    const YAML::Node& level = f.levels[rest % n];
+    if (f.paths.size() > 1)
+      for (size_t k = 0; k < f.paths.size(); ++k) SetPath(t.scenario, f.paths[k], level[k]);
+    else
+      SetPath(t.scenario, f.path, level);
     if (!e.factors[i].paired) {
       unpaired_cell += unpaired_radix * static_cast<uint64_t>(rest % n);
       unpaired_radix *= static_cast<uint64_t>(n);

@@ -14,9 +14,10 @@ namespace cropsim::experiment {
 
 /// One factor: a dotted scenario path and its levels (YAML values, usually scalars).
 struct Factor {
-  std::string path;                // e.g. "stem_estimate.error_m"
+  std::string path;                // e.g. "stem_estimate.error_m"; "a+b" for several paths
+  std::vector<std::string> paths;  // the paths a level sets: {path}, or several together
   std::string label;               // for tables and plots; defaults to the path
-  std::vector<YAML::Node> levels;  // at least one
+  std::vector<YAML::Node> levels;  // at least one; a list of values per level for several paths
   /// true (default): every level sees the same plants and random draws (the trial seed does
   /// not depend on this factor's level); false: each level draws its own.
   bool paired = true;

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "experiment/analysis.h"
 #include "experiment/runner.h"
 
 namespace cropsim::experiment {
@@ -37,6 +38,14 @@ namespace {
 
 std::string LevelText(const nlohmann::json& j) {
   if (j.is_string()) return j.get<std::string>();
+  if (j.is_array()) {  // a level of a factor with several paths
+    std::string out;
+    for (const auto& v : j) {
+      if (!out.empty()) out += '/';
+      out += LevelText(v);
+    }
+    return out;
+  }
   return j.dump();
 }
 
@@ -127,7 +136,8 @@ ReportResult WriteReport(const std::string& dir, const ReportOptions& options) {
     std::ofstream csv(fs::path(dir) / "trials.csv");
     csv << "index,cell";
     for (const auto& p : paths) csv << "," << CsvField(p);
-    csv << ",outcome,stem_error_m,cycle_time_s\n";
+    csv << ",outcome,stem_error_m,stem_error_along_ray_m,stem_error_across_ray_m,stem_detected,"
+           "cycle_time_s\n";
     std::vector<const nlohmann::json*> sorted;
     for (const auto& t : r.trials) sorted.push_back(&t);
     std::sort(sorted.begin(), sorted.end(), [](auto* a, auto* b) {
@@ -137,8 +147,12 @@ ReportResult WriteReport(const std::string& dir, const ReportOptions& options) {
       csv << t->at("index").get<int>() << "," << t->at("cell").get<int>();
       for (const auto& p : paths) csv << "," << CsvField(LevelText(t->at("factors").at(p)));
       const auto& rj = t->at("record");
+      const nlohmann::json est = rj.value("estimate", nlohmann::json::object());
       csv << "," << CsvField(rj.value("outcome", "unknown")) << ","
           << Fmt(Number(rj, "stem_error_m"), "%.6g") << ","
+          << Fmt(Number(est, "stem_error_along_ray_m"), "%.6g") << ","
+          << Fmt(Number(est, "stem_error_across_ray_m"), "%.6g") << ","
+          << (est.value("stem_detected", true) ? 1 : 0) << ","
           << Fmt(Number(rj, "cycle_time_s"), "%.6g") << "\n";
     }
     result.files.push_back((fs::path(dir) / "trials.csv").string());
@@ -153,6 +167,8 @@ ReportResult WriteReport(const std::string& dir, const ReportOptions& options) {
     const auto& ctx = r.header["context"];
     md << "cropsim " << ctx.value("program_version", "?") << " (" << ctx.value("git_revision", "?")
        << ", " << ctx.value("build_type", "?") << ") on " << ctx.value("host_name", "?") << ".\n\n";
+    const Analysis analysis = Analyse(r.header, r.trials);
+    if (!analysis.answer_md.empty()) md << analysis.answer_md << "\n";
     md << "Success is the share of trials with outcome `harvested`; the interval is Wilson's 95 %"
           " score interval.\n\n|";
     for (const auto& l : labels) md << " " << l << " |";
@@ -172,7 +188,9 @@ ReportResult WriteReport(const std::string& dir, const ReportOptions& options) {
          << Fmt(1000 * s.median_stem_error_m, "%.1f") << " | " << Fmt(s.median_cycle_time_s, "%.2f")
          << " |\n";
     }
+    WriteAnalysisMarkdown(analysis, md);
     result.files.push_back((fs::path(dir) / "summary.md").string());
+    for (const auto& f : WriteAnalysisCsv(analysis, dir)) result.files.push_back(f);
   }
   if (options.plots) {
     const fs::path script = fs::path(CROPSIM_SOURCE_DIR) / "tools" / "plot" / "report.py";

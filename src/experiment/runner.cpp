@@ -62,7 +62,8 @@ nlohmann::json MakeHeader(const Experiment& e, const Shard& shard) {
   for (const auto& f : e.factors) {
     nlohmann::json levels = nlohmann::json::array();
     for (const auto& l : f.levels) levels.push_back(YamlToJson(l));
-    factors.push_back({{"path", f.path}, {"label", f.label}, {"levels", levels}});
+    factors.push_back(
+        {{"path", f.path}, {"label", f.label}, {"paired", f.paired}, {"levels", levels}});
   }
   return {
       {"type", "header"},

@@ -1,0 +1,263 @@
+#include "experiment/analysis.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "experiment/report.h"
+
+namespace cropsim::experiment {
+namespace {
+
+using nlohmann::json;
+
+std::string Text(const json& j) {
+  if (j.is_string()) return j.get<std::string>();
+  if (j.is_array()) {
+    std::string out;
+    for (const auto& v : j) {
+      if (!out.empty()) out += '/';
+      out += Text(v);
+    }
+    return out;
+  }
+  return j.dump();
+}
+
+std::string Fmt(double x, const char* format) {
+  if (!std::isfinite(x)) return "—";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, x);
+  return buf;
+}
+
+struct Row {
+  int repetition = 0;
+  std::vector<std::string> levels;  // per factor, as text
+  bool harvested = false;
+  double stem_error_m = NAN;  // measured; NaN where no stem estimate was made
+};
+
+double Quantile(std::vector<double> v, double q) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double pos = q * (v.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  return i + 1 < v.size() ? v[i] + (pos - i) * (v[i + 1] - v[i]) : v[i];
+}
+
+int FactorIndex(const std::vector<std::string>& paths, const std::string& needle) {
+  for (size_t i = 0; i < paths.size(); ++i)
+    if (paths[i] == needle || paths[i].find(needle + "+") == 0 ||
+        paths[i].find("+" + needle) != std::string::npos)
+      return static_cast<int>(i);
+  return -1;
+}
+
+/// Pairs of rows that differ only in factor f (level vs baseline), restricted to rows where
+/// factor `split` (if ≥ 0) has level `split_level`.
+PairedComparison Compare(const std::vector<Row>& rows, size_t f, const std::string& level,
+                         const std::string& baseline, int split, const std::string& split_level) {
+  std::map<std::string, std::pair<int, int>> by_key;  // key → (level outcome, baseline outcome)
+  for (const Row& r : rows) {
+    if (split >= 0 && r.levels[split] != split_level) continue;
+    if (r.levels[f] != level && r.levels[f] != baseline) continue;
+    std::string key = std::to_string(r.repetition);
+    for (size_t k = 0; k < r.levels.size(); ++k)
+      if (k != f) key += "|" + r.levels[k];
+    auto& slot = by_key.try_emplace(key, -1, -1).first->second;
+    (r.levels[f] == level ? slot.first : slot.second) = r.harvested ? 1 : 0;
+  }
+  std::vector<PairedOutcome> pairs;
+  for (const auto& [key, p] : by_key)
+    if (p.first >= 0 && p.second >= 0) pairs.push_back({p.first == 1, p.second == 1});
+  return ComparePaired(pairs);
+}
+
+}  // namespace
+
+Analysis Analyse(const json& header, const std::vector<json>& trials) {
+  Analysis a;
+  const json& he = header.at("experiment");
+  const int per_cell = std::max(1, he.value("trials_per_cell", 1));
+  std::vector<std::string> paths, labels;
+  std::vector<std::vector<std::string>> levels;
+  std::vector<bool> paired;
+  for (const auto& f : he.at("factors")) {
+    paths.push_back(f.at("path").get<std::string>());
+    labels.push_back(f.value("label", paths.back()));
+    paired.push_back(f.value("paired", true));
+    levels.emplace_back();
+    for (const auto& l : f.at("levels")) levels.back().push_back(Text(l));
+  }
+  std::vector<Row> rows;
+  for (const auto& t : trials) {
+    Row r;
+    r.repetition = t.at("index").get<int>() % per_cell;
+    for (const auto& p : paths) r.levels.push_back(Text(t.at("factors").at(p)));
+    const json& rec = t.at("record");
+    r.harvested = rec.value("outcome", "") == "harvested";
+    const json& e = rec.contains("estimate") ? rec.at("estimate") : json(nullptr);
+    const bool detected = e.is_object() ? e.value("stem_detected", true) : true;
+    if (detected && rec.contains("stem_error_m") && rec.at("stem_error_m").is_number() &&
+        rec.at("stem_error_m").get<double>() >= 0)
+      r.stem_error_m = rec.at("stem_error_m").get<double>();
+    rows.push_back(std::move(r));
+  }
+  const int planner = FactorIndex(paths, "planner.name");
+  for (size_t f = 0; f < paths.size(); ++f) {
+    if (!paired[f] || levels[f].size() < 2) continue;
+    for (size_t l = 1; l < levels[f].size(); ++l) {
+      PairedRow row{labels[f], levels[f][l], levels[f][0], "all", {}};
+      row.comparison = Compare(rows, f, levels[f][l], levels[f][0], -1, "");
+      a.paired.push_back(row);
+      if (planner >= 0 && static_cast<int>(f) != planner)
+        for (const auto& pl : levels[planner]) {
+          PairedRow split{labels[f], levels[f][l], levels[f][0], labels[planner] + " = " + pl, {}};
+          split.comparison = Compare(rows, f, levels[f][l], levels[f][0], planner, pl);
+          a.paired.push_back(split);
+        }
+    }
+  }
+  // Logistic regression of success on the measured stem error, per planner.
+  std::vector<std::string> groups =
+      planner >= 0 ? levels[planner] : std::vector<std::string>{"all"};
+  for (const auto& g : groups) {
+    LogisticRow lr;
+    lr.group = g;
+    std::vector<double> x;
+    std::vector<int> y;
+    for (const Row& r : rows) {
+      if (planner >= 0 && r.levels[planner] != g) continue;
+      if (!std::isfinite(r.stem_error_m)) {
+        ++lr.excluded;
+        continue;
+      }
+      x.push_back(r.stem_error_m);
+      y.push_back(r.harvested ? 1 : 0);
+    }
+    lr.fit = FitLogistic(x, y);
+    lr.x_max_m = x.empty() ? 0.0 : *std::max_element(x.begin(), x.end());
+    lr.tolerance = ToleranceFromFit(lr.fit, 0.05, lr.x_max_m);
+    a.logistic.push_back(lr);
+  }
+  // The answer, when the experiment varies the planner and what the planner knows.
+  const int estimate = FactorIndex(paths, "stem_estimate.mode");
+  if (planner >= 0 && estimate >= 0) {
+    std::ostringstream md;
+    md << "**The answer.** Success with each stem estimate (pooled over the other factors, "
+          "Wilson 95 % intervals), the measured stem error at fruit height (median / 95th "
+          "percentile) and the stem-error tolerance (the error at which the fitted success "
+          "has dropped 5 points below its zero-error value):\n\n";
+    for (size_t pi = 0; pi < levels[planner].size(); ++pi) {
+      const std::string& pl = levels[planner][pi];
+      md << "- **" << pl << "**:";
+      for (const auto& lv : levels[estimate]) {
+        int n = 0, k = 0;
+        std::vector<double> err;
+        for (const Row& r : rows)
+          if (r.levels[planner] == pl && r.levels[estimate] == lv) {
+            ++n;
+            k += r.harvested;
+            err.push_back(r.stem_error_m);
+          }
+        const Interval w = WilsonInterval(k, n);
+        md << " " << lv << " " << Fmt(n ? 100.0 * k / n : NAN, "%.0f") << " % ("
+           << Fmt(100 * w.lo, "%.0f") << "–" << Fmt(100 * w.hi, "%.0f") << ", n = " << n
+           << "; error " << Fmt(1000 * Quantile(err, 0.5), "%.1f") << " / "
+           << Fmt(1000 * Quantile(err, 0.95), "%.1f") << " mm);";
+      }
+      const LogisticRow& lr = a.logistic[pi];
+      if (lr.fit.converged)
+        md << " tolerance " << Fmt(1000 * lr.tolerance.value, "%.1f") << " mm ("
+           << Fmt(1000 * lr.tolerance.lo, "%.1f") << "–" << Fmt(1000 * lr.tolerance.hi, "%.1f")
+           << ")" << (lr.tolerance.reached ? "" : ", not reached within the measured errors");
+      else
+        md << " tolerance not estimable (" << lr.fit.note << ")";
+      md << ".\n";
+    }
+    a.answer_md = md.str();
+  }
+  return a;
+}
+
+std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> files;
+  {
+    const fs::path p = fs::path(dir) / "paired.csv";
+    std::ofstream csv(p);
+    csv << "factor,level,baseline,stratum,pairs,level_success,baseline_success,difference,"
+           "ci95_lo,ci95_hi,only_level,only_baseline,mcnemar_p\n";
+    for (const auto& r : a.paired) {
+      const auto& c = r.comparison;
+      csv << r.factor << "," << r.level << "," << r.baseline << "," << r.stratum << "," << c.pairs
+          << "," << Fmt(c.level_rate, "%.6f") << "," << Fmt(c.baseline_rate, "%.6f") << ","
+          << Fmt(c.difference, "%.6f") << "," << Fmt(c.lo, "%.6f") << "," << Fmt(c.hi, "%.6f")
+          << "," << c.only_level << "," << c.only_baseline << "," << Fmt(c.mcnemar_p, "%.6g")
+          << "\n";
+    }
+    files.push_back(p.string());
+  }
+  {
+    const fs::path p = fs::path(dir) / "logistic.csv";
+    std::ofstream csv(p);
+    csv << "group,n,excluded,converged,b0,b1_per_m,se_b0,se_b1,tolerance_m,tolerance_lo_m,"
+           "tolerance_hi_m,tolerance_reached,x_max_m,note\n";
+    for (const auto& r : a.logistic) {
+      const auto& f = r.fit;
+      csv << r.group << "," << f.n << "," << r.excluded << "," << (f.converged ? 1 : 0) << ","
+          << Fmt(f.b0, "%.8g") << "," << Fmt(f.b1, "%.8g") << "," << Fmt(f.se_b0, "%.6g") << ","
+          << Fmt(f.se_b1, "%.6g") << "," << Fmt(r.tolerance.value, "%.6g") << ","
+          << Fmt(r.tolerance.lo, "%.6g") << "," << Fmt(r.tolerance.hi, "%.6g") << ","
+          << (r.tolerance.reached ? 1 : 0) << "," << Fmt(r.x_max_m, "%.6g") << "," << f.note
+          << "\n";
+    }
+    files.push_back(p.string());
+  }
+  return files;
+}
+
+void WriteAnalysisMarkdown(const Analysis& a, std::ostream& md) {
+  if (!a.paired.empty()) {
+    md << "\n## Paired comparisons\n\nEach level against its factor's first level on the same "
+          "plants and random draws (matched on the repetition and every other factor). The "
+          "interval is Newcombe's hybrid score interval for a paired difference; p is the exact "
+          "McNemar test on the discordant pairs.\n\n"
+          "| factor | level vs baseline | stratum | pairs | success | baseline | difference "
+          "[points] | 95 % CI | won / lost | McNemar p "
+          "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& r : a.paired) {
+      const auto& c = r.comparison;
+      md << "| " << r.factor << " | " << r.level << " vs " << r.baseline << " | " << r.stratum
+         << " | " << c.pairs << " | " << Fmt(100 * c.level_rate, "%.1f") << " % | "
+         << Fmt(100 * c.baseline_rate, "%.1f") << " % | " << Fmt(100 * c.difference, "%+.1f")
+         << " | " << Fmt(100 * c.lo, "%+.1f") << " to " << Fmt(100 * c.hi, "%+.1f") << " | "
+         << c.only_level << " / " << c.only_baseline << " | " << Fmt(c.mcnemar_p, "%.3g") << " |\n";
+    }
+  }
+  if (!a.logistic.empty()) {
+    md << "\n## Success against the measured stem error\n\nLogistic regression of success on "
+          "the measured stem error at fruit height (trials where a stem was estimated); the "
+          "tolerance is the error where the fitted success is 5 points below its value at "
+          "zero error, with a parametric-bootstrap 95 % interval.\n\n"
+          "| planner | trials | b0 | b1 [per mm] | tolerance [mm] | 95 % CI [mm] | note |\n"
+          "|---|---|---|---|---|---|---|\n";
+    for (const auto& r : a.logistic) {
+      const auto& f = r.fit;
+      md << "| " << r.group << " | " << f.n << " | " << Fmt(f.b0, "%.2f") << " | "
+         << Fmt(f.b1 / 1000, "%.3f") << " | " << Fmt(1000 * r.tolerance.value, "%.1f") << " | "
+         << Fmt(1000 * r.tolerance.lo, "%.1f") << "–" << Fmt(1000 * r.tolerance.hi, "%.1f") << " | "
+         << (f.converged ? (r.tolerance.reached ? "" : "not reached below the largest error")
+                         : f.note)
+         << " |\n";
+    }
+  }
+}
+
+}  // namespace cropsim::experiment

@@ -1,0 +1,48 @@
+#pragma once
+/// The paired analysis of a sweep's records (on top of the per-cell table of report.h): per
+/// factor level, the paired difference in success against the factor's first (baseline)
+/// level with Newcombe's interval and the exact McNemar p-value; per planner, a logistic
+/// regression of success on the measured stem error and the stem-error tolerance; and, for
+/// an experiment that varies the planner and the stem estimate, a paragraph that states the
+/// answer in numbers.
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "experiment/statistics.h"
+
+namespace cropsim::experiment {
+
+struct PairedRow {
+  std::string factor;    // label
+  std::string level;     // the level under test
+  std::string baseline;  // the factor's first level
+  std::string stratum;   // "all", or "planner = navfn" when split by planner
+  PairedComparison comparison;
+};
+
+struct LogisticRow {
+  std::string group;  // planner (or "all")
+  LogisticFit fit;
+  Tolerance tolerance;  // [m]
+  double x_max_m = 0;   // the largest measured error in the fit
+  int excluded = 0;     // trials without a measured stem error (not detected, not run)
+};
+
+struct Analysis {
+  std::vector<PairedRow> paired;
+  std::vector<LogisticRow> logistic;
+  std::string answer_md;  // empty unless the experiment varies planner and stem estimate
+};
+
+/// `header` is the records file's header line, `trials` its trial lines (index, cell,
+/// factors, record).
+Analysis Analyse(const nlohmann::json& header, const std::vector<nlohmann::json>& trials);
+
+/// paired.csv and logistic.csv into dir; returns the files written.
+std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& dir);
+/// The Markdown sections (paired comparisons, logistic fits) of summary.md.
+void WriteAnalysisMarkdown(const Analysis& a, std::ostream& md);
+
+}  // namespace cropsim::experiment
