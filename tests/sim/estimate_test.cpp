@@ -1,0 +1,159 @@
+// The scene estimator: the oracle is the simulated truth, the injected error has the
+// distribution it claims, and paired cells of an experiment grow the same plants.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "core/error.h"
+#include "core/scenario.h"
+#include "experiment/experiment.h"
+#include "sim/execution.h"
+#include "sim/greenhouse.h"
+#include "sim/world.h"
+#include "trial/scene_estimate.h"
+#include "trial/trial.h"
+
+namespace cropsim::trial {
+namespace {
+
+/// A hand-made estimate: one vertical stem at (0.55, 0) and one fruit 6 cm in front of it.
+SceneEstimate OneStem() {
+  SceneEstimate e;
+  EstimatedStem s;
+  s.axis_W = {{0.55, 0, 0}, {0.55, 0, 2}};
+  s.radius_m = 0.006;
+  e.stems.push_back(s);
+  e.stems.push_back(s);
+  e.stems[1].axis_W = {{0.55, 0.3, 0}, {0.55, 0.3, 2}};
+  EstimatedFruit f;
+  f.p_W_center = {0.49, 0, 1.0};
+  f.radius_m = 0.04;
+  f.stem = 0;
+  e.fruits.push_back(f);
+  return e;
+}
+
+TEST(InjectedError, FixedRadialMovesTheStemAlongTheRayWithBothSigns) {
+  StemEstimateConfig c;
+  c.mode = "injected";
+  c.error_m = 0.02;
+  c.direction = "radial";
+  int positive = 0;
+  for (uint64_t seed = 1; seed <= 40; ++seed) {
+    SceneEstimate e = OneStem();
+    InjectError(c, seed, 0, Eigen::Vector3d::Zero(), &e);
+    const Eigen::Vector3d d = e.stems[0].AxisAt(1.0) - Eigen::Vector3d(0.55, 0, 1.0);
+    EXPECT_NEAR(std::abs(d.x()), 0.02, 1e-12);  // the ray from the origin is +x
+    EXPECT_NEAR(d.y(), 0, 1e-12);
+    EXPECT_NEAR(d.z(), 0, 1e-12);
+    positive += d.x() > 0;
+  }
+  EXPECT_GT(positive, 10);
+  EXPECT_LT(positive, 30);
+}
+
+TEST(InjectedError, NormalDistributionHasTheConfiguredSpreadAlongAndAcrossTheRay) {
+  StemEstimateConfig c;
+  c.mode = "injected";
+  c.distribution = "normal";
+  c.sigma_along_ray_m = 0.02;
+  c.sigma_across_ray_m = 0.004;
+  c.sigma_tilt_deg = 3;
+  c.sigma_radius_m = 0.001;
+  const int n = 4000;
+  double along2 = 0, across2 = 0, radius2 = 0, tilt = 0;
+  for (int k = 0; k < n; ++k) {
+    SceneEstimate e = OneStem();
+    InjectError(c, 1000 + k, 0, Eigen::Vector3d::Zero(), &e);
+    const Eigen::Vector3d d = e.stems[0].AxisAt(1.0) - Eigen::Vector3d(0.55, 0, 1.0);
+    along2 += d.x() * d.x();
+    across2 += d.y() * d.y();
+    radius2 += std::pow(e.stems[0].radius_m - 0.006, 2);
+    tilt += std::acos(e.stems[0].DirectionAt(1.0).z()) * 180 / std::numbers::pi;
+  }
+  EXPECT_NEAR(std::sqrt(along2 / n), 0.02, 0.02 * 0.05);
+  EXPECT_NEAR(std::sqrt(across2 / n), 0.004, 0.004 * 0.05);
+  EXPECT_NEAR(std::sqrt(radius2 / n), 0.001, 0.001 * 0.06);
+  // |N(0, σ)| has mean σ √(2/π).
+  EXPECT_NEAR(tilt / n, 3 * std::sqrt(2 / std::numbers::pi), 0.1);
+}
+
+TEST(InjectedError, WrongAssociationTiesTheFruitToTheNearestOtherStem) {
+  StemEstimateConfig c;
+  c.mode = "injected";
+  c.distribution = "normal";
+  c.wrong_association_p = 1;
+  SceneEstimate e = OneStem();
+  InjectError(c, 3, 0, Eigen::Vector3d::Zero(), &e);
+  EXPECT_EQ(e.fruits[0].stem, 1);
+}
+
+TEST(OracleEstimate, IsTheSimulatedStemAndFruitAndScoresZeroError) {
+  const Scenario s = DefaultScenario();
+  const SceneSpec scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
+  sim::WorldOptions wo;
+  wo.with_arm = false;
+  sim::World world(scene, BuiltInArm(), Eigen::VectorXd(), wo);
+  for (int k = 0; k < 120; ++k) world.Step();  // the plants have moved off their spec poses
+  const SceneEstimate e = OracleEstimate(scene, world);
+  ASSERT_EQ(e.fruits.size(), static_cast<size_t>(scene.FruitCount()));
+  for (int i = 0; i < scene.FruitCount(); ++i) {
+    const FruitRef ref = scene.FruitByIndex(i);
+    const Eigen::Vector3d p = world.FruitPose(ref).translation();
+    EXPECT_LT((e.fruits[i].p_W_center - p).norm(), 1e-12);
+    EXPECT_LT((e.stems[ref.plant].AxisAt(p.z()) - world.StemAxisAt(ref.plant, p.z())).norm(), 1e-9);
+    const EstimateRecord r = ScoreEstimate(e, i, ref, scene, world, Eigen::Vector3d::Zero());
+    EXPECT_TRUE(r.stem_detected && r.fruit_detected && r.association_correct);
+    EXPECT_LT(r.stem_error_m, 1e-9);
+    EXPECT_LT(r.stem_tilt_error_deg, 1e-3);
+    EXPECT_LT(std::abs(r.stem_radius_error_m), 1e-12);
+  }
+}
+
+TEST(Pairing, CellsThatDifferOnlyInPlannerGrowByteIdenticalPlants) {
+  const experiment::Experiment x = experiment::LoadExperimentString(R"(
+name: pairing
+seed: 3
+trials_per_cell: 2
+scenario: {crop: {preset: lab}}
+factors:
+  - {path: planner.name, levels: [heuristic, navfn]}
+)",
+                                                                    "pairing.yaml");
+  for (int rep = 0; rep < 2; ++rep) {
+    std::string digest;
+    for (int cell = 0; cell < 2; ++cell) {
+      const experiment::TrialSpec t = experiment::MakeTrial(x, cell * 2 + rep);
+      const Scenario s = LoadScenario(t.scenario, "pairing.yaml");
+      TrialOptions o;
+      o.include_timings = false;
+      const TrialRecord r = RunTrialRecord(s, o);
+      EXPECT_EQ(r.scene_digest,
+                SceneDigest(sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed)));
+      if (cell == 0)
+        digest = r.scene_digest;
+      else
+        EXPECT_EQ(r.scene_digest, digest) << "repetition " << rep;
+    }
+  }
+}
+
+TEST(TrialRecordFormat, RoundTripsThroughJsonAndRefusesUndocumentedOutcomes) {
+  const Scenario s = DefaultScenario();
+  TrialOptions o;
+  o.include_timings = false;
+  const TrialRecord r = RunTrialRecord(s, o);
+  const nlohmann::json j = r.ToJson();
+  EXPECT_EQ(TrialRecord::FromJson(j).ToJson(), j);
+  nlohmann::json bad = j;
+  bad["outcome"] = "error";
+  EXPECT_THROW(TrialRecord::FromJson(bad), InputError);
+  bad = j;
+  bad.erase("estimate");
+  EXPECT_THROW(TrialRecord::FromJson(bad), InputError);
+  EXPECT_EQ(TrialRecord::InternalError("boom").ToJson().size(), j.size());
+}
+
+}  // namespace
+}  // namespace cropsim::trial
