@@ -188,6 +188,18 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     m->Read("wrong_association_p", &e.wrong_association_p, 0, 1);
     m->Finish();
   }
+  if (auto m = root.Child("look")) {
+    LookConfig& l = s.look;
+    m->Read("views", &l.views, 1, 7);
+    m->Read("distance_m", &l.distance_m, 0.15, 3);
+    m->Read("below_deg", &l.below_deg, 0, 75);
+    m->Read("spread_deg", &l.spread_deg, 0, 90);
+    m->Read("height_m", &l.height_m, 0, 5);
+    m->Read("hold_s", &l.hold_s, 0, 5);
+    m->Read("speed_fraction", &l.speed_fraction, 0.05, 1);
+    m->Read("camera", &l.camera);
+    m->Finish();
+  }
   if (auto m = root.Child("thresholds")) {
     ThresholdConfig& t = s.thresholds;
     ReadPositive(*m, "grasp_position_m", &t.grasp_position_m, 1);
@@ -313,6 +325,15 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   doc["stem_estimate"]["sigma_radius_m"] = e.sigma_radius_m;
   doc["stem_estimate"]["sigma_fruit_m"] = e.sigma_fruit_m;
   doc["stem_estimate"]["wrong_association_p"] = e.wrong_association_p;
+  const LookConfig& l = s.look;
+  doc["look"]["views"] = l.views;
+  doc["look"]["distance_m"] = l.distance_m;
+  doc["look"]["below_deg"] = l.below_deg;
+  doc["look"]["spread_deg"] = l.spread_deg;
+  doc["look"]["height_m"] = l.height_m;
+  doc["look"]["hold_s"] = l.hold_s;
+  doc["look"]["speed_fraction"] = l.speed_fraction;
+  doc["look"]["camera"] = l.camera;
   const ThresholdConfig& t = s.thresholds;
   doc["thresholds"]["grasp_position_m"] = t.grasp_position_m;
   doc["thresholds"]["grasp_angle_deg"] = t.grasp_angle_deg;

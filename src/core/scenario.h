@@ -2,7 +2,7 @@
 /// The trial scenario: every input of one trial, loaded strictly from YAML (see README,
 /// "Scenario format"), with defaults that can be written back. Key layout (dotted paths,
 /// addressed by the experiment runner): seed, crop.*, robot.*, target.*, planner.*,
-/// stem_estimate.*, thresholds.*, physics.*.
+/// stem_estimate.*, look.*, thresholds.*, physics.*.
 ///
 /// Crop quantities with a natural spread are `Range`s: in YAML either a number (fixed) or
 /// `[lo, hi]` (drawn uniformly per plant part from the scenario's seeded "crop" stream).
@@ -93,12 +93,27 @@ struct StemEstimateConfig {
   std::string direction = "random";    // fixed: random | radial (±, along the ray) | lateral (±)
   /// normal: standard deviations. Published greenhouse stereo depth accuracy is ±4.5 cm
   /// (about 2σ), lateral errors are a few millimetres (parameters.md "Perception error").
-  double sigma_along_ray_m = 0.02;     // along the horizontal ray robot → stem [m]
-  double sigma_across_ray_m = 0.004;   // across it [m]
-  double sigma_tilt_deg = 2;           // axis tilt, random azimuth [deg]
-  double sigma_radius_m = 0.001;       // radius error [m]
-  double sigma_fruit_m = 0.003;        // fruit centre, each axis [m]
-  double wrong_association_p = 0;      // chance the fruit is tied to the nearest other stem
+  double sigma_along_ray_m = 0.02;    // along the horizontal ray robot → stem [m]
+  double sigma_across_ray_m = 0.004;  // across it [m]
+  double sigma_tilt_deg = 2;          // axis tilt, random azimuth [deg]
+  double sigma_radius_m = 0.001;      // radius error [m]
+  double sigma_fruit_m = 0.003;       // fruit centre, each axis [m]
+  double wrong_association_p = 0;     // chance the fruit is tied to the nearest other stem
+};
+
+/// Looking before planning (stem_estimate.mode perceived): the arm takes the eye-in-hand
+/// camera to `views` poses around the plant nearest the robot and takes a frame at each. The
+/// defaults follow Hemming et al. (2014): a frontal view plus views from below, since several
+/// viewpoints raised fruit detectability from about 69 % to 90 %.
+struct LookConfig {
+  int views = 3;                // 1: frontal only; then pairs from below, left and right
+  double distance_m = 0.45;     // camera centre to the looked-at point [m]
+  double below_deg = 25;        // the extra views look up from this far below the horizontal
+  double spread_deg = 30;       // ... and this far either side of the frontal view (azimuth)
+  double height_m = 0;          // looked-at height; 0: the middle of the crop's fruit zone [m]
+  double hold_s = 0.15;         // hold still before each frame [s]
+  double speed_fraction = 0.5;  // joint speed of the viewing moves, of each joint's limit
+  std::string camera;           // the camera's name ("": the first eye-in-hand camera)
 };
 
 struct ThresholdConfig {
@@ -131,6 +146,7 @@ struct Scenario {
   std::string planner_name = "heuristic";  // heuristic | navfn | straight
   YAML::Node planner;                      // the whole `planner` mapping (name + parameters)
   StemEstimateConfig stem_estimate;
+  LookConfig look;
   ThresholdConfig thresholds;
   PhysicsConfig physics;
 };

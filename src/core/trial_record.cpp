@@ -171,6 +171,7 @@ json TrialRecord::ToJson() const {
   j["ik"] = ik;
   j["contacts"] = contacts;
   j["physics"] = physics;
+  j["look"] = look;
   if (!timings_s.empty()) j["timings_s"] = timings_s;
   return j;
 }
@@ -200,6 +201,7 @@ TrialRecord TrialRecord::FromJson(const json& j) {
   r.ik = j.value("ik", json(nullptr));
   r.contacts = j.value("contacts", json(nullptr));
   r.physics = j.value("physics", json(nullptr));
+  r.look = j.value("look", json(nullptr));
   if (j.contains("timings_s") && j.at("timings_s").is_object())
     for (const auto& [k, v] : j.at("timings_s").items())
       if (v.is_number()) r.timings_s[k] = v.get<double>();

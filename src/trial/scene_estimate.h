@@ -16,6 +16,9 @@
 namespace cropsim::sim {
 class World;
 }
+namespace cropsim::perception {
+struct PerceivedScene;
+}
 
 namespace cropsim::trial {
 
@@ -57,6 +60,10 @@ SceneEstimate OracleEstimate(const SceneSpec& scene, const sim::World& world);
 /// error along the ray is along the horizontal line from it to the stem.
 void InjectError(const StemEstimateConfig& config, uint64_t seed, int target,
                  const Eigen::Vector3d& p_W_view, SceneEstimate* estimate);
+
+/// What perception found: stems as polylines through their fitted pieces, fruits with the
+/// stem perception tied them to.
+SceneEstimate EstimateFromPerception(const perception::PerceivedScene& perceived);
 
 /// The true fruit an estimated fruit shows: the nearest true fruit centre within
 /// `max_distance_m`, or an invalid ref.

@@ -11,12 +11,15 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/random.h"
+#include "perception/pipeline.h"
 #include "planning/harvest.h"
 #include "planning/ik.h"
+#include "sim/camera_rig.h"
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
 #include "sim/world.h"
+#include "trial/look.h"
 #include "trial/scene_estimate.h"
 
 namespace cropsim::trial {
@@ -279,6 +282,7 @@ struct TrialRun {
   TrialRecord rec;
   /// Where the estimate was seen from: the camera of the frontal view, or the robot base.
   Eigen::Vector3d p_W_view = Eigen::Vector3d::Zero();
+  LookResult look;  // perceived: the frames and how they were taken
   SceneEstimate estimate;
   std::vector<int> candidates;  // estimated fruits the selector may pick, in order
   std::vector<Planned> tried;
@@ -352,13 +356,52 @@ bool StageSettle(TrialRun& r) {
   return true;
 }
 
-/// What the planner will know. Oracle and injected read the settled world; the injected
-/// error is drawn per target in StageSelect (it depends on which fruit is the target).
+/// Perceived mode: the viewing poses and their frames (the world moves as it does).
+bool StageLook(TrialRun& r) {
+  if (r.s.stem_estimate.mode != "perceived") return true;
+  const auto t = Clock::now();
+  r.look = Look(r.s, r.scene, *r.robot, r.planner.ik, r.q0, r.world.get());
+  r.Time("look", t);
+  r.rec.look = r.look.ToJson();
+  r.rec.view_time_s = r.look.motion_s;
+  r.rec.estimate.views = r.look.views_reached;
+  r.rec.estimate.frames = static_cast<int>(r.look.frames.size());
+  if (r.options.after_look) r.options.after_look(&r.scene);
+  if (r.look.diverged) return r.Fail(sim::Outcome::kSimulationDiverged, r.look.reason);
+  if (r.look.frames.empty()) return r.Fail("view_unreachable", r.look.reason);
+  r.p_W_view = r.look.p_W_first_camera;
+  return true;
+}
+
+/// Perception's options for this crop and camera: the stem radius range from the crop, the
+/// depth noise the radius-bias correction assumes from the camera's model.
+perception::PipelineOptions PerceptionOptions(const Scenario& s) {
+  perception::PipelineOptions o;
+  o.stem_radius_min_m = std::max(0.002, 0.5 * 0.6 * s.crop.stem_head_diameter_m);
+  o.stem_radius_max_m =
+      std::max(o.stem_radius_min_m + 0.002, 0.5 * 1.4 * s.crop.stem_diameter_m.hi);
+  const CameraConfig camera = sim::FindCamera(s, s.look.camera);
+  const sim::NoiseParams noise = sim::NoiseFromName(camera.noise);
+  o.depth_sigma_per_m2 =
+      noise.model == sim::NoiseModel::kNone ? 0.0 : noise.AxialSigma(0.5, 0) / 0.25;
+  o.seed = DeriveSeed(s.seed, "perception");
+  return o;
+}
+
+/// What the planner will know. Oracle and injected read the settled world (the injected
+/// error is drawn per target in StagePlan: it depends on which fruit is the target);
+/// perceived runs perception on the frames and nothing else.
 bool StageEstimate(TrialRun& r) {
   const auto t = Clock::now();
-  r.estimate = OracleEstimate(r.scene, *r.world);
-  r.estimate.mode = r.s.stem_estimate.mode;
+  if (r.s.stem_estimate.mode == "perceived") {
+    const perception::Pipeline pipeline(PerceptionOptions(r.s));
+    r.estimate = EstimateFromPerception(pipeline.Run(r.look.frames));
+  } else {
+    r.estimate = OracleEstimate(r.scene, *r.world);
+    r.estimate.mode = r.s.stem_estimate.mode;
+  }
   r.Time("estimate", t);
+  r.rec.estimate.note = r.estimate.note;
   return true;
 }
 
@@ -378,9 +421,30 @@ bool StageSelectCandidates(TrialRun& r) {
       throw InputError(s.source + ": key 'target.index': value " + s.target.index +
                        " does not exist; the scene has " + std::to_string(count) + " fruits (0.." +
                        std::to_string(count - 1) + ")");
-    r.candidates = {index};
+    if (e.mode != "perceived") {
+      r.candidates = {index};
+      return true;
+    }
+    // Perceived: the estimated fruit that shows it, if perception found one.
+    const FruitRef ref = r.scene.FruitByIndex(index);
+    const Eigen::Vector3d p = r.world->FruitPose(ref).translation();
+    int best = -1;
+    double best_d = 0.05;
+    for (int i = 0; i < n; ++i)
+      if ((e.fruits[i].p_W_center - p).norm() < best_d) {
+        best_d = (e.fruits[i].p_W_center - p).norm();
+        best = i;
+      }
+    if (best < 0)
+      return r.Fail("fruit_not_detected", "perception found no fruit within 5 cm of fruit " +
+                                              s.target.index + " (" + e.note + ")");
+    if (e.fruits[best].stem < 0)
+      return r.Fail("stem_not_detected",
+                    "perception tied fruit " + s.target.index + " to no stem (" + e.note + ")");
+    r.candidates = {best};
     return true;
   }
+  if (n == 0) return r.Fail("fruit_not_detected", "the estimate has no fruit (" + e.note + ")");
   std::vector<std::pair<double, int>> order;
   for (int i = 0; i < n; ++i) {
     if (e.fruits[i].stem < 0) continue;
@@ -391,6 +455,10 @@ bool StageSelectCandidates(TrialRun& r) {
   std::stable_sort(order.begin(), order.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& o : order) r.candidates.push_back(o.second);
+  if (r.candidates.empty() && std::none_of(e.fruits.begin(), e.fruits.end(),
+                                           [](const EstimatedFruit& f) { return f.stem >= 0; }))
+    return r.Fail("stem_not_detected", "no estimated fruit is tied to a stem among " +
+                                           std::to_string(n) + " fruits (" + e.note + ")");
   if (r.candidates.empty())
     return r.Fail(sim::Outcome::kUnreachable, "no fruit on side '" + s.target.side +
                                                   "' of its stem among " + std::to_string(n) +
@@ -534,8 +602,8 @@ void WriteTrialSnapshot(TrialRun& r) {
 
 TrialRecord RunOne(const Scenario& s, const TrialOptions& options) {
   TrialRun r(s, options);
-  const bool executed = StageSettle(r) && StageEstimate(r) && StageSelectCandidates(r) &&
-                        StagePlan(r) && StageExecute(r);
+  const bool executed = StageSettle(r) && StageLook(r) && StageEstimate(r) &&
+                        StageSelectCandidates(r) && StagePlan(r) && StageExecute(r);
   if (executed) {
     StageEvaluate(r);
     if (!options.snapshot_png.empty()) WriteTrialSnapshot(r);

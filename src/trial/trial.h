@@ -12,12 +12,14 @@
 /// Determinism: the record is byte-identical for the same scenario (seed included), except
 /// the `timings_s` object (wall-clock seconds per stage), which is the only non-deterministic
 /// key and is left out with TrialOptions::include_timings = false.
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "core/robot_model.h"
 #include "core/scenario.h"
+#include "core/scene.h"
 #include "core/trial_record.h"
 
 namespace cropsim::trial {
@@ -26,6 +28,9 @@ struct TrialOptions {
   bool include_timings = true;        // add the wall-clock `timings_s` object
   std::string snapshot_png;           // non-empty: draw the trial into this PNG
   const RobotModel* robot = nullptr;  // shared model; null: loaded from the scenario
+  /// Tests only: called with the true scene right after the frames are taken (perceived), to
+  /// show that nothing after looking reads the truth.
+  std::function<void(SceneSpec*)> after_look;
 };
 
 /// The robot of a scenario (built-in arm or robot.urdf); throws InputError naming the key

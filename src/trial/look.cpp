@@ -1,0 +1,162 @@
+#include "trial/look.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "core/random.h"
+#include "planning/ik.h"
+#include "sim/camera_rig.h"
+#include "sim/depth_camera.h"
+#include "sim/execution.h"
+#include "sim/world.h"
+
+namespace cropsim::trial {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+/// A smooth joint-space move from qa to qb (cosine profile), each joint within
+/// speed_fraction of its limit, sampled at rate_hz.
+JointTrajectory JointMove(const RobotModel& robot, const Eigen::VectorXd& qa,
+                          const Eigen::VectorXd& qb, double speed_fraction, double rate_hz) {
+  double T = 0.3;
+  for (int i = 0; i < robot.dof(); ++i) {
+    const double v = robot.joints[i].velocity_max > 0 ? robot.joints[i].velocity_max : 1.0;
+    // Peak speed of a cosine profile over T is (π/2)·|Δq|/T.
+    T = std::max(T, 0.5 * std::numbers::pi * std::abs(qb[i] - qa[i]) / (speed_fraction * v));
+  }
+  JointTrajectory traj;
+  traj.dt_s = 1 / rate_hz;
+  const int n = static_cast<int>(std::ceil(T * rate_hz));
+  RobotData data(robot);
+  for (int k = 0; k <= n; ++k) {
+    const double t = std::min(T, k * traj.dt_s);
+    const double s = 0.5 * (1 - std::cos(std::numbers::pi * t / T));
+    const double sd = 0.5 * std::numbers::pi / T * std::sin(std::numbers::pi * t / T);
+    traj.t_s.push_back(t);
+    traj.q.push_back(qa + s * (qb - qa));
+    traj.qdot.push_back(sd * (qb - qa));
+    ForwardKinematics(robot, traj.q.back(), &data);
+    traj.w_d.push_back(WFromPose(data.X_BT));
+  }
+  return traj;
+}
+
+}  // namespace
+
+nlohmann::json LookResult::ToJson() const {
+  return {
+      {"views_planned", views_planned},
+      {"views_reached", views_reached},
+      {"frames", frames.size()},
+      {"motion_s", motion_s},
+      {"diverged", diverged},
+      {"reason", reason},
+      {"p_W_first_camera_m", {p_W_first_camera.x(), p_W_first_camera.y(), p_W_first_camera.z()}},
+      {"p_W_looked_at_m", {p_W_looked_at.x(), p_W_looked_at.y(), p_W_looked_at.z()}}};
+}
+
+std::vector<Eigen::Isometry3d> ViewingPoses(const LookConfig& look,
+                                            const Eigen::Vector3d& p_W_target,
+                                            const Eigen::Vector3d& p_W_robot) {
+  Eigen::Vector2d to_robot = (p_W_robot - p_W_target).head<2>();
+  to_robot =
+      to_robot.norm() > 1e-9 ? Eigen::Vector2d(to_robot.normalized()) : Eigen::Vector2d(-1, 0);
+  const double heading = std::atan2(to_robot.y(), to_robot.x());
+  std::vector<Eigen::Isometry3d> poses;
+  for (int k = 0; k < look.views; ++k) {
+    // 0: frontal; then from below, alternately left and right, the pairs spreading out.
+    const int pair = (k + 1) / 2;
+    const double side = k == 0 ? 0.0 : (k % 2 ? 1.0 : -1.0);
+    const double azimuth = heading + side * pair * look.spread_deg * kDeg;
+    const double elevation = k == 0 ? 0.0 : -look.below_deg * kDeg;
+    const Eigen::Vector3d dir(std::cos(elevation) * std::cos(azimuth),
+                              std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
+    poses.push_back(sim::LookAtPose(p_W_target + look.distance_m * dir, p_W_target));
+  }
+  return poses;
+}
+
+Eigen::Vector3d LookTarget(const Scenario& s, const SceneSpec& scene) {
+  const Eigen::Vector3d base = scene.X_WB.translation();
+  Eigen::Vector2d best = Eigen::Vector2d(s.crop.row_x_m, 0);
+  double best_d = INFINITY;
+  for (const auto& p : scene.plants) {
+    const double d = (p.p_W_base - base.head<2>()).norm();
+    if (d < best_d) {
+      best_d = d;
+      best = p.p_W_base;
+    }
+  }
+  const double z = s.look.height_m > 0
+                       ? s.look.height_m
+                       : 0.5 * (s.crop.fruit_height_m.lo + s.crop.fruit_height_m.hi);
+  return {best.x(), best.y(), z};
+}
+
+LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& robot,
+                const planning::IkOptions& ik, const Eigen::VectorXd& q0, sim::World* world) {
+  LookResult r;
+  const CameraConfig camera = sim::FindCamera(s, s.look.camera);
+  sim::DepthCamera cam(camera.intrinsics, sim::NoiseFromName(camera.noise));
+  r.p_W_looked_at = LookTarget(s, scene);
+  const Eigen::Vector3d p_W_robot = scene.X_WB.translation();
+  std::vector<Eigen::Isometry3d> views;
+  const bool moving = camera.mount == "eye_in_hand";
+  if (moving)
+    views = ViewingPoses(s.look, r.p_W_looked_at, p_W_robot);
+  else
+    views = {sim::CameraPose(camera, *world)};
+  r.views_planned = static_cast<int>(views.size());
+  // The camera rides on the tool: X_TC is fixed, so a camera pose gives the TCP pose.
+  const Eigen::Isometry3d X_TC = world->TcpPose().inverse() * sim::CameraPose(camera, *world);
+  const Eigen::Isometry3d X_BW = scene.X_WB.inverse();
+  sim::ExecutionOptions eo;
+  const double rate = std::min(s.physics.rate_hz, 120.0);
+  Eigen::VectorXd q = q0;
+  const double t_start = world->time_s();
+  std::vector<std::string> skipped;
+  for (int k = 0; k < static_cast<int>(views.size()); ++k) {
+    if (moving) {
+      const Eigen::Isometry3d X_BT = X_BW * views[k] * X_TC.inverse();
+      const planning::IkResult sol = planning::SolvePoseIk(robot, X_BT, q, ik);
+      if (!sol.converged()) {
+        skipped.push_back("view " + std::to_string(k) + " (" + planning::IkStatusName(sol.status) +
+                          ", " + std::to_string(sol.position_error_m) + " m)");
+        continue;
+      }
+      const sim::ExecutionResult ex = sim::ExecuteTrajectory(
+          *world, robot, JointMove(robot, q, sol.q, s.look.speed_fraction, rate), eo);
+      if (world->diverged()) {
+        r.diverged = true;
+        r.reason = "simulation diverged during the viewing motion: " + *world->diverged();
+        break;
+      }
+      (void)ex;
+      q = sol.q;
+      sim::Settle(*world, q, s.look.hold_s);
+    }
+    Rng rng(DeriveSeed(s.seed, "sensor", static_cast<uint64_t>(k)));
+    const Eigen::Isometry3d X_WC = sim::CameraPose(camera, *world);
+    if (r.frames.empty()) r.p_W_first_camera = X_WC.translation();
+    r.frames.push_back(cam.Render(world->ExportRenderGeometry(), X_WC, &rng, world->time_s()));
+    ++r.views_reached;
+  }
+  if (moving && !r.diverged && (q - q0).norm() > 1e-12) {
+    sim::ExecuteTrajectory(*world, robot, JointMove(robot, q, q0, s.look.speed_fraction, rate), eo);
+    sim::Settle(*world, q0, s.look.hold_s);
+    if (world->diverged()) {
+      r.diverged = true;
+      r.reason = "simulation diverged returning from the viewing poses: " + *world->diverged();
+    }
+  }
+  r.motion_s = world->time_s() - t_start;
+  if (r.frames.empty() && r.reason.empty()) {
+    r.reason = "the arm reaches none of the " + std::to_string(r.views_planned) + " viewing poses:";
+    for (const auto& v : skipped) r.reason += " " + v;
+  }
+  return r;
+}
+
+}  // namespace cropsim::trial
