@@ -1,6 +1,7 @@
-// `cropsim bench sweep`: sweep throughput (trials per minute) in injected mode, for both crop
-// presets, at 1 and 2 worker threads, through the same runner and trial pipeline as
-// `cropsim sweep` (records are fsync'ed as in a real sweep).
+// `cropsim bench sweep`: sweep throughput (trials per minute) in injected mode for both crop
+// presets and in perceived mode (looking, rendering, perception) on the lab preset, at 1 and
+// 2 worker threads, through the same runner and trial pipeline as `cropsim sweep` (records
+// are fsync'ed as in a real sweep).
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -19,46 +20,64 @@ namespace {
 struct BenchSweepArgs {
   int lab_trials = 60;
   int greenhouse_trials = 20;
+  int perceived_trials = 30;
   std::vector<int> threads{1, 2};
   uint64_t seed = 1;
 };
 
-experiment::Experiment BenchExperiment(const std::string& preset, int trials, uint64_t seed) {
-  // Injected stem errors spread over the main job's range, all three planners.
-  const std::string text = "name: bench-sweep-" + preset + "\nseed: " + std::to_string(seed) +
+experiment::Experiment BenchExperiment(const std::string& preset, const std::string& mode,
+                                       int trials, uint64_t seed) {
+  // Injected: stem errors spread over the main job's range; perceived: the eye-in-hand D435
+  // and the default viewing poses. All three planners.
+  const std::string estimate =
+      mode == "perceived"
+          ? "  stem_estimate: {mode: perceived}\n  camera: {noise: d435}\n"
+          : "  stem_estimate: {mode: injected, direction: random}\n";
+  const std::string second = mode == "perceived"
+                                 ? "  - {path: target.side, levels: [front, behind]}\n"
+                                 : "  - {path: stem_estimate.error_m, levels: [0.005, 0.03]}\n";
+  const std::string text = "name: bench-sweep-" + preset + "-" + mode +
+                           "\nseed: " + std::to_string(seed) +
                            "\ntrials_per_cell: " + std::to_string(std::max(1, trials / 6)) +
-                           "\nscenario:\n  crop: {preset: " + preset +
-                           "}\n  stem_estimate: {mode: injected, direction: random}\n"
+                           "\nscenario:\n  crop: {preset: " + preset + "}\n" + estimate +
                            "factors:\n  - {path: planner.name, levels: [heuristic, navfn, "
-                           "straight]}\n  - {path: stem_estimate.error_m, levels: [0.005, 0.03]}\n";
-  return experiment::LoadExperimentString(text, "<bench sweep " + preset + ">");
+                           "straight]}\n" +
+                           second;
+  return experiment::LoadExperimentString(text, "<bench sweep " + preset + " " + mode + ">");
 }
 
 void Run(const BenchSweepArgs& a) {
   namespace fs = std::filesystem;
   const fs::path tmp =
       fs::temp_directory_path() / ("cropsim-bench-sweep-" + std::to_string(::getpid()));
-  std::cout << "cropsim bench sweep: injected mode, planners heuristic/navfn/straight, stem error "
-               "5 and 30 mm; "
+  std::cout << "cropsim bench sweep: planners heuristic/navfn/straight; injected stem error 5 and "
+               "30 mm; perceived: D435 eye-in-hand, default views, fruits front and behind; "
             << std::thread::hardware_concurrency() << " hardware threads\n";
-  std::cout << std::left << std::setw(12) << "preset" << std::setw(9) << "threads" << std::setw(8)
+  std::cout << std::left << std::setw(12) << "preset" << std::setw(11) << "estimate"
+            << std::setw(9) << "threads" << std::setw(8)
             << "trials" << std::setw(10) << "wall [s]" << std::setw(15) << "trials/min"
             << "speed-up vs 1 thread\n";
-  for (const std::string preset : {"lab", "greenhouse"}) {
-    const int n = preset == "lab" ? a.lab_trials : a.greenhouse_trials;
-    const auto e = BenchExperiment(preset, n, a.seed);
+  const std::vector<std::pair<std::string, std::string>> rows = {
+      {"lab", "injected"}, {"greenhouse", "injected"}, {"lab", "perceived"}};
+  for (const auto& [preset, mode] : rows) {
+    const int n = mode == "perceived" ? a.perceived_trials
+                  : preset == "lab"   ? a.lab_trials
+                                      : a.greenhouse_trials;
+    if (n <= 0) continue;
+    const auto e = BenchExperiment(preset, mode, n, a.seed);
     double base_rate = 0;
     for (int threads : a.threads) {
       if (threads < 1) throw InputError("--threads " + std::to_string(threads) + " must be >= 1");
       fs::remove_all(tmp);
       experiment::SweepOptions o;
-      o.out_dir = (tmp / (preset + "-" + std::to_string(threads))).string();
+      o.out_dir = (tmp / (preset + "-" + mode + "-" + std::to_string(threads))).string();
       o.threads = threads;
       o.progress = false;
       const auto s = experiment::RunSweep(e, o, TrialWorkerFactory(), TrialScenarioValidator());
       const double rate = 60.0 * s.run / s.wall_s;
       if (base_rate == 0) base_rate = rate;
-      std::cout << std::left << std::setw(12) << preset << std::setw(9) << threads << std::setw(8)
+      std::cout << std::left << std::setw(12) << preset << std::setw(11) << mode << std::setw(9)
+                << threads << std::setw(8)
                 << s.run << std::setw(10) << std::fixed << std::setprecision(2) << s.wall_s
                 << std::setw(15) << std::setprecision(1) << rate << std::setprecision(2)
                 << rate / base_rate << "x\n";
@@ -73,11 +92,15 @@ void AddBenchSweepCommand(CLI::App& bench) {
   auto args = std::make_shared<BenchSweepArgs>();
   auto* cmd = bench.add_subcommand(
       "sweep",
-      "Trials per minute of a sweep in injected mode, lab and greenhouse, 1 and 2 threads");
+      "Trials per minute of a sweep: injected (lab, greenhouse) and perceived (lab), 1 and 2 "
+      "threads");
   cmd->add_option("--lab-trials", args->lab_trials, "trials per run, lab preset")
       ->capture_default_str();
   cmd->add_option("--greenhouse-trials", args->greenhouse_trials,
                   "trials per run, greenhouse preset")
+      ->capture_default_str();
+  cmd->add_option("--perceived-trials", args->perceived_trials,
+                  "trials per run, lab preset, perceived mode (0: skip)")
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "thread counts to compare")->capture_default_str();
   cmd->add_option("--seed", args->seed, "experiment seed")->capture_default_str();

@@ -128,7 +128,14 @@ def main(d):
     plt.close(fig)
     print("wrote " + out)
 
-    # 3. Success against the measured stem error of each trial, binned.
+    # 3. Success against the measured stem error of each trial, binned, with the fits.
+    fits = {}
+    lpath = os.path.join(d, "logistic.csv")
+    if os.path.exists(lpath):
+        with open(lpath, newline="") as f:
+            for row in csv.DictReader(f):
+                if row["converged"] == "1":
+                    fits[row["group"]] = (float(row["b0"]), float(row["b1_per_m"]))
     errs = [as_float(r["stem_error_m"]) for r in rows]
     errs = [e for e in errs if e is not None]
     if errs:
@@ -151,8 +158,14 @@ def main(d):
             ci = [wilson(k, n) for k, n in ks]
             lo = [y - 100 * c[0] for y, c in zip(ys, ci)]
             hi = [100 * c[1] - y for y, c in zip(ys, ci)]
-            ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o-", capsize=3, label=cv or "all")
-        ax.set_xlabel(f"measured stem error [mm] (bins of {width * 1000:g} mm)")
+            line = ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", capsize=3, label=cv or "all")
+            fit = fits.get(cv or "all")
+            if fit:  # the report's logistic fit of success on the measured error
+                b0, b1 = fit
+                ex = [emax * i / 100 for i in range(101)]
+                ax.plot([e * 1000 for e in ex], [100 / (1 + math.exp(-(b0 + b1 * e))) for e in ex],
+                        "-", color=line[0].get_color(), alpha=0.8)
+        ax.set_xlabel(f"measured stem error [mm] (bins of {width * 1000:g} mm; lines: logistic fit)")
         ax.set_ylabel("harvest success [%] (Wilson 95 %)")
         ax.set_ylim(-2, 102)
         ax.grid(alpha=0.3)
