@@ -28,15 +28,17 @@ std::string Failure(const World& world, const FruitRef& target, const ExecutionO
     *outcome = Outcome::kSimulationDiverged;
     return "simulation diverged at t = " + Fmt(world.time_s()) + " s: " + *world.diverged();
   }
-  const ContactStats& stem = world.contacts()[static_cast<int>(ContactCategory::kTargetStem)];
-  // Damage is a hard push or one hit that transfers much momentum; light brushes spread over
-  // a whole motion, each far below both limits, do not add up to a hit.
-  if (stem.peak_force_N > o.stem_force_N || stem.peak_episode_impulse_Ns > o.stem_impulse_Ns) {
-    *outcome = Outcome::kStemCollision;
-    return "arm hit the target stem at t = " + Fmt(world.time_s()) + " s: peak force " +
-           Fmt(stem.peak_force_N) + " N (limit " + Fmt(o.stem_force_N) + "), impulse " +
-           Fmt(stem.peak_episode_impulse_Ns) + " N·s in one contact (limit " +
-           Fmt(o.stem_impulse_Ns) + "), " + std::to_string(stem.episodes) + " contact(s)";
+  // Damage is a push hard enough to break a stem in bending; brushes are recorded in the
+  // contacts and are no failure, on the target's stem or a neighbour's.
+  for (const auto [category, name] : {std::pair{ContactCategory::kTargetStem, "the target stem"},
+                                      std::pair{ContactCategory::kOtherStems, "a neighbouring stem"}}) {
+    const ContactStats& stem = world.contacts()[static_cast<int>(category)];
+    if (stem.peak_force_N > o.stem_damage_force_N) {
+      *outcome = Outcome::kStemDamage;
+      return std::string("arm pushed ") + name + " at t = " + Fmt(world.time_s()) +
+             " s with a peak force of " + Fmt(stem.peak_force_N) + " N (damage above " +
+             Fmt(o.stem_damage_force_N) + " N), " + std::to_string(stem.episodes) + " contact(s)";
+    }
   }
   if (target.valid() && !world.Holding() && !world.PeduncleIntact(target)) {
     *outcome = Outcome::kFruitKnockedOff;
@@ -113,8 +115,8 @@ const char* OutcomeName(Outcome outcome) {
   switch (outcome) {
     case Outcome::kHarvested:
       return "harvested";
-    case Outcome::kStemCollision:
-      return "stem_collision";
+    case Outcome::kStemDamage:
+      return "stem_damage";
     case Outcome::kGraspMissed:
       return "grasp_missed";
     case Outcome::kUnreachable:

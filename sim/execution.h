@@ -15,21 +15,20 @@ namespace cropsim::sim {
 
 enum class Outcome {
   kHarvested,
-  kStemCollision,
+  kStemDamage,
   kGraspMissed,
   kUnreachable,
   kPlannerFailed,
   kFruitKnockedOff,
   kSimulationDiverged,
 };
-/// snake_case names used in records: "harvested", "stem_collision", ...
+/// snake_case names used in records: "harvested", "stem_damage", ...
 const char* OutcomeName(Outcome outcome);
 
 struct ExecutionOptions {
   double grasp_position_m = 0.010;  // TCP to the fruit centre at the end of the approach
   double grasp_angle_rad = 0.2618;  // approach axis to the planned one (15°)
-  double stem_force_N = 5;          // arm on the target stem: damage above this force
-  double stem_impulse_Ns = 0.05;    // or above this impulse within one contact episode
+  double stem_damage_force_N = 8;   // arm on any stem: damage above this force (scenario.h)
   /// Gap between the inner faces of the open fingers (built-in crops9.urdf: fingers at
   /// y = ±0.065 m, 10 mm thick; parameters.md: jaw opening >= 110 mm). Closing parallel
   /// jaws centre a fruit that lies between them along their closing axis (tool y).

@@ -204,8 +204,7 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     ThresholdConfig& t = s.thresholds;
     ReadPositive(*m, "grasp_position_m", &t.grasp_position_m, 1);
     ReadPositive(*m, "grasp_angle_deg", &t.grasp_angle_deg, 180);
-    ReadPositive(*m, "stem_force_N", &t.stem_force_N);
-    ReadPositive(*m, "stem_impulse_Ns", &t.stem_impulse_Ns);
+    ReadPositive(*m, "stem_damage_force_N", &t.stem_damage_force_N);
     ReadPositive(*m, "hold_distance_m", &t.hold_distance_m, 1);
     m->Finish();
   }
@@ -337,8 +336,7 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   const ThresholdConfig& t = s.thresholds;
   doc["thresholds"]["grasp_position_m"] = t.grasp_position_m;
   doc["thresholds"]["grasp_angle_deg"] = t.grasp_angle_deg;
-  doc["thresholds"]["stem_force_N"] = t.stem_force_N;
-  doc["thresholds"]["stem_impulse_Ns"] = t.stem_impulse_Ns;
+  doc["thresholds"]["stem_damage_force_N"] = t.stem_damage_force_N;
   doc["thresholds"]["hold_distance_m"] = t.hold_distance_m;
   const PhysicsConfig& p = s.physics;
   doc["physics"]["rate_hz"] = p.rate_hz;

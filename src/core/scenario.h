@@ -119,8 +119,15 @@ struct LookConfig {
 struct ThresholdConfig {
   double grasp_position_m = 0.010;  // TCP to fruit centre at the end of the approach
   double grasp_angle_deg = 15;      // approach axis to the planned one
-  double stem_force_N = 5;          // arm contact with the target stem: stem damage above
-  double stem_impulse_Ns = 0.05;    // or above this impulse in one contact
+  /// Stem damage: the contact force [N] of the arm on any stem (target or neighbour) that
+  /// plausibly breaks it. The stem between two wire clips (0.5–1 m apart) bends like a
+  /// simply supported beam loaded at mid-span, F = 4M/L with the breaking moment
+  /// M = σ_b π r³/4, so F = σ_b π r³/L. With a green-stem modulus of rupture σ_b ≈ 10 MPa
+  /// (the order of magnitude of herbaceous Solanaceae stem tissue; an assumption the
+  /// sensitivity of results to it should be checked against), r = 5–7.5 mm and L = 0.75 m,
+  /// F ≈ 5–18 N: 8 N is the low end for the lab stems. Brushes (1–2 N) stay far below and
+  /// are recorded (contacts.*), never failures.
+  double stem_damage_force_N = 8;
   double hold_distance_m = 0.03;    // fruit centre to TCP at the drop point: still held
 };
 

@@ -555,8 +555,7 @@ bool StageExecute(TrialRun& r) {
   sim::ExecutionOptions eo;
   eo.grasp_position_m = s.thresholds.grasp_position_m;
   eo.grasp_angle_rad = s.thresholds.grasp_angle_deg * std::numbers::pi / 180;
-  eo.stem_force_N = s.thresholds.stem_force_N;
-  eo.stem_impulse_Ns = s.thresholds.stem_impulse_Ns;
+  eo.stem_damage_force_N = s.thresholds.stem_damage_force_N;
   eo.hold_distance_m = s.thresholds.hold_distance_m;
   eo.grasp_hold_s = s.physics.grasp_hold_s;
   r.executed = sim::ExecuteHarvest(world, *r.robot, r.chosen->plan.trajectory, r.target_truth, eo);

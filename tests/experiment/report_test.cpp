@@ -46,7 +46,7 @@ TEST(Report, SuccessRateAndBreakdownPerCell) {
       "r.yaml");
   std::ofstream out(dir / kRecordsFile);
   out << MakeHeader(e, {}).dump() << "\n";
-  const char* outcomes[8] = {"harvested", "harvested",    "harvested",    "stem_collision",
+  const char* outcomes[8] = {"harvested", "harvested",    "harvested",    "stem_damage",
                              "harvested", "grasp_missed", "grasp_missed", "unreachable"};
   for (int k = 0; k < 8; ++k) {
     const nlohmann::json rec = {
@@ -66,7 +66,7 @@ TEST(Report, SuccessRateAndBreakdownPerCell) {
   ASSERT_EQ(r.cells.size(), 2u);
   EXPECT_EQ(r.cells[0].harvested, 3);
   EXPECT_DOUBLE_EQ(r.cells[0].success_rate, 0.75);
-  EXPECT_EQ(r.cells[0].outcomes.at("stem_collision"), 1);
+  EXPECT_EQ(r.cells[0].outcomes.at("stem_damage"), 1);
   EXPECT_DOUBLE_EQ(r.cells[0].median_stem_error_m, 0.0015);
   EXPECT_DOUBLE_EQ(r.cells[0].median_cycle_time_s, 3.0);  // harvested trials: 2, 3, 4
   EXPECT_DOUBLE_EQ(r.cells[1].success_rate, 0.25);

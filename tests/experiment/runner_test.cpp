@@ -34,7 +34,7 @@ class SyntheticWorker : public TrialWorker {
     Rng rng(t.scenario["seed"].as<uint64_t>());
     const double error = t.scenario["stem_estimate"]["error_m"].as<double>();
     const bool ok = rng.Uniform() > 10 * error;
-    return {{"outcome", ok ? "harvested" : "stem_collision"},
+    return {{"outcome", ok ? "harvested" : "stem_damage"},
             {"reason", ok ? "" : "synthetic"},
             {"stem_error_m", error * rng.Uniform(0.5, 1.5)},
             {"cycle_time_s", rng.Uniform(3, 5)}};

@@ -98,7 +98,7 @@ TEST(TrialEndToEnd, OracleLabFruitsBehindTheStemAreMostlyHarvestedWithoutHitting
         RunRecord(FromYaml("seed: " + std::to_string(seed) +
                            "\ntarget: {side: behind}\nplanner: {name: heuristic}\n"));
     harvested += r["outcome"] == "harvested";
-    stem_collisions += r["outcome"] == "stem_collision";
+    stem_collisions += r["outcome"] == "stem_damage";
   }
   EXPECT_GE(harvested, 14);
   EXPECT_LE(stem_collisions, 5);
@@ -186,8 +186,8 @@ TEST(ScenarioBadInput, ZeroOrNegativeSizesAreRejectedWithKeyAndValue) {
   e = ErrorOf("crop: {leaf_length_m: [-0.1, 0.2]}\n");
   EXPECT_NE(e.find("crop.leaf_length_m"), std::string::npos) << e;
   EXPECT_NE(e.find("-0.1"), std::string::npos) << e;
-  e = ErrorOf("thresholds: {stem_force_N: -5}\n");
-  EXPECT_NE(e.find("thresholds.stem_force_N"), std::string::npos) << e;
+  e = ErrorOf("thresholds: {stem_damage_force_N: -5}\n");
+  EXPECT_NE(e.find("thresholds.stem_damage_force_N"), std::string::npos) << e;
 }
 
 TEST(ScenarioBadInput, TargetIndexThatDoesNotExistIsNamed) {

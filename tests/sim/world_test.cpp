@@ -157,7 +157,7 @@ TEST(ArmTracking, FreeSpaceTrajectoryStaysWithin5mmOfThePlan) {
   EXPECT_LT((w.TcpPose().translation() - data.X_BT.translation()).norm(), 0.005);
 }
 
-TEST(ArmExecution, TrajectoryDrivenThroughTheStemIsAStemCollision) {
+TEST(ArmExecution, PushThroughTheStemIsStemDamageAndTheSameContactBelowTheLimitIsOnlyRecorded) {
   const SceneSpec scene = LabScene(1);
   const RobotModel robot = BuiltInArm();
   const Eigen::Vector3d stem = scene.StemAxisAt(0, 0.6);  // below the fruits
@@ -185,12 +185,24 @@ TEST(ArmExecution, TrajectoryDrivenThroughTheStemIsAStemCollision) {
   w.SetTarget({0, 0});
   ASSERT_TRUE(Settle(w, ik.q, 0.5));
   const ExecutionResult r = ExecuteHarvest(w, robot, plan.trajectory, {0, 0});
-  EXPECT_EQ(r.outcome, Outcome::kStemCollision) << r.reason;
+  EXPECT_EQ(r.outcome, Outcome::kStemDamage) << r.reason;
   EXPECT_NE(r.reason.find("target stem"), std::string::npos);
   const ContactStats& c = r.contacts[static_cast<int>(ContactCategory::kTargetStem)];
-  EXPECT_TRUE(c.peak_force_N > 5 || c.peak_episode_impulse_Ns > 0.05);
+  EXPECT_GT(c.peak_force_N, ExecutionOptions{}.stem_damage_force_N);
+  EXPECT_NE(r.reason.find(" N (damage above 8 N)"), std::string::npos) << r.reason;
   EXPECT_GE(c.episodes, 1);
   EXPECT_LE(c.peak_episode_impulse_Ns, c.impulse_Ns + 1e-12);
+  // The same motion judged with a stem that does not break: the contact is recorded (a brush
+  // by this criterion) and the run goes on past it.
+  World w2(scene, robot, ik.q);
+  w2.SetTarget({0, 0});
+  ASSERT_TRUE(Settle(w2, ik.q, 0.5));
+  ExecutionOptions strong;
+  strong.stem_damage_force_N = 1e6;
+  const ExecutionResult r2 = ExecuteHarvest(w2, robot, plan.trajectory, {0, 0}, strong);
+  EXPECT_NE(r2.outcome, Outcome::kStemDamage) << r2.reason;
+  EXPECT_GT(r2.contacts[static_cast<int>(ContactCategory::kTargetStem)].peak_force_N, 0.0);
+  EXPECT_GT(r2.steps, r.steps);
 }
 
 /// Largest displacement of any fruit during one more second held still.

@@ -16,9 +16,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 Z = 1.959963984540054
 OUTCOME_COLOURS = {
-    "harvested": "#2ca02c", "stem_collision": "#d62728", "grasp_missed": "#ff7f0e",
-    "unreachable": "#7f7f7f", "planner_failed": "#9467bd", "fruit_knocked_off": "#8c564b",
-    "simulation_diverged": "#e377c2", "error": "#000000",
+    "harvested": "#2ca02c", "stem_damage": "#d62728", "grasp_missed": "#ff7f0e",
+    "cut_missed": "#ffbb78", "unreachable": "#7f7f7f", "planner_failed": "#9467bd",
+    "fruit_knocked_off": "#8c564b", "stem_not_detected": "#17becf",
+    "fruit_not_detected": "#9edae5", "view_unreachable": "#c7c7c7",
+    "simulation_diverged": "#e377c2", "internal_error": "#000000",
 }
 
 
