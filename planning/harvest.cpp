@@ -52,6 +52,12 @@ bool PlannerConfig::IsValid(std::string* why) const {
     out << "max_time_scaling_rounds = " << max_time_scaling_rounds << "; expected >= 1";
   else if (!(joint_speed_margin >= 1 && joint_speed_margin <= 2))
     out << "joint_speed_margin = " << joint_speed_margin << "; expected [1, 2]";
+  else if (!(max_duration_s > 0) || !std::isfinite(max_duration_s))
+    out << "max_duration_s = " << max_duration_s << "; expected > 0";
+  else if (max_trajectory_samples < 2)
+    out << "max_trajectory_samples = " << max_trajectory_samples << "; expected >= 2";
+  else if (!(time_scaling_min_gain > 0 && time_scaling_min_gain < 1))
+    out << "time_scaling_min_gain = " << time_scaling_min_gain << "; expected (0, 1)";
   else if (!(max_position_error_m > 0) || !(max_orientation_error_rad > 0) ||
            !(start_pose_tolerance_m > 0) || !(start_pose_tolerance_rad > 0))
     out << "the error tolerances must be > 0";
@@ -122,6 +128,9 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
   map.Read("sample_rate_hz", &c.sample_rate_hz, 1, 1e5);
   map.Read("max_time_scaling_rounds", &c.max_time_scaling_rounds, 1, 100);
   map.Read("joint_speed_margin", &c.joint_speed_margin, 1, 2);
+  map.Read("max_duration_s", &c.max_duration_s, 1e-3, 3600);
+  map.Read("max_trajectory_samples", &c.max_trajectory_samples, 2, 100000000);
+  map.Read("time_scaling_min_gain", &c.time_scaling_min_gain, 0.01, 0.999);
   map.Read("max_position_error_m", &c.max_position_error_m, 1e-9, 1);
   map.Read("max_orientation_error_rad", &c.max_orientation_error_rad, 1e-9, 3.2);
   map.Read("start_pose_tolerance_m", &c.start_pose_tolerance_m, 1e-9, 1);
@@ -301,6 +310,24 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   };
   add_stem(scene.stem);
   for (const auto& c : scene.other_stems) add_stem(c);
+  // Each round's T must fit the caps; a stretch that would pass them, or a round that does
+  // not lower the ratio enough, stops the scaling with the reason (an infeasible plan).
+  auto too_long = [&](double duration) {
+    return duration > config.max_duration_s ||
+           duration * config.sample_rate_hz + 1 > config.max_trajectory_samples;
+  };
+  std::string stop;
+  if (too_long(T)) {
+    std::ostringstream o;
+    o << "the TCP limits alone need " << T << " s, above max_duration_s = " << config.max_duration_s
+      << " s or max_trajectory_samples = " << config.max_trajectory_samples << " at "
+      << config.sample_rate_hz << " Hz";
+    res.feasibility.reason = o.str();
+    res.metrics.time_scaling_stop = o.str();
+    res.metrics.total_time_s = SecondsSince(t_begin);
+    return res;
+  }
+  double previous_ratio = std::numeric_limits<double>::infinity();
   for (int round = 0; round < config.max_time_scaling_rounds; ++round) {
     res.timing.duration_s = T;
     ik = TrackTcpReference(model, q_start, MakeTcpReference(res.tcp_path, res.timing), T, dt,
@@ -323,7 +350,29 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
     const bool tracked = ik.max_position_error_m <= config.max_position_error_m &&
                          ik.max_orientation_error_rad <= config.max_orientation_error_rad;
     if (!tracked || ik.any_joint_limit_violated) break;
-    T *= ratio * config.joint_speed_margin;
+    std::ostringstream o;
+    if (ratio > config.time_scaling_min_gain * previous_ratio) {
+      o << "slowing down did not help: at T = " << T << " s the ratio is " << ratio << " (was "
+        << previous_ratio << " before the last stretch)";
+      stop = o.str();
+      break;
+    }
+    const double T_next = T * ratio * config.joint_speed_margin;
+    if (too_long(T_next)) {
+      o << "the next round would need T = " << T_next
+        << " s, above max_duration_s = " << config.max_duration_s
+        << " s or max_trajectory_samples = " << config.max_trajectory_samples << " at "
+        << config.sample_rate_hz << " Hz";
+      stop = o.str();
+      break;
+    }
+    if (round + 1 == config.max_time_scaling_rounds) {
+      o << "max_time_scaling_rounds = " << config.max_time_scaling_rounds << " used up";
+      stop = o.str();
+      break;
+    }
+    previous_ratio = ratio;
+    T = T_next;
   }
   res.trajectory = std::move(ik.trajectory);
 
@@ -361,7 +410,9 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
         << config.max_orientation_error_rad << " rad (unreachable)";
   else if (!f.joint_speeds_ok)
     out << "joint " << model.joints[static_cast<size_t>(worst)].name << " at " << ratio
-        << " x its speed limit after " << m.time_scaling_rounds << " time-scaling rounds";
+        << " x its speed limit after " << m.time_scaling_rounds << " time-scaling rounds"
+        << (stop.empty() ? "" : " (" + stop + ")");
+  if (!f.joint_speeds_ok) m.time_scaling_stop = stop;
   f.reason = out.str();
   f.feasible = f.reason.empty();
   m.total_time_s = SecondsSince(t_begin);

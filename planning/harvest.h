@@ -25,6 +25,12 @@ struct PlannerConfig {
   double sample_rate_hz = 1000;      // joint trajectory rate [Hz]
   int max_time_scaling_rounds = 6;   // T ← T · (worst joint-speed ratio) at most this often
   double joint_speed_margin = 1.02;  // T is stretched by this factor beyond the ratio [-]
+  // Time scaling stops (infeasible, with the reason) rather than stretch T beyond these, or
+  // when a round leaves the ratio above time_scaling_min_gain × the previous round's: joint
+  // speeds that do not fall with the pace (e.g. null-space motion) are not cured by waiting.
+  double max_duration_s = 120;          // longest trajectory T [s]
+  int max_trajectory_samples = 400000;  // longest trajectory, in samples (T · sample_rate_hz)
+  double time_scaling_min_gain = 0.9;   // a round must bring the ratio below this share [-]
   // Feasibility: the IK residual along the trajectory.
   double max_position_error_m = 0.005;      // [m]
   double max_orientation_error_rad = 0.05;  // [rad]
@@ -38,7 +44,8 @@ struct PlannerConfig {
 /// heuristic: {entry_radius_m, s_a, s_e, length_scale_m}, navfn: {kappa, goal_tolerance_m,
 /// max_step_m, clearance_step_fraction, stall_step_m, max_iterations, stem_margin_m,
 /// obstacle_margin_m, include_other_obstacles, resample_spacing_m}, limits:
-/// {tcp_speed_max_m_s, tcp_angular_speed_max_rad_s, min_duration_s}, ik: {damping_max,
+/// {tcp_speed_max_m_s, tcp_angular_speed_max_rad_s, min_duration_s}, max_duration_s,
+/// max_trajectory_samples, time_scaling_min_gain, ik: {damping_max,
 /// singular_threshold, gain_position, gain_orientation, null_space_gain, weight_joint_limits,
 /// weight_self_collision, self_collision_margin_m, weight_obstacles, obstacle_margin_m,
 /// integrator: euler|rk4, saturate_joint_limits,
@@ -78,6 +85,8 @@ struct PlanMetrics {
   double planning_time_s = 0;   // workspace planner alone [s]
   double total_time_s = 0;      // everything in PlanHarvest [s]
   int time_scaling_rounds = 0;  // IK runs used
+  /// Why time scaling stopped with joint speeds above their limits (empty otherwise).
+  std::string time_scaling_stop;
 };
 
 struct PlanResult {

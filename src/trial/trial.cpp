@@ -543,6 +543,9 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   n["sample_rate_hz"] = c.sample_rate_hz;
   n["max_time_scaling_rounds"] = c.max_time_scaling_rounds;
   n["joint_speed_margin"] = c.joint_speed_margin;
+  n["max_duration_s"] = c.max_duration_s;
+  n["max_trajectory_samples"] = c.max_trajectory_samples;
+  n["time_scaling_min_gain"] = c.time_scaling_min_gain;
   n["max_position_error_m"] = c.max_position_error_m;
   n["max_orientation_error_rad"] = c.max_orientation_error_rad;
   n["start_pose_tolerance_m"] = c.start_pose_tolerance_m;

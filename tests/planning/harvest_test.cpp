@@ -97,6 +97,68 @@ TEST(PlanHarvest, SaturationKeepsTheElbowInItsRangeWhereTheFreeIntegrationRanPas
   EXPECT_LT((data.X_BT.translation() - scene.fruit.p_BC).norm(), 0.005);
 }
 
+// Fruit 2 of the lab scene of seed 1, started from the mid-range configuration (a scenario
+// with robot.urdf and no start_q): the null-space motion alone drives a joint at ~7x its
+// speed limit whatever the pace, so stretching T never helped and T grew 16 -> 116 -> 836
+// -> 6053 s until the trajectory took all memory.
+PlanningScene MidRangeLabScene(const RobotModel& model, const Eigen::VectorXd& q_start) {
+  RobotData data(model);
+  ForwardKinematics(model, q_start, &data);
+  PlanningScene scene;
+  scene.w_start = WFromPose(data.X_BT);
+  scene.fruit.p_BC = Eigen::Vector3d(0.499206, 0.0162667, 0.905336);
+  scene.fruit.radius_m = 0.0409326;
+  scene.stem.p_BA = Eigen::Vector3d(0.535431, -0.00123774, 0.905336);
+  scene.stem.direction = Eigen::Vector3d(-0.261573, 0.00292998, 0.965179).normalized();
+  scene.stem.radius_m = 0.00442138;
+  return scene;
+}
+
+TEST(PlanHarvest, TimeScalingStopsWhenSlowingDownDoesNotLowerTheJointSpeedRatio) {
+  const RobotModel model = BuiltInArm();
+  const Eigen::VectorXd q_start = model.MidConfiguration();
+  const PlanningScene scene = MidRangeLabScene(model, q_start);
+  PlannerConfig config;
+  config.sample_rate_hz = 240;
+  const PlanResult r = PlanHarvest(model, q_start, scene, config);
+  ASSERT_EQ(r.status, PlannerStatus::kSuccess) << r.message;
+  EXPECT_FALSE(r.feasibility.feasible);
+  EXPECT_FALSE(r.feasibility.joint_speeds_ok);
+  EXPECT_GT(r.metrics.max_joint_speed_ratio, 1.0);
+  EXPECT_LE(r.timing.duration_s, config.max_duration_s);
+  EXPECT_LE(r.trajectory.q.size(), static_cast<size_t>(config.max_trajectory_samples));
+  EXPECT_FALSE(r.metrics.time_scaling_stop.empty());
+  EXPECT_NE(r.feasibility.reason.find(r.metrics.time_scaling_stop), std::string::npos)
+      << r.feasibility.reason;
+}
+
+TEST(PlanHarvest, TimeScalingNeverStretchesPastMaxDuration) {
+  const RobotModel model = BuiltInArm();
+  const Eigen::VectorXd q_start = model.MidConfiguration();
+  const PlanningScene scene = MidRangeLabScene(model, q_start);
+  PlannerConfig config;
+  config.sample_rate_hz = 240;
+  config.time_scaling_min_gain = 0.999;  // even a tiny gain would go on stretching
+  config.max_duration_s = 30;
+  const PlanResult r = PlanHarvest(model, q_start, scene, config);
+  EXPECT_FALSE(r.feasibility.feasible);
+  EXPECT_LE(r.timing.duration_s, 30.0);
+  EXPECT_LE(r.trajectory.duration_s(), 30.0 + 1.0 / config.sample_rate_hz);
+  EXPECT_FALSE(r.metrics.time_scaling_stop.empty()) << r.feasibility.reason;
+}
+
+TEST(PlanHarvest, AMinimumDurationAboveTheCapIsInfeasibleWithoutATrajectory) {
+  const Loaded l("front.yaml");
+  PlannerConfig config;
+  config.limits.min_duration_s = 50;
+  config.max_duration_s = 10;
+  const PlanResult r = PlanHarvest(l.model, l.q_start, l.scene, config);
+  EXPECT_FALSE(r.feasibility.feasible);
+  EXPECT_TRUE(r.trajectory.empty());
+  EXPECT_NE(r.feasibility.reason.find("max_duration_s = 10"), std::string::npos)
+      << r.feasibility.reason;
+}
+
 TEST(PlanHarvest, RejectsAStartConfigurationAwayFromTheScenesStartPose) {
   const Loaded l("front.yaml");
   Eigen::VectorXd q = l.q_start;
