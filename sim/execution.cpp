@@ -125,6 +125,8 @@ const char* OutcomeName(Outcome outcome) {
       return "fruit_knocked_off";
     case Outcome::kSimulationDiverged:
       return "simulation_diverged";
+    case Outcome::kInternalError:
+      return "internal_error";
   }
   return "?";
 }

@@ -21,6 +21,7 @@ enum class Outcome {
   kPlannerFailed,
   kFruitKnockedOff,
   kSimulationDiverged,
+  kInternalError,  // the trial threw: a bug in cropsim, recorded with its message and retried
 };
 /// snake_case names used in records: "harvested", "stem_collision", ...
 const char* OutcomeName(Outcome outcome);

@@ -59,11 +59,19 @@ void RunSweepCommand(const SweepArgs& a) {
             << " threads -> " << o.out_dir << std::endl;
   const auto s = experiment::RunSweep(e, o, TrialWorkerFactory(), TrialScenarioValidator());
   std::cout << "sweep done: " << s.run << " trials run, " << s.already_done << " already on disk"
-            << (s.truncated_lines ? " (1 cut-short record redone)" : "") << ", " << s.shard_trials
-            << " in the shard; " << s.harvested << " harvested; " << s.wall_s << " s";
+            << (s.truncated_lines ? " (1 cut-short last line redone)" : "")
+            << (s.retried ? " (" + std::to_string(s.retried) + " internal_error records retried)"
+                          : "")
+            << ", " << s.shard_trials << " in the shard; " << s.harvested << " harvested; "
+            << s.wall_s << " s";
   if (s.run > 0) std::cout << " (" << 60.0 * s.run / s.wall_s << " trials/min)";
   std::cout << "\nrecords: " << s.records_file << "\n";
   if (a.report && o.shard.count == 1) PrintReport(experiment::WriteReport(o.out_dir), o.out_dir);
+  if (s.internal_errors > 0)
+    throw std::runtime_error(std::to_string(s.internal_errors) + " of " + std::to_string(s.run) +
+                             " trials ended in internal_error (a bug in cropsim; their reasons "
+                             "are in " +
+                             s.records_file + "); rerun the same command to retry them");
 }
 
 }  // namespace

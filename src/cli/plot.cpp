@@ -1,33 +1,19 @@
 #include "cli/plot.h"
 
-#include <cstdlib>
-#include <filesystem>
 #include <stdexcept>
 
+#include "core/process.h"
+
 namespace cropsim::cli {
-namespace {
-std::string Quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) {
-    if (c == '\'') {
-      out += "'\\''";
-    } else {
-      out.push_back(c);
-    }
-  }
-  return out + "'";
-}
-}  // namespace
 
 void RunPlotScript(const std::string& script, const std::vector<std::string>& args) {
-  const std::string path = std::string(CROPSIM_SOURCE_DIR) + "/tools/plot/" + script;
-  if (!std::filesystem::exists(path)) throw std::runtime_error("plot script not found: " + path);
-  std::string cmd = "/usr/bin/python3 " + Quote(path);
-  for (const auto& a : args) {
-    cmd.push_back(' ');
-    cmd += Quote(a);
-  }
-  if (std::system(cmd.c_str()) != 0) throw std::runtime_error("plotting failed: " + cmd);
+  std::vector<std::string> argv = {kSystemPython, DataFile("plot/" + script)};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const ProcessResult r = RunProcess(argv);
+  if (!r.error.empty()) throw std::runtime_error("plotting failed: " + r.error);
+  if (r.exit_code != 0)
+    throw std::runtime_error("plotting failed: " + argv[1] + " exited with " +
+                             std::to_string(r.exit_code) + ":\n" + r.output);
 }
 
 }  // namespace cropsim::cli

@@ -14,8 +14,20 @@ namespace {
 class PipelineWorker : public experiment::TrialWorker {
  public:
   nlohmann::json Run(const experiment::TrialSpec& t) override {
-    const Scenario scenario =
-        LoadScenario(t.scenario, "trial " + std::to_string(t.index) + " of the experiment");
+    // Every cell's scenario was validated before the sweep began, so whatever throws here
+    // is a bug: recorded as internal_error with every key, and retried when resumed.
+    Scenario scenario = DefaultScenario();
+    try {
+      scenario =
+          LoadScenario(t.scenario, "trial " + std::to_string(t.index) + " of the experiment");
+      return RunLoaded(scenario);
+    } catch (const std::exception& e) {
+      return trial::InternalErrorRecord(scenario, e.what());
+    }
+  }
+
+ private:
+  nlohmann::json RunLoaded(const Scenario& scenario) {
     const std::string key =
         scenario.robot.urdf + "|" + scenario.robot.base_link + "|" + scenario.robot.tip_link;
     auto it = robots_.find(key);
@@ -25,7 +37,6 @@ class PipelineWorker : public experiment::TrialWorker {
     return trial::RunTrial(scenario, options);
   }
 
- private:
   std::map<std::string, RobotModel> robots_;
 };
 

@@ -13,6 +13,7 @@ add_library(cropsim_core
   render_geometry.cpp
   scenario.cpp
   scene.cpp
+  process.cpp
   robot_model.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_urdf.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp

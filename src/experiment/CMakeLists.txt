@@ -9,6 +9,9 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 add_library(cropsim_experiment
   experiment.cpp
   runner.cpp
+  records_file.cpp
+  progress.cpp
+  merge.cpp
   report.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_experiments.cpp
 )

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/process.h"
 #include "experiment/runner.h"
 
 namespace cropsim::experiment {
@@ -175,16 +176,19 @@ ReportResult WriteReport(const std::string& dir, const ReportOptions& options) {
     result.files.push_back((fs::path(dir) / "summary.md").string());
   }
   if (options.plots) {
-    const fs::path script = fs::path(CROPSIM_SOURCE_DIR) / "tools" / "plot" / "report.py";
-    const std::string cmd = options.python + " '" + script.string() + "' '" + dir + "' 2>&1";
+    // An argument vector, no shell: the folder name is passed as it is, never parsed.
     std::string output;
-    if (FILE* p = popen(cmd.c_str(), "r")) {
-      char buf[512];
-      while (fgets(buf, sizeof buf, p)) output += buf;
-      const int rc = pclose(p);
-      if (rc != 0) result.plot_error = "plot script failed (" + cmd + "):\n" + output;
-    } else {
-      result.plot_error = "could not run " + cmd;
+    try {
+      const std::vector<std::string> argv = {options.python, DataFile("plot/report.py"), dir};
+      const ProcessResult p = RunProcess(argv);
+      output = p.output;
+      if (!p.error.empty())
+        result.plot_error = p.error;
+      else if (p.exit_code != 0)
+        result.plot_error = "plot script " + argv[1] + " failed (exit " +
+                            std::to_string(p.exit_code) + "):\n" + output;
+    } catch (const InputError& e) {
+      result.plot_error = e.what();
     }
     if (result.plot_error.empty()) {
       std::istringstream lines(output);

@@ -23,6 +23,8 @@
 #include "core/error.h"
 #include "core/random.h"
 #include "core/version.h"
+#include "experiment/progress.h"
+#include "experiment/records_io.h"
 
 namespace cropsim::experiment {
 
@@ -52,119 +54,7 @@ Shard ParseShard(const std::string& text) {
   return s;
 }
 
-nlohmann::json MakeHeader(const Experiment& e, const Shard& shard) {
-  char host[256] = "unknown";
-  gethostname(host, sizeof host - 1);
-  const std::time_t now = std::time(nullptr);
-  char date[64];
-  std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  nlohmann::json factors = nlohmann::json::array();
-  for (const auto& f : e.factors) {
-    nlohmann::json levels = nlohmann::json::array();
-    for (const auto& l : f.levels) levels.push_back(YamlToJson(l));
-    factors.push_back({{"path", f.path}, {"label", f.label}, {"levels", levels}});
-  }
-  return {
-      {"type", "header"},
-      {"schema_version", kRecordSchemaVersion},
-      {"context",
-       {{"date", date},
-        {"host_name", host},
-        {"num_cpus", std::thread::hardware_concurrency()},
-        {"program", "cropsim"},
-        {"program_version", ProgramVersion()},
-        {"git_revision", GitRevision()},
-        {"build_type", BuildType()}}},
-      {"experiment",
-       {{"name", e.name},
-        {"source", e.source},
-        {"digest", e.digest},
-        {"seed", e.seed},
-        {"trials_per_cell", e.trials_per_cell},
-        {"num_cells", e.num_cells()},
-        {"num_trials", e.num_trials()},
-        {"factors", factors}}},
-      {"shard", {{"index", shard.index}, {"count", shard.count}}},
-  };
-}
-
-RecordsFile ReadRecords(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open the records file");
-  RecordsFile r;
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  size_t pos = 0;
-  bool first = true;
-  while (pos < text.size()) {
-    const size_t nl = text.find('\n', pos);
-    if (nl == std::string::npos) {  // cut short: no newline yet
-      ++r.bad_lines;
-      break;
-    }
-    nlohmann::json j = nlohmann::json::parse(text.begin() + pos, text.begin() + nl, nullptr, false);
-    if (j.is_discarded() || !j.is_object() || !j.contains("type")) {
-      ++r.bad_lines;
-      break;
-    }
-    if (first) {
-      if (j["type"] != "header")
-        throw InputError(path + ": the first line is not a records header");
-      r.header = std::move(j);
-      first = false;
-    } else {
-      if (j["type"] != "trial" || !j.contains("index") || !j.contains("record")) {
-        ++r.bad_lines;
-        break;
-      }
-      r.trials.push_back(std::move(j));
-    }
-    pos = nl + 1;
-    r.valid_bytes = static_cast<long long>(pos);
-  }
-  return r;
-}
-
 namespace {
-
-void WriteAll(int fd, const std::string& text, const std::string& path) {
-  const char* p = text.data();
-  size_t left = text.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw std::runtime_error(path + ": write failed: " + std::strerror(errno));
-    }
-    p += n;
-    left -= static_cast<size_t>(n);
-  }
-}
-
-void WriteFileAtomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    if (!out) throw std::runtime_error(tmp.string() + ": cannot write");
-  }
-  fs::rename(tmp, path);
-}
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-std::string FormatDuration(double s) {
-  if (!std::isfinite(s) || s < 0) return "--";
-  const int t = static_cast<int>(s + 0.5);
-  char buf[32];
-  if (t >= 3600)
-    std::snprintf(buf, sizeof buf, "%dh%02dm", t / 3600, (t / 60) % 60);
-  else
-    std::snprintf(buf, sizeof buf, "%dm%02ds", t / 60, t % 60);
-  return buf;
-}
 
 // Checks that out_dir can take this run: refuses another experiment's or shard's results.
 // `existing` is what out_dir's records file holds (null when there is none).
@@ -200,6 +90,11 @@ void CheckOutDir(const Experiment& e, const Shard& shard, const fs::path& dir,
                      "'; use another --out");
 }
 
+bool IsRetried(const nlohmann::json& record) {
+  const std::string outcome = record.value("outcome", "");
+  return outcome == kInternalErrorOutcome || outcome == "error";  // "error": before schema 1.1
+}
+
 }  // namespace
 
 SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
@@ -221,6 +116,8 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
   if (fs::exists(dir) && !fs::is_directory(dir))
     throw InputError(dir.string() + ": --out exists and is not a folder");
   fs::create_directories(dir);
+  // One sweep at a time per folder: a second one would write every trial twice.
+  const FolderLock lock(dir, "sweep");
   const fs::path rec_path = dir / kRecordsFile;
   std::optional<RecordsFile> existing;
   if (fs::exists(rec_path)) existing = ReadRecords(rec_path.string());
@@ -231,11 +128,13 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
   std::set<int> done;
   int harvested = 0;
   if (existing) {
-    const RecordsFile& r = *existing;
+    RecordsFile& r = *existing;
     summary.truncated_lines = r.bad_lines;
-    if (r.bad_lines > 0) fs::resize_file(rec_path, static_cast<uintmax_t>(r.valid_bytes));
-    if (r.header.is_null()) {  // the header itself was cut short: start afresh
+    if (r.header.is_null()) {
+      // Only a header cut short is in the file (nothing else can follow a torn line).
       fs::resize_file(rec_path, 0);
+    } else if (r.bad_lines > 0) {
+      fs::resize_file(rec_path, static_cast<uintmax_t>(r.valid_bytes));
     }
     const std::string made_by = r.header.is_null()
                                     ? std::string(GitRevision())
@@ -244,16 +143,37 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
       std::cerr << "warning: resuming " << r.trials.size() << " records made by cropsim " << made_by
                 << "; this is " << GitRevision()
                 << ". Use a fresh --out if the trial code changed in between.\n";
-    for (const auto& t : r.trials) {
+    // Trials that ended in an internal error are run again: the file is rewritten without
+    // them, the old one kept beside it.
+    std::vector<nlohmann::json> kept;
+    for (auto& t : r.trials) {
       const int k = t["index"].get<int>();
-      if (k < 0 || k >= e.num_trials() || !options.shard.Contains(k)) continue;
-      if (done.insert(k).second && t["record"].value("outcome", "") == "harvested") ++harvested;
+      if (IsRetried(t["record"])) {
+        ++summary.retried;
+        continue;
+      }
+      if (options.shard.Contains(k) && done.insert(k).second &&
+          t["record"].value("outcome", "") == "harvested")
+        ++harvested;
+      kept.push_back(std::move(t));
+    }
+    if (summary.retried > 0) {
+      fs::path aside = rec_path.string() + ".before-retry";
+      for (int n = 2; fs::exists(aside); ++n)
+        aside = rec_path.string() + ".before-retry-" + std::to_string(n);
+      fs::copy_file(rec_path, aside);
+      std::string text = r.header.dump() + "\n";
+      for (const auto& t : kept) text += t.dump() + "\n";
+      WriteFileAtomically(rec_path, text);
+      std::cerr << "retrying " << summary.retried << " trials that ended in "
+                << kInternalErrorOutcome << "; the previous records are in " << aside.string()
+                << "\n";
     }
   }
   if (!fs::exists(dir / kExperimentFile))
     WriteFileAtomically(dir / kExperimentFile, e.canonical_text);
 
-  const int fd = ::open(rec_path.c_str(), O_WRONLY | O_APPEND | O_CREAT, 0644);
+  const int fd = ::open(rec_path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0)
     throw InputError(rec_path.string() + ": cannot open for appending: " + std::strerror(errno));
   struct Closer {
@@ -283,48 +203,9 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
   int finished = 0;
   int done_total = summary.already_done;
   std::exception_ptr failure;
-
-  std::mutex progress_mutex;
-  std::condition_variable progress_cv;
-  bool progress_done = false;
-  const bool tty = isatty(STDERR_FILENO);
-  auto print_progress = [&](bool final_line) {
-    std::lock_guard<std::mutex> lock(write_mutex);
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double rate = finished / std::max(elapsed, 1e-9);
-    const double eta = rate > 0 ? (summary.shard_trials - done_total) / rate : NAN;
-    const double success = done_total > 0 ? 100.0 * harvested / done_total : 0.0;
-    char line[256];
-    if (tty) {
-      const int width = 30;
-      const int filled = summary.shard_trials ? width * done_total / summary.shard_trials : width;
-      std::string bar(filled, '=');
-      if (filled < width) bar += '>' + std::string(width - filled - 1, ' ');
-      std::snprintf(line, sizeof line, "\r[%s] %d/%d trials  %.1f/s  ETA %s  success %.1f%%   ",
-                    bar.c_str(), done_total, summary.shard_trials, rate,
-                    FormatDuration(eta).c_str(), success);
-      std::cerr << line << (final_line ? "\n" : "") << std::flush;
-    } else {
-      std::snprintf(line, sizeof line, "sweep: %d/%d trials, %.2f trials/s, ETA %s, success %.1f%%",
-                    done_total, summary.shard_trials, rate, FormatDuration(eta).c_str(), success);
-      std::cerr << line << "\n" << std::flush;
-    }
-  };
-  std::thread progress;
-  if (options.progress) {
-    progress = std::thread([&] {
-      const auto period = tty ? std::chrono::milliseconds(200)
-                              : std::chrono::milliseconds(static_cast<int>(
-                                    1000 * std::max(0.1, options.progress_interval_s)));
-      std::unique_lock<std::mutex> lock(progress_mutex);
-      while (!progress_cv.wait_for(lock, period, [&] { return progress_done; })) {
-        lock.unlock();
-        print_progress(false);
-        lock.lock();
-      }
-    });
-  }
+  SweepProgress progress(options.progress, options.progress_interval_s, &write_mutex, [&] {
+    return ProgressCounts{done_total, summary.shard_trials, finished, harvested};
+  });
 
   auto work = [&] {
     try {
@@ -337,7 +218,8 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
         try {
           record = worker->Run(spec);
         } catch (const std::exception& ex) {
-          record = {{"outcome", "error"}, {"reason", std::string("trial threw: ") + ex.what()}};
+          record = {{"outcome", kInternalErrorOutcome},
+                    {"reason", std::string("the trial threw: ") + ex.what()}};
         }
         const nlohmann::json line = {{"type", "trial"},
                                      {"index", spec.index},
@@ -352,7 +234,9 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
         ::fsync(fd);  // a record on disk survives a SIGKILL or power loss
         ++finished;
         ++done_total;
-        if (line["record"].value("outcome", "") == "harvested") ++harvested;
+        const std::string outcome = line["record"].value("outcome", "");
+        if (outcome == "harvested") ++harvested;
+        if (IsRetried(line["record"])) ++summary.internal_errors;
       }
     } catch (...) {
       std::lock_guard<std::mutex> lock(write_mutex);
@@ -363,83 +247,12 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
   std::vector<std::thread> pool;
   for (int t = 0; t < threads; ++t) pool.emplace_back(work);
   for (auto& t : pool) t.join();
-  if (progress.joinable()) {
-    {
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      progress_done = true;
-    }
-    progress_cv.notify_all();
-    progress.join();
-    print_progress(true);
-  }
+  progress.Stop();
   if (failure) std::rethrow_exception(failure);
   summary.run = finished;
   summary.harvested = harvested;
   summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
-}
-
-int MergeShards(const std::vector<std::string>& dirs, const std::string& out_dir) {
-  if (dirs.empty()) throw InputError("merge: give at least one shard folder");
-  std::map<int, std::pair<nlohmann::json, std::string>> by_index;
-  nlohmann::json first_header;
-  std::string first_dir, experiment_text;
-  for (const auto& d : dirs) {
-    const fs::path rec = fs::path(d) / kRecordsFile;
-    if (!fs::exists(rec))
-      throw InputError(d + ": no " + kRecordsFile + " (not a sweep output folder)");
-    RecordsFile r = ReadRecords(rec.string());
-    if (r.header.is_null()) throw InputError(rec.string() + ": no header line");
-    if (r.bad_lines > 0)
-      throw InputError(rec.string() +
-                       ": the last record is cut short; rerun that shard's sweep to "
-                       "finish it before merging");
-    if (first_header.is_null()) {
-      first_header = r.header;
-      first_dir = d;
-      experiment_text = ReadText(fs::path(d) / kExperimentFile);
-    } else if (r.header["experiment"]["digest"] != first_header["experiment"]["digest"]) {
-      throw InputError(d + " holds experiment '" + r.header["experiment"].value("name", "?") +
-                       "' (digest " + r.header["experiment"].value("digest", "?") + "), " +
-                       first_dir + " holds '" + first_header["experiment"].value("name", "?") +
-                       "' (digest " + first_header["experiment"].value("digest", "?") +
-                       "): they cannot be merged");
-    }
-    for (auto& t : r.trials) {
-      const int k = t["index"].get<int>();
-      auto it = by_index.find(k);
-      if (it != by_index.end())
-        throw InputError("merge: trial " + std::to_string(k) + " is in both " + it->second.second +
-                         " and " + d + " (overlapping shards)");
-      by_index.emplace(k, std::make_pair(std::move(t), d));
-    }
-  }
-  const int total = first_header["experiment"]["num_trials"].get<int>();
-  std::vector<int> missing;
-  for (int k = 0; k < total; ++k)
-    if (!by_index.count(k)) missing.push_back(k);
-  if (!missing.empty()) {
-    std::string list;
-    for (size_t i = 0; i < std::min<size_t>(missing.size(), 10); ++i)
-      list += (i ? ", " : "") + std::to_string(missing[i]);
-    throw InputError("merge: " + std::to_string(missing.size()) + " of " + std::to_string(total) +
-                     " trials are missing (gaps), e.g. " + list +
-                     "; run or finish the missing shards first");
-  }
-  const fs::path out(out_dir);
-  if (fs::exists(out / kRecordsFile))
-    throw InputError(out_dir + " already holds " + kRecordsFile +
-                     "; merge into an empty folder (nothing was overwritten)");
-  fs::create_directories(out);
-  nlohmann::json header = first_header;
-  header["shard"] = {{"index", 0}, {"count", 1}};
-  header["merged_from"] = dirs;
-  std::string text = header.dump() + "\n";
-  for (const auto& [k, t] : by_index) text += t.first.dump() + "\n";
-  if (!fs::exists(out / kExperimentFile))
-    WriteFileAtomically(out / kExperimentFile, experiment_text);
-  WriteFileAtomically(out / kRecordsFile, text);
-  return total;
 }
 
 TrialSpec TrialFromResults(const std::string& results_dir, int index, Experiment* experiment) {

@@ -13,13 +13,17 @@ namespace cropsim::experiment {
 inline constexpr int kRecordSchemaVersion = 1;
 inline constexpr const char* kRecordsFile = "records.jsonl";
 inline constexpr const char* kExperimentFile = "experiment.yaml";
+/// The outcome of a trial that threw (a bug, not an expected failure): the sweep records it
+/// with the message, exits non-zero at the end, and runs it again when resumed.
+inline constexpr const char* kInternalErrorOutcome = "internal_error";
 
 /// Runs trials; one per worker thread, so it may own a Bullet world and reuse it.
 class TrialWorker {
  public:
   virtual ~TrialWorker() = default;
   /// Runs one trial and returns its record. A trial that fails is an outcome in the record;
-  /// an exception escaping here is recorded as outcome "error" with its message.
+  /// an exception escaping here is recorded as outcome "internal_error" with its message in
+  /// `reason` (a worker that can should return that record itself, with every key).
   virtual nlohmann::json Run(const TrialSpec& trial) = 0;
 };
 using WorkerFactory = std::function<std::unique_ptr<TrialWorker>()>;
@@ -48,6 +52,8 @@ struct SweepSummary {
   int shard_trials = 0;     // trials in this shard
   int already_done = 0;     // found complete on disk
   int truncated_lines = 0;  // cut-short records found and redone
+  int retried = 0;          // internal_error records found on disk and run again
+  int internal_errors = 0;  // trials of this run that ended in internal_error
   int run = 0;              // trials run now
   int harvested = 0;        // over all records of the shard
   double wall_s = 0;
@@ -55,20 +61,24 @@ struct SweepSummary {
 };
 
 /// Runs (or resumes) the shard of the experiment into options.out_dir. Refuses, before
-/// writing anything, an out_dir that holds another experiment or another shard.
+/// writing anything, an out_dir that holds another experiment or another shard, or that
+/// another sweep holds the lock of (flock on out_dir/.cropsim.lock).
 SweepSummary RunSweep(const Experiment& experiment, const SweepOptions& options,
                       const WorkerFactory& make_worker, const ScenarioValidator& validate);
 
 /// The header line of a records file (schema version, program, host, experiment).
 nlohmann::json MakeHeader(const Experiment& e, const Shard& shard);
 
-/// Reads the complete records of a records file: header and trial lines. A trailing line cut
-/// short is reported through `truncated_at` (byte offset of its start) and not returned.
+/// Reads a records file strictly: a header line, then trial lines whose index is in range,
+/// unique and in its cell. Only the last line may be cut short (no newline: a write a kill
+/// interrupted); it is reported in bad_lines / torn_line and not returned. Any other bad line
+/// throws InputError naming the file and the line number.
 struct RecordsFile {
-  nlohmann::json header;
-  std::vector<nlohmann::json> trials;
-  long long valid_bytes = 0;  // bytes up to the end of the last complete line
-  int bad_lines = 0;          // lines cut short or unparseable at the end
+  nlohmann::json header;               // null when the file is empty or its header is cut short
+  std::vector<nlohmann::json> trials;  // in file order
+  long long valid_bytes = 0;           // bytes up to the end of the last complete line
+  int bad_lines = 0;                   // 1 when the last line is cut short, else 0
+  int torn_line = 0;                   // its line number (1-based), 0 when none
 };
 RecordsFile ReadRecords(const std::string& path);
 

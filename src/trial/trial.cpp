@@ -278,23 +278,8 @@ json IkJson(const planning::PlanResult& plan) {
           {"reason", f.reason}};
 }
 
-json RunOne(const Scenario& s, const TrialOptions& options) {
-  const auto t_total = Clock::now();
-  json timings = json::object();
-  RobotModel owned;
-  const RobotModel* robot = options.robot;
-  if (!robot) {
-    owned = LoadTrialRobot(s);
-    robot = &owned;
-  }
-  const planning::PlannerConfig planner = PlannerFromScenario(s);
-  const Eigen::VectorXd q0 = StartConfiguration(s, *robot);
-
-  auto t = Clock::now();
-  const SceneSpec scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
-  timings["scene"] = Since(t);
-  const std::vector<int> candidates = Candidates(s, scene);
-
+// Every key of a record, at its "stage not run" value (null or -1).
+json BaseRecord(const Scenario& s) {
   json rec;
   rec["outcome"] = "";
   rec["reason"] = "";
@@ -316,6 +301,28 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   rec["cycle_time_s"] = 0.0;
   rec["contacts"] = ContactsJson(sim::ContactSummary{});
   rec["fruits_knocked_off"] = 0;
+  rec["physics"] = nullptr;
+  return rec;
+}
+
+json RunOne(const Scenario& s, const TrialOptions& options) {
+  const auto t_total = Clock::now();
+  json timings = json::object();
+  RobotModel owned;
+  const RobotModel* robot = options.robot;
+  if (!robot) {
+    owned = LoadTrialRobot(s);
+    robot = &owned;
+  }
+  const planning::PlannerConfig planner = PlannerFromScenario(s);
+  const Eigen::VectorXd q0 = StartConfiguration(s, *robot);
+
+  auto t = Clock::now();
+  const SceneSpec scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
+  timings["scene"] = Since(t);
+  const std::vector<int> candidates = Candidates(s, scene);
+
+  json rec = BaseRecord(s);
 
   t = Clock::now();
   sim::WorldOptions wo;
@@ -552,6 +559,13 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   n["start_pose_tolerance_rad"] = c.start_pose_tolerance_rad;
   full.planner = n;
   return ScenarioToYamlString(full);
+}
+
+json InternalErrorRecord(const Scenario& scenario, const std::string& message) {
+  json rec = BaseRecord(scenario);
+  rec["outcome"] = sim::OutcomeName(sim::Outcome::kInternalError);
+  rec["reason"] = "internal error (a bug in cropsim, please report it): " + message;
+  return rec;
 }
 
 json RunTrial(const Scenario& scenario, const TrialOptions& options) {

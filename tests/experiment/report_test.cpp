@@ -37,9 +37,8 @@ TEST(Median, HandlesOddEvenAndNaN) {
   EXPECT_TRUE(std::isnan(Median({})));
 }
 
-TEST(Report, SuccessRateAndBreakdownPerCell) {
-  const fs::path dir = fs::temp_directory_path() / ("cropsim-report-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+// A records file of 2 cells x 4 trials with known outcomes, as a sweep writes it.
+void WriteEightTrials(const fs::path& dir) {
   fs::create_directories(dir);
   const Experiment e = LoadExperimentString(
       "name: r\ntrials_per_cell: 4\nfactors:\n  - {path: planner.name, levels: [a, b]}\n",
@@ -59,7 +58,17 @@ TEST(Report, SuccessRateAndBreakdownPerCell) {
                .dump()
         << "\n";
   }
-  out.close();
+}
+
+std::string Slurp(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(Report, SuccessRateAndBreakdownPerCell) {
+  const fs::path dir = fs::temp_directory_path() / ("cropsim-report-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  WriteEightTrials(dir);
   ReportOptions o;
   o.plots = false;
   const ReportResult r = WriteReport(dir.string(), o);
@@ -76,9 +85,35 @@ TEST(Report, SuccessRateAndBreakdownPerCell) {
   std::string header;
   std::getline(csv, header);
   EXPECT_NE(header.find("success_rate,ci95_lo,ci95_hi"), std::string::npos) << header;
-  EXPECT_TRUE(fs::exists(dir / "summary.md"));
-  EXPECT_TRUE(fs::exists(dir / "trials.csv"));
+  // The tables say what the records say.
+  const std::string md = Slurp(dir / "summary.md");
+  EXPECT_NE(md.find("8 of 8 trials, 4 per cell"), std::string::npos) << md;
+  EXPECT_NE(md.find("| a | 4 | 75.0 % |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| stem_collision 1 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| b | 4 | 25.0 % |"), std::string::npos) << md;
+  EXPECT_NE(md.find("grasp_missed 2, unreachable 1"), std::string::npos) << md;
+  const std::string trials = Slurp(dir / "trials.csv");
+  EXPECT_NE(trials.find("\n3,0,a,stem_collision,0.003,5\n"), std::string::npos) << trials;
+  EXPECT_NE(Slurp(dir / "summary.csv").find("\n1,b,4,1,0.250000,"), std::string::npos);
   fs::remove_all(dir);
+}
+
+TEST(Report, AFolderNameIsNeverRunAsShellCode) {
+  const fs::path root =
+      fs::temp_directory_path() / ("cropsim-report-inject-" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  const fs::path dir = root / "a';touch INJECTED;'b";
+  WriteEightTrials(dir);
+  const fs::path cwd = fs::current_path();
+  fs::current_path(root);
+  ReportOptions o;
+  o.python = "/bin/echo";  // prints its arguments: the folder name arrives as one of them
+  const ReportResult r = WriteReport(dir.string(), o);
+  fs::current_path(cwd);
+  EXPECT_TRUE(r.plot_error.empty()) << r.plot_error;
+  EXPECT_FALSE(fs::exists(root / "INJECTED"));
+  EXPECT_FALSE(fs::exists(cwd / "INJECTED"));
+  fs::remove_all(root);
 }
 
 }  // namespace

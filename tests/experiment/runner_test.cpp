@@ -4,7 +4,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <set>
+#include <tuple>
+#include <utility>
 
 #include "core/config.h"
 #include "core/error.h"
@@ -186,6 +189,162 @@ TEST_F(RunnerTest, MergeRefusesGapsAndOverlaps) {
   EXPECT_THROW(
       MergeShards({(root_ / "s0").string(), (root_ / "s1").string()}, (root_ / "m3").string()),
       InputError);
+}
+
+// Rewrites line `line` (1-based) of a records file with `text`.
+void ReplaceLine(const fs::path& file, int line, const std::string& text) {
+  std::ifstream in(file);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  lines.at(static_cast<size_t>(line - 1)) = text;
+  std::ofstream out(file, std::ios::trunc);
+  for (const auto& l : lines) out << l << "\n";
+}
+
+std::string Slurp(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no InputError)";
+}
+
+TEST_F(RunnerTest, ABadLineInTheMiddleIsAnErrorNamingItAndNothingIsDeleted) {
+  Run("a", 2);
+  const fs::path rec = root_ / "a" / kRecordsFile;
+  ReplaceLine(rec, 5, "{\"type\":\"trial\",\"index\":3,\"cell\":0,\"rec");  // torn, mid-file
+  const std::string before = Slurp(rec);
+  const std::string why = ErrorOf([&] { Run("a", 2); });
+  EXPECT_NE(why.find(kRecordsFile + std::string(":5:")), std::string::npos) << why;
+  EXPECT_EQ(Slurp(rec), before);  // the 29 good records are all still there
+  EXPECT_NE(ErrorOf([&] { ReadRecords(rec.string()); }).find(":5:"), std::string::npos);
+  EXPECT_NE(
+      ErrorOf([&] { MergeShards({(root_ / "a").string()}, (root_ / "m").string()); }).find(":5:"),
+      std::string::npos);
+}
+
+TEST_F(RunnerTest, ACorruptHeaderIsAnErrorAndTheFileIsKept) {
+  Run("a", 1);
+  const fs::path rec = root_ / "a" / kRecordsFile;
+  ReplaceLine(rec, 1, "{\"type\":\"head");
+  const std::string before = Slurp(rec);
+  EXPECT_NE(ErrorOf([&] { Run("a", 1); }).find(":1:"), std::string::npos);
+  EXPECT_EQ(Slurp(rec), before);
+}
+
+TEST_F(RunnerTest, RecordsWithBadIndicesOrCellsAreRefusedWithTheirLine) {
+  Run("a", 1);
+  const fs::path rec = root_ / "a" / kRecordsFile;
+  const std::string good = Slurp(rec);
+  const std::string line2 =
+      good.substr(good.find('\n') + 1, good.find('\n', good.find('\n') + 1) - good.find('\n') - 1);
+  auto with = [&](const std::string& key, const std::string& value) {
+    nlohmann::json j = nlohmann::json::parse(line2);
+    if (value.empty())
+      j.erase(key);
+    else
+      j[key] = nlohmann::json::parse(value);
+    return j.dump();
+  };
+  for (const auto& [key, value, expected] :
+       std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"index", "999", "outside [0, 30)"},
+           {"index", "-5", "outside [0, 30)"},
+           {"index", "\"seven\"", "\"index\" is not an integer"},
+           {"cell", "", "\"cell\" is not an integer"},
+           {"cell", "4", "is in cell"}}) {
+    std::ofstream(rec, std::ios::trunc) << good;
+    ReplaceLine(rec, 2, with(key, value));
+    const std::string why = ErrorOf([&] { ReadRecords(rec.string()); });
+    EXPECT_NE(why.find(":2:"), std::string::npos) << why;
+    EXPECT_NE(why.find(expected), std::string::npos) << why;
+    fs::remove_all(root_ / "m");
+    EXPECT_NE(ErrorOf([&] {
+                MergeShards({(root_ / "a").string()}, (root_ / "m").string());
+              }).find(expected),
+              std::string::npos)
+        << key << " " << value;
+  }
+}
+
+TEST_F(RunnerTest, ATrialRecordedTwiceIsRefused) {
+  Run("a", 1);
+  const fs::path rec = root_ / "a" / kRecordsFile;
+  const std::string text = Slurp(rec);
+  const size_t l2 = text.find('\n') + 1;
+  std::ofstream(rec, std::ios::app) << text.substr(l2, text.find('\n', l2) + 1 - l2);
+  const std::string why = ErrorOf([&] { ReadRecords(rec.string()); });
+  EXPECT_NE(why.find("recorded twice, on lines 2 and 32"), std::string::npos) << why;
+}
+
+// While the first sweep runs its first trial, a second sweep into the same folder is refused.
+class SecondSweepWorker : public SyntheticWorker {
+ public:
+  SecondSweepWorker(std::function<void()> during) : during_(std::move(during)) {}
+  nlohmann::json Run(const TrialSpec& t) override {
+    if (during_) std::exchange(during_, nullptr)();
+    return SyntheticWorker::Run(t);
+  }
+
+ private:
+  std::function<void()> during_;
+};
+
+TEST_F(RunnerTest, ASecondSweepIntoAFolderInUseIsRefused) {
+  std::string why;
+  SweepOptions o;
+  o.out_dir = (root_ / "a").string();
+  o.threads = 1;
+  o.progress = false;
+  const auto second = [&] { why = ErrorOf([&] { Run("a", 1); }); };
+  RunSweep(
+      experiment_, o, [&] { return std::make_unique<SecondSweepWorker>(second); }, Validate);
+  EXPECT_NE(why.find("in use: another cropsim sweep holds its lock"), std::string::npos) << why;
+  EXPECT_EQ(Records("a").size(), 30u);  // each trial once
+  EXPECT_EQ(Run("a", 1).run, 0);        // the lock is released at the end
+}
+
+// Trials 7 and 12 throw on the first run.
+class ThrowingWorker : public SyntheticWorker {
+ public:
+  explicit ThrowingWorker(bool throws) : throws_(throws) {}
+  nlohmann::json Run(const TrialSpec& t) override {
+    if (throws_ && (t.index == 7 || t.index == 12)) throw std::runtime_error("boom");
+    return SyntheticWorker::Run(t);
+  }
+
+ private:
+  bool throws_;
+};
+
+TEST_F(RunnerTest, AThrowingTrialIsAnInternalErrorRetriedOnResume) {
+  SweepOptions o;
+  o.out_dir = (root_ / "a").string();
+  o.threads = 2;
+  o.progress = false;
+  const SweepSummary first = RunSweep(
+      experiment_, o, [] { return std::make_unique<ThrowingWorker>(true); }, Validate);
+  EXPECT_EQ(first.internal_errors, 2);
+  const auto records = Records("a");
+  ASSERT_EQ(records.size(), 30u);
+  const auto bad = nlohmann::json::parse(records.at(7))["record"];
+  EXPECT_EQ(bad["outcome"], kInternalErrorOutcome);
+  EXPECT_NE(bad["reason"].get<std::string>().find("boom"), std::string::npos);
+  const SweepSummary second = RunSweep(
+      experiment_, o, [] { return std::make_unique<ThrowingWorker>(false); }, Validate);
+  EXPECT_EQ(second.retried, 2);
+  EXPECT_EQ(second.run, 2);
+  EXPECT_EQ(second.internal_errors, 0);
+  EXPECT_TRUE(fs::exists(root_ / "a" / (kRecordsFile + std::string(".before-retry"))));
+  Run("whole", 1);
+  EXPECT_EQ(Records("a"), Records("whole"));
 }
 
 TEST(ParseShard, AcceptsIOverNAndRejectsMalformedSpecs) {

@@ -1,0 +1,181 @@
+// The records file: its header, the strict reader and the low-level writing helpers.
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <thread>
+
+#include "core/error.h"
+#include "core/version.h"
+#include "experiment/records_io.h"
+#include "experiment/runner.h"
+
+namespace cropsim::experiment {
+
+namespace fs = std::filesystem;
+
+nlohmann::json MakeHeader(const Experiment& e, const Shard& shard) {
+  char host[256] = "unknown";
+  gethostname(host, sizeof host - 1);
+  const std::time_t now = std::time(nullptr);
+  char date[64];
+  std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  nlohmann::json factors = nlohmann::json::array();
+  for (const auto& f : e.factors) {
+    nlohmann::json levels = nlohmann::json::array();
+    for (const auto& l : f.levels) levels.push_back(YamlToJson(l));
+    factors.push_back({{"path", f.path}, {"label", f.label}, {"levels", levels}});
+  }
+  return {
+      {"type", "header"},
+      {"schema_version", kRecordSchemaVersion},
+      {"context",
+       {{"date", date},
+        {"host_name", host},
+        {"num_cpus", std::thread::hardware_concurrency()},
+        {"program", "cropsim"},
+        {"program_version", ProgramVersion()},
+        {"git_revision", GitRevision()},
+        {"build_type", BuildType()}}},
+      {"experiment",
+       {{"name", e.name},
+        {"source", e.source},
+        {"digest", e.digest},
+        {"seed", e.seed},
+        {"trials_per_cell", e.trials_per_cell},
+        {"num_cells", e.num_cells()},
+        {"num_trials", e.num_trials()},
+        {"factors", factors}}},
+      {"shard", {{"index", shard.index}, {"count", shard.count}}},
+  };
+}
+
+namespace {
+
+bool IsInt(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_number_integer();
+}
+
+}  // namespace
+
+RecordsFile ReadRecords(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the records file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  RecordsFile r;
+  auto bad = [&](int line, const std::string& what) -> InputError {
+    return InputError(path + ":" + std::to_string(line) + ": " + what +
+                      ". Only a cut-short last line is redone; nothing was changed: fix or "
+                      "remove line " +
+                      std::to_string(line) + ", or move the file aside");
+  };
+  long long trials_per_cell = 0, num_trials = 0;
+  std::map<long long, int> line_of_index;
+  size_t pos = 0;
+  int line = 0;
+  while (pos < text.size()) {
+    ++line;
+    const size_t nl = text.find('\n', pos);
+    if (nl == std::string::npos) {  // the last line, cut short: no newline yet
+      r.bad_lines = 1;
+      r.torn_line = line;
+      break;
+    }
+    nlohmann::json j = nlohmann::json::parse(text.begin() + pos, text.begin() + nl, nullptr, false);
+    if (j.is_discarded() || !j.is_object())
+      throw bad(line, line == 1 ? "the header is not a JSON object" : "not a JSON record");
+    const std::string type =
+        j.contains("type") && j["type"].is_string() ? j["type"].get<std::string>() : "";
+    if (line == 1) {
+      if (type != "header") throw bad(1, "the first line is not a records header");
+      const auto& e = j.contains("experiment") ? j["experiment"] : nlohmann::json();
+      if (!e.is_object() || !IsInt(e, "num_trials") || !IsInt(e, "trials_per_cell") ||
+          e["trials_per_cell"].get<long long>() < 1 || !j.contains("context"))
+        throw bad(1, "the header lacks experiment.num_trials or trials_per_cell");
+      num_trials = e["num_trials"].get<long long>();
+      trials_per_cell = e["trials_per_cell"].get<long long>();
+      r.header = std::move(j);
+    } else {
+      if (type != "trial") throw bad(line, "not a trial record (\"type\" is not \"trial\")");
+      if (!IsInt(j, "index")) throw bad(line, "the trial's \"index\" is not an integer");
+      if (!IsInt(j, "cell")) throw bad(line, "the trial's \"cell\" is not an integer");
+      if (!j.contains("record") || !j["record"].is_object())
+        throw bad(line, "the trial has no \"record\" object");
+      const long long k = j["index"].get<long long>();
+      if (k < 0 || k >= num_trials)
+        throw bad(line, "trial index " + std::to_string(k) + " is outside [0, " +
+                            std::to_string(num_trials) + ") of the experiment in the header");
+      if (j["cell"].get<long long>() != k / trials_per_cell)
+        throw bad(line, "trial " + std::to_string(k) + " is in cell " +
+                            std::to_string(k / trials_per_cell) + ", not " + j["cell"].dump());
+      const auto [it, fresh] = line_of_index.emplace(k, line);
+      if (!fresh)
+        throw InputError(path + ": trial " + std::to_string(k) + " is recorded twice, on lines " +
+                         std::to_string(it->second) + " and " + std::to_string(line) +
+                         " (did two sweeps write into one folder?); its results would be "
+                         "counted twice. Nothing was changed");
+      r.trials.push_back(std::move(j));
+    }
+    pos = nl + 1;
+    r.valid_bytes = static_cast<long long>(pos);
+  }
+  return r;
+}
+
+void WriteAll(int fd, const std::string& text, const std::string& path) {
+  const char* p = text.data();
+  size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(path + ": write failed: " + std::strerror(errno));
+    }
+    p += n;
+    left -= static_cast<size_t>(n);
+  }
+}
+
+void WriteFileAtomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error(tmp.string() + ": cannot write");
+  }
+  fs::rename(tmp, path);
+}
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+FolderLock::FolderLock(const fs::path& dir, const std::string& who) {
+  const fs::path file = dir / ".cropsim.lock";
+  fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0)
+    throw InputError(file.string() + ": cannot open the lock file: " + std::strerror(errno));
+  while (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    if (errno == EINTR) continue;
+    const int err = errno;
+    ::close(fd_);
+    fd_ = -1;
+    if (err == EWOULDBLOCK)
+      throw InputError(dir.string() + " is in use: another cropsim " + who + " holds its lock (" +
+                       file.string() + "); wait for it to finish, or use another --out");
+    throw InputError(file.string() + ": cannot lock: " + std::strerror(err));
+  }
+}
+
+FolderLock::~FolderLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing releases the flock
+}
+
+}  // namespace cropsim::experiment

@@ -1,0 +1,30 @@
+#pragma once
+/// Private helpers of the experiment module: file writing that survives a kill, and the
+/// exclusive lock a sweep holds on its output folder.
+#include <filesystem>
+#include <string>
+
+namespace cropsim::experiment {
+
+/// write(2) until all of `text` is written (EINTR retried); throws std::runtime_error.
+void WriteAll(int fd, const std::string& text, const std::string& path);
+/// Writes path.tmp and renames it over path.
+void WriteFileAtomically(const std::filesystem::path& path, const std::string& text);
+/// The whole file ("" when it cannot be read).
+std::string ReadText(const std::filesystem::path& path);
+
+/// An exclusive flock(2) on DIR/.cropsim.lock, held for the object's lifetime; a second holder
+/// (another process, or another open in this one) is refused with an InputError that names
+/// the folder and `who`.
+class FolderLock {
+ public:
+  FolderLock(const std::filesystem::path& dir, const std::string& who);
+  ~FolderLock();
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+}  // namespace cropsim::experiment
