@@ -14,6 +14,7 @@ add_library(cropsim_core
   scenario.cpp
   scene.cpp
   trial_record.cpp
+  process.cpp
   robot_model.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_urdf.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
