@@ -155,5 +155,75 @@ TEST(TrialRecordFormat, RoundTripsThroughJsonAndRefusesUndocumentedOutcomes) {
   EXPECT_EQ(TrialRecord::InternalError("boom").ToJson().size(), j.size());
 }
 
+Scenario FromYaml(const std::string& text) { return LoadScenario(YAML::Load(text), "test.yaml"); }
+
+TEST(PerceivedTrial, LabWithoutNoiseFindsTheStemWithin5mmAndHarvests) {
+  const Scenario s = FromYaml(
+      "seed: 1\nstem_estimate: {mode: perceived}\ncamera: {noise: none}\ntarget: {side: front}\n");
+  TrialOptions o;
+  o.include_timings = false;
+  const TrialRecord r = RunTrialRecord(s, o);
+  EXPECT_EQ(r.outcome, "harvested") << r.reason << " / " << r.estimate.note;
+  EXPECT_TRUE(r.estimate.stem_detected);
+  EXPECT_TRUE(r.estimate.association_correct);
+  EXPECT_LE(r.estimate.stem_error_m, 0.005) << r.estimate.note;
+  EXPECT_GE(r.estimate.frames, 1);
+  EXPECT_GT(r.view_time_s, 0.0);
+  EXPECT_GE(r.cycle_time_s, r.view_time_s);
+}
+
+TEST(PerceivedTrial, PlanDoesNotChangeWhenTheTruthIsMovedAfterTheFramesAreTaken) {
+  const Scenario s = FromYaml("seed: 2\nstem_estimate: {mode: perceived}\ncamera: {noise: d435}\n");
+  TrialOptions plain;
+  plain.include_timings = false;
+  TrialOptions moved = plain;
+  // Shift every true stem and fruit by 5 cm after looking: a planner that read the truth
+  // would plan differently; the physics is already built, so only the planner could notice.
+  moved.after_look = [](SceneSpec* scene) {
+    for (auto& p : scene->plants) {
+      p.p_W_base += Eigen::Vector2d(0.05, 0.05);
+      for (auto& seg : p.stem) {
+        seg.p_W_bottom += Eigen::Vector3d(0.05, 0.05, 0);
+        seg.p_W_top += Eigen::Vector3d(0.05, 0.05, 0);
+      }
+      for (auto& f : p.fruits) f.p_W_center += Eigen::Vector3d(0.05, 0.05, 0);
+    }
+  };
+  const TrialRecord a = RunTrialRecord(s, plain), b = RunTrialRecord(s, moved);
+  ASSERT_TRUE(a.stem_estimate_m.has_value()) << a.reason;
+  ASSERT_TRUE(b.stem_estimate_m.has_value()) << b.reason;
+  EXPECT_EQ(*a.stem_estimate_m, *b.stem_estimate_m);
+  EXPECT_EQ(a.planner_metrics, b.planner_metrics);
+  EXPECT_EQ(a.target_index, b.target_index);
+}
+
+TEST(PerceivedTrial, ViewingPoseOutOfReachIsViewUnreachable) {
+  const Scenario s = FromYaml(
+      "seed: 1\nstem_estimate: {mode: perceived}\nlook: {views: 1, distance_m: 2.5}\n");
+  TrialOptions o;
+  o.include_timings = false;
+  const TrialRecord r = RunTrialRecord(s, o);
+  EXPECT_EQ(r.outcome, "view_unreachable") << r.reason;
+  EXPECT_NE(r.reason.find("viewing pose"), std::string::npos) << r.reason;
+}
+
+TEST(EstimatorBadInput, UnknownModeOrDistributionParameterNamesTheKey) {
+  auto error_of = [](const std::string& yaml) {
+    try {
+      FromYaml(yaml);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of("stem_estimate: {mode: guessed}\n").find("stem_estimate.mode"),
+            std::string::npos);
+  EXPECT_NE(error_of("stem_estimate: {sigma_along_ray_m: -1}\n").find("sigma_along_ray_m"),
+            std::string::npos);
+  EXPECT_NE(error_of("stem_estimate: {sigma_depth_m: 0.01}\n").find("sigma_depth_m"),
+            std::string::npos);
+  EXPECT_NE(error_of("look: {views: 0}\n").find("look.views"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace cropsim::trial
