@@ -48,6 +48,9 @@ endif()
 add_library(cropsim_sim
   greenhouse.cpp
   world.cpp
+  world_plants.cpp
+  world_arm.cpp
+  world_contacts.cpp
   plant_joint.cpp
   plant_tree_solver.cpp
   execution.cpp

@@ -1,0 +1,134 @@
+#include <set>
+
+#include "sim/world_impl.h"
+
+namespace cropsim::sim {
+
+void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
+  const int n = robot.dof();
+  // Mass, centre of mass and inertia of every moving frame (links fixed to it lumped).
+  std::vector<double> mass(n + 1, 0.0);
+  com_F.assign(n + 1, Eigen::Vector3d::Zero());
+  std::vector<Eigen::Matrix3d> inertia(n + 1, Eigen::Matrix3d::Zero());
+  for (const auto& l : robot.links) {
+    mass[l.frame] += l.mass_kg;
+    com_F[l.frame] += l.mass_kg * (l.X_FL * l.X_LI).translation();
+  }
+  for (int k = 0; k <= n; ++k)
+    if (mass[k] > 0) com_F[k] /= mass[k];
+  for (const auto& l : robot.links) {
+    const Eigen::Isometry3d X_FI = l.X_FL * l.X_LI;
+    const Eigen::Vector3d d = X_FI.translation() - com_F[l.frame];
+    inertia[l.frame] +=
+        X_FI.linear() * l.inertia_I * X_FI.linear().transpose() +
+        l.mass_kg * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
+  }
+  // Bullet wants a diagonal inertia in the link frame; the off-diagonal terms of the lumped
+  // links are small for this arm and are dropped. Massless frames get a token mass.
+  auto diag = [&](int k) {
+    Eigen::Vector3d I = inertia[k].diagonal();
+    if (mass[k] <= 0) {
+      mass[k] = 0.01;
+      I = Eigen::Vector3d::Constant(1e-5);
+    }
+    return Bt(I.cwiseMax(1e-6));
+  };
+  const btVector3 base_inertia = diag(0);
+  arm = std::make_unique<btMultiBody>(n, mass[0], base_inertia, true, false);
+  Eigen::Isometry3d X_WB0 = scene.X_WB;
+  X_WB0.translation() += scene.X_WB.linear() * com_F[0];
+  arm->setBaseWorldTransform(Bt(X_WB0));
+  for (int i = 0; i < n; ++i) {
+    const JointModel& j = robot.joints[i];
+    const btVector3 I = diag(i + 1);
+    const Eigen::Quaterniond q_JP(j.X_PJ.linear().transpose());
+    const btQuaternion rot_parent_to_this(q_JP.x(), q_JP.y(), q_JP.z(), q_JP.w());
+    const btVector3 parent_com_to_pivot = Bt(Eigen::Vector3d(j.X_PJ.translation() - com_F[i]));
+    const btVector3 pivot_to_com = Bt(com_F[i + 1]);
+    if (j.type == JointType::kPrismatic) {
+      arm->setupPrismatic(i, mass[i + 1], I, i - 1, rot_parent_to_this, Bt(j.axis_J),
+                          parent_com_to_pivot, pivot_to_com, true);
+    } else {
+      arm->setupRevolute(i, mass[i + 1], I, i - 1, rot_parent_to_this, Bt(j.axis_J),
+                         parent_com_to_pivot, pivot_to_com, true);
+    }
+  }
+  arm->finalizeMultiDof();
+  arm->setHasSelfCollision(true);
+  arm->setLinearDamping(0);
+  arm->setAngularDamping(0);
+  arm->setUseGyroTerm(true);
+  for (int i = 0; i < n; ++i) arm->setJointPos(i, q0[i]);
+  world->addMultiBody(arm.get());
+  btAlignedObjectArray<btQuaternion> scratch_q;
+  btAlignedObjectArray<btVector3> scratch_m;
+  arm->forwardKinematics(scratch_q, scratch_m);
+
+  // Colliders: one compound per moving frame with shapes, its rank among such frames.
+  std::set<int> geometry_frames;
+  for (const auto& l : robot.links)
+    if (!l.shapes.empty()) geometry_frames.insert(l.frame);
+  int rank = 0;
+  for (int frame : geometry_frames) {
+    auto* compound = MakeShape<btCompoundShape>(kArmMargin_m);
+    for (const auto& l : robot.links) {
+      if (l.frame != frame) continue;
+      for (const auto& s : l.shapes) {
+        btCollisionShape* shape = nullptr;
+        if (s.type == "box") {
+          shape = MakeShape<btBoxShape>(kArmMargin_m, Bt(Eigen::Vector3d(0.5 * s.size)));
+        } else if (s.type == "cylinder") {
+          shape = MakeShape<btCylinderShapeZ>(kArmMargin_m,
+                                              btVector3(s.size.x(), s.size.x(), 0.5 * s.size.z()));
+        } else if (s.type == "sphere") {
+          shape = MakeShape<btSphereShape>(kArmMargin_m, s.size.x());
+        } else if (s.type == "capsule") {
+          shape = MakeShape<btCapsuleShapeZ>(kArmMargin_m, s.size.x(), s.size.z());
+        } else {
+          continue;
+        }
+        Eigen::Isometry3d X_CS = l.X_FL * s.X_LS;  // in the link's centre-of-mass frame C
+        X_CS.translation() -= com_F[frame];
+        compound->addChildShape(Bt(X_CS), shape);
+      }
+    }
+    auto col = std::make_unique<btMultiBodyLinkCollider>(arm.get(), frame - 1);
+    col->setCollisionShape(compound);
+    col->setUserIndex(kArm);
+    col->setUserIndex2(rank++);
+    col->setUserIndex3(frame);
+    col->setFriction(0.5);
+    const btTransform T =
+        frame == 0 ? arm->getBaseWorldTransform() : arm->getLink(frame - 1).m_cachedWorldTransform;
+    col->setWorldTransform(T);
+    if (frame == 0) {
+      arm->setBaseCollider(col.get());
+      col->setCollisionFlags(col->getCollisionFlags() | btCollisionObject::CF_STATIC_OBJECT);
+    } else {
+      arm->getLink(frame - 1).m_collider = col.get();
+    }
+    world->addCollisionObject(col.get(), btBroadphaseProxy::DefaultFilter,
+                              btBroadphaseProxy::AllFilter);
+    colliders.push_back(std::move(col));
+  }
+  arm->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
+
+  for (int i = 0; i < n; ++i) {
+    const JointModel& j = robot.joints[i];
+    const double effort = j.effort_max > 0 ? j.effort_max : 100.0;
+    auto motor = std::make_unique<btMultiBodyJointMotor>(arm.get(), i, 0.0, effort * dt);
+    motor->setPositionTarget(q0[i], options.motor_kp);
+    motor->setVelocityTarget(0.0, 1.0);
+    motors.push_back(motor.get());
+    world->addMultiBodyConstraint(motor.get());
+    arm_constraints.push_back(std::move(motor));
+    if (j.type != JointType::kContinuous) {
+      auto limit =
+          std::make_unique<btMultiBodyJointLimitConstraint>(arm.get(), i, j.lower, j.upper);
+      world->addMultiBodyConstraint(limit.get());
+      arm_constraints.push_back(std::move(limit));
+    }
+  }
+}
+
+}  // namespace cropsim::sim

@@ -1,0 +1,199 @@
+#include <sstream>
+
+#include "sim/world_impl.h"
+
+namespace cropsim::sim {
+
+const char* ContactCategoryName(ContactCategory c) {
+  switch (c) {
+    case ContactCategory::kTargetStem:
+      return "target_stem";
+    case ContactCategory::kOtherStems:
+      return "other_stems";
+    case ContactCategory::kLeaves:
+      return "leaves";
+    case ContactCategory::kTargetFruit:
+      return "target_fruit";
+    case ContactCategory::kOtherFruits:
+      return "other_fruits";
+    case ContactCategory::kSelf:
+      return "self";
+    case ContactCategory::kGround:
+      return "ground";
+  }
+  return "?";
+}
+
+int World::Impl::Category(const btCollisionObject* other, const btCollisionObject* self_arm) const {
+  switch (other->getUserIndex()) {
+    case kArm:
+      return self_arm ? static_cast<int>(ContactCategory::kSelf) : -1;
+    case kGround:
+      return static_cast<int>(ContactCategory::kGround);
+    case kLeaf:
+      return static_cast<int>(ContactCategory::kLeaves);
+    case kStem:
+      return static_cast<int>(other->getUserIndex2() == target.plant
+                                  ? ContactCategory::kTargetStem
+                                  : ContactCategory::kOtherStems);
+    case kFruit:
+      return static_cast<int>(other->getUserIndex2() == target.plant &&
+                                      other->getUserIndex3() == target.fruit
+                                  ? ContactCategory::kTargetFruit
+                                  : ContactCategory::kOtherFruits);
+    default:
+      return -1;
+  }
+}
+
+void World::Impl::RecordContacts() {
+  std::array<double, kContactCategoryCount> impulse{}, strongest{};
+  std::array<int, kContactCategoryCount> strongest_frame{};
+  probe_force.setZero();
+  const int n = dispatcher.getNumManifolds();
+  for (int i = 0; i < n; ++i) {
+    const btPersistentManifold* m = dispatcher.getManifoldByIndexInternal(i);
+    const btCollisionObject* a = m->getBody0();
+    const btCollisionObject* b = m->getBody1();
+    double sum = 0;
+    btVector3 normal_sum(0, 0, 0);  // impulse on b along the normal (from b towards a)
+    for (int k = 0; k < m->getNumContacts(); ++k) {
+      const btManifoldPoint& pt = m->getContactPoint(k);
+      sum += pt.getAppliedImpulse();
+      normal_sum += pt.m_normalWorldOnB * pt.getAppliedImpulse();
+    }
+    if (sum <= 0) continue;
+    if (a->getUserIndex() == kProbe) probe_force += Ei(normal_sum) / dt;
+    if (b->getUserIndex() == kProbe) probe_force -= Ei(normal_sum) / dt;
+    int cat = -1;
+    const btCollisionObject* arm_part = nullptr;
+    if (a->getUserIndex() == kArm) {
+      cat = Category(b, a);
+      arm_part = a;
+    } else if (b->getUserIndex() == kArm) {
+      cat = Category(a, b);
+      arm_part = b;
+    }
+    if (cat < 0) continue;
+    impulse[cat] += sum;
+    if (sum > strongest[cat]) {
+      strongest[cat] = sum;
+      strongest_frame[cat] = arm_part->getUserIndex3();
+    }
+  }
+  const int gap_steps = std::max(1, static_cast<int>(std::lround(kContactEpisodeGap_s / dt)));
+  for (int c = 0; c < kContactCategoryCount; ++c) {
+    ContactStats& s = contacts[c];
+    if (impulse[c] <= 0) {
+      ++s.steps_since_contact;
+      continue;
+    }
+    if (s.episodes == 0 || s.steps_since_contact > gap_steps) {
+      ++s.episodes;
+      s.episode_impulse_Ns = 0;
+    }
+    s.steps_since_contact = 0;
+    ++s.steps;
+    s.impulse_Ns += impulse[c];
+    s.episode_impulse_Ns += impulse[c];
+    s.peak_episode_impulse_Ns = std::max(s.peak_episode_impulse_Ns, s.episode_impulse_Ns);
+    if (impulse[c] / dt > s.peak_force_N) {
+      s.peak_force_N = impulse[c] / dt;
+      s.peak_frame = strongest_frame[c];
+    }
+  }
+}
+
+void World::Impl::PredictPlantJoints() {
+  std::vector<char> engaged(plants.size(), 0);
+  auto plant_of = [](const btCollisionObject* o) {
+    const int part = o->getUserIndex();
+    return part == kStem || part == kLeaf || part == kFruit ? o->getUserIndex2() : -1;
+  };
+  auto actor = [](const btCollisionObject* o) {
+    return o->getUserIndex() == kArm || o->getUserIndex() == kProbe;
+  };
+  const btBroadphasePairArray& pairs = world->getPairCache()->getOverlappingPairArray();
+  for (int i = 0; i < pairs.size(); ++i) {
+    const auto* a = static_cast<const btCollisionObject*>(pairs[i].m_pProxy0->m_clientObject);
+    const auto* b = static_cast<const btCollisionObject*>(pairs[i].m_pProxy1->m_clientObject);
+    if (actor(a) && plant_of(b) >= 0) engaged[plant_of(b)] = 1;
+    if (actor(b) && plant_of(a) >= 0) engaged[plant_of(a)] = 1;
+  }
+  for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {  // the ground's box is endless
+    const btPersistentManifold* m = dispatcher.getManifoldByIndexInternal(i);
+    if (m->getNumContacts() == 0) continue;
+    for (const btCollisionObject* o : {m->getBody0(), m->getBody1()})
+      if (plant_of(o) >= 0) engaged[plant_of(o)] = 1;
+  }
+  const btScalar erp = world->getSolverInfo().m_erp;
+  for (size_t p = 0; p < plants.size(); ++p) {
+    const bool predicted = tree_solvers[p].Predict(dt, erp);
+    for (PlantJoint* j : plants[p].joints) j->SetSolverRows(!predicted || engaged[p]);
+  }
+}
+
+void World::Impl::BreakOverloadedPeduncles() {
+  for (int p = 0; p < static_cast<int>(plants.size()); ++p) {
+    PlantBodies& pb = plants[p];
+    for (size_t f = 0; f < pb.peduncles.size(); ++f) {
+      PlantJoint* j = pb.peduncles[f];
+      if (j && j->isEnabled() &&
+          j->ForceOnPart().length() >= scene.plants[p].fruits[f].break_force_N)
+        j->setEnabled(false);
+    }
+  }
+}
+
+void World::Impl::CheckDivergence() {
+  double kinetic = 0;
+  for (const auto& b : bodies) {
+    if (b->getInvMass() == 0) continue;
+    const btVector3 p = b->getWorldTransform().getOrigin();
+    const btVector3 v = b->getLinearVelocity(), w = b->getAngularVelocity();
+    const double speed = v.length();
+    if (!std::isfinite(p.x() + p.y() + p.z()) || !std::isfinite(speed) ||
+        !std::isfinite(w.length())) {
+      diverged = "NaN in the state of a " + std::string(PartName(b->getUserIndex())) + " body";
+      return;
+    }
+    if (speed > options.max_speed_m_s) {
+      std::ostringstream out;
+      out << "a " << PartName(b->getUserIndex()) << " body moves at " << speed << " m/s (limit "
+          << options.max_speed_m_s << " m/s)";
+      diverged = out.str();
+      return;
+    }
+    kinetic += 0.5 * v.length2() / b->getInvMass();
+  }
+  if (kinetic > options.max_kinetic_energy_J) {
+    std::ostringstream out;
+    out << "plant kinetic energy " << kinetic << " J exceeds " << options.max_kinetic_energy_J
+        << " J";
+    diverged = out.str();
+    return;
+  }
+  if (arm) {
+    for (int i = 0; i < arm->getNumLinks(); ++i) {
+      if (!std::isfinite(arm->getJointPos(i)) || !std::isfinite(arm->getJointVel(i))) {
+        diverged = "NaN in arm joint " + robot.joints[i].name;
+        return;
+      }
+    }
+  }
+}
+
+const char* World::Impl::PartName(int part) {
+  switch (part) {
+    case kStem:
+      return "stem";
+    case kLeaf:
+      return "leaf";
+    case kFruit:
+      return "fruit";
+    default:
+      return "world";
+  }
+}
+
+}  // namespace cropsim::sim

@@ -1,0 +1,228 @@
+#pragma once
+/// World::Impl: the Bullet state of one world, shared by the files that build and run it
+/// (world.cpp: construction and stepping; world_plants.cpp, world_arm.cpp, world_contacts.cpp,
+/// world_render.cpp). Private to sim/: Bullet types stay out of the public headers.
+#include <btBulletDynamicsCommon.h>
+
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+#include <BulletDynamics/Featherstone/btMultiBodyFixedConstraint.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointLimitConstraint.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
+#include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sim/plant_joint.h"
+#include "sim/plant_tree_solver.h"
+#include "sim/world.h"
+
+static_assert(sizeof(btScalar) == sizeof(double),
+              "cropsim needs Bullet in double precision (BT_USE_DOUBLE_PRECISION)");
+
+namespace cropsim::sim {
+namespace world_detail {
+
+constexpr double kGravity = 9.81;
+constexpr double kPlantMargin_m = 0.0005;  // thin leaves: Bullet's default 4 cm would swallow them
+constexpr double kArmMargin_m = 0.002;
+
+// What a collision object is (its user index); user index 2 is the arm frame's geometry rank
+// or the plant index, user index 3 the element index within the plant.
+enum Part { kNone = 0, kGround, kArm, kStem, kLeaf, kFruit, kProbe };
+
+inline btVector3 Bt(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+inline Eigen::Vector3d Ei(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+inline btTransform Bt(const Eigen::Isometry3d& X) {
+  const Eigen::Matrix3d& R = X.linear();
+  btMatrix3x3 B(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2));
+  return btTransform(B, Bt(Eigen::Vector3d(X.translation())));
+}
+inline Eigen::Isometry3d Ei(const btTransform& T) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  const btMatrix3x3& B = T.getBasis();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) X.linear()(r, c) = B[r][c];
+  X.translation() = Ei(T.getOrigin());
+  return X;
+}
+
+/// Broadphase filter: the arm (and the probe) meets everything; arm links meet each other
+/// only two geometry frames apart (as RobotModel::collision_pairs); plant parts never meet
+/// each other (they are joined or interpenetrate by design), and only fruits (which can fall)
+/// meet the ground: leaves hang well above it, and plane pairs cost a narrowphase each.
+struct PartFilter : btOverlapFilterCallback {
+  bool needBroadphaseCollision(btBroadphaseProxy* p0, btBroadphaseProxy* p1) const override {
+    const auto* a = static_cast<const btCollisionObject*>(p0->m_clientObject);
+    const auto* b = static_cast<const btCollisionObject*>(p1->m_clientObject);
+    const int ca = a->getUserIndex(), cb = b->getUserIndex();
+    if (ca == kArm && cb == kArm) return std::abs(a->getUserIndex2() - b->getUserIndex2()) >= 2;
+    const bool actor_a = ca == kArm || ca == kProbe, actor_b = cb == kArm || cb == kProbe;
+    if (actor_a && actor_b) return false;
+    if (actor_a || actor_b) {
+      const auto* actor = actor_a ? a : b;
+      const int other = actor_a ? cb : ca;
+      // The arm's base stands on the ground.
+      return !(other == kGround && actor->getUserIndex() == kArm && actor->getUserIndex2() == 0);
+    }
+    if (ca == kGround || cb == kGround) {
+      const int other = ca == kGround ? cb : ca;
+      return other == kFruit;
+    }
+    return false;
+  }
+};
+
+/// Rotational spring damping from a damping ratio: c = 2ζ √(k I) [N·m·s/rad].
+inline double Damping(double ratio, double k, double inertia) {
+  return 2 * ratio * std::sqrt(k * inertia);
+}
+
+}  // namespace world_detail
+using namespace world_detail;
+
+struct World::Impl {
+  const SceneSpec& scene;
+  const RobotModel& robot;
+  WorldOptions options;
+  double dt = 1.0 / 240;
+
+  // Smaller pools than Bullet's defaults (4096 each): a trial world has a few hundred
+  // pairs, and the default pools cost ~25 ms of page faults per new world.
+  static btDefaultCollisionConstructionInfo PoolSizes() {
+    btDefaultCollisionConstructionInfo info;
+    info.m_defaultMaxPersistentManifoldPoolSize = 1024;
+    info.m_defaultMaxCollisionAlgorithmPoolSize = 1024;
+    return info;
+  }
+  btDefaultCollisionConfiguration config{PoolSizes()};
+  btCollisionDispatcher dispatcher{&config};
+  btDbvtBroadphase broadphase;
+  btMultiBodyConstraintSolver solver;
+  PartFilter filter;
+  std::unique_ptr<btMultiBodyDynamicsWorld> world;
+
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  std::vector<std::unique_ptr<btRigidBody>> bodies;  // every plant part, the ground, the probe
+  // The static partner of joints to the world (plant bases, wire clips); not in the world.
+  std::unique_ptr<btRigidBody> anchor =
+      std::make_unique<btRigidBody>(btRigidBody::btRigidBodyConstructionInfo(0, nullptr, nullptr));
+  std::vector<std::unique_ptr<PlantJoint>> joints;  // cut ones stay here, out of the world
+  std::vector<PlantSpring> springs;                 // explicit springs of soft joints
+  std::unique_ptr<btDefaultMotionState> probe_state;
+  btRigidBody* probe = nullptr;
+  Eigen::Vector3d probe_force = Eigen::Vector3d::Zero();
+
+  // Per plant: body indices into `bodies`.
+  struct PlantBodies {
+    std::vector<btRigidBody*> stem, leaves, fruits;
+    std::vector<PlantJoint*> peduncles;  // null once cut
+    std::vector<bool> cut;
+    std::vector<PlantJoint*> joints;  // all of the plant's
+  };
+  std::vector<PlantBodies> plants;
+  std::vector<PlantTreeSolver> tree_solvers;  // one per plant
+
+  // The arm.
+  std::unique_ptr<btMultiBody> arm;
+  std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
+  std::vector<std::unique_ptr<btMultiBodyConstraint>> arm_constraints;
+  std::vector<btMultiBodyJointMotor*> motors;
+  std::vector<Eigen::Vector3d> com_F;  // centre of mass of each moving frame, in that frame
+  std::unique_ptr<btMultiBodyFixedConstraint> grip;
+  mutable RobotData data;
+
+  FruitRef target;
+  ContactSummary contacts{};
+  std::optional<std::string> diverged;
+  int steps = 0;
+
+  Impl(const SceneSpec& s, const RobotModel& r, const WorldOptions& o)
+      : scene(s), robot(r), options(o), data(r) {
+    dt = 1.0 / options.rate_hz;
+    world = std::make_unique<btMultiBodyDynamicsWorld>(&dispatcher, &broadphase, &solver, &config);
+    world->setGravity(btVector3(0, 0, -kGravity));
+    world->getSolverInfo().m_numIterations = options.solver_iterations;
+    world->getPairCache()->setOverlapFilterCallback(&filter);
+  }
+
+  ~Impl() {
+    if (grip) world->removeMultiBodyConstraint(grip.get());
+    for (auto& c : arm_constraints) world->removeMultiBodyConstraint(c.get());
+    for (auto& j : joints) world->removeConstraint(j.get());  // a no-op for cut ones
+    for (auto& c : colliders) world->removeCollisionObject(c.get());
+    if (arm) world->removeMultiBody(arm.get());
+    for (auto& b : bodies) world->removeRigidBody(b.get());
+    world.reset();
+  }
+
+  btRigidBody* AddBody(double mass, const Eigen::Vector3d& inertia, btCollisionShape* shape,
+                       const Eigen::Isometry3d& X_W, Part part, int index2, int index3) {
+    btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr, shape, Bt(inertia));
+    info.m_startWorldTransform = Bt(X_W);
+    info.m_friction = 0.6;
+    info.m_linearDamping = 0.05;  // air drag, keeps resting parts from creeping
+    info.m_angularDamping = 0.05;
+    auto body = std::make_unique<btRigidBody>(info);
+    body->setUserIndex(part);
+    body->setUserIndex2(index2);
+    body->setUserIndex3(index3);
+    body->setSleepingThresholds(options.sleep_linear_m_s, options.sleep_angular_rad_s);
+    body->setFlags(0);  // no implicit gyroscopic term: negligible for plant parts, 2 % of a step
+    if (!options.allow_sleeping && mass > 0) body->setActivationState(DISABLE_DEACTIVATION);
+    btRigidBody* raw = body.get();
+    world->addRigidBody(raw);
+    bodies.push_back(std::move(body));
+    return raw;
+  }
+
+  template <class Shape, class... Args>
+  Shape* MakeShape(double margin, Args&&... args) {
+    auto shape = std::make_unique<Shape>(std::forward<Args>(args)...);
+    shape->setMargin(margin);
+    Shape* raw = shape.get();
+    shapes.push_back(std::move(shape));
+    return raw;
+  }
+
+  /// Sprung joint at frame X_WC holding `part` on `base` (null: the world). The point is
+  /// locked; the rotation is sprung about the rest pose with stiffness k [N·m/rad] and
+  /// damping c [N·m·s/rad].
+  ///
+  /// Stiff joints (stem segments: 10 g on 10 N·m/rad ring at ~600 rad/s, far beyond what an
+  /// explicit spring can sample at 240 Hz) are implicit: soft angular rows whose ERP and CFM
+  /// make the solver apply the backward-Euler spring-damper impulse (PlantJoint). The
+  /// sequential-impulse iteration only converges for CFM below ~1, i.e. for stiff joints;
+  /// soft ones (leaves, ω h ≪ 1) get explicit spring torques, accurate there.
+  PlantJoint* AddSpringJoint(btRigidBody* part, btRigidBody* base, const Eigen::Isometry3d& X_WC,
+                             double k, double c, int iterations = 0);
+  void BuildPlant(int p);
+  btRigidBody* BuildLeaf(int p, int l, const PlantBodies& pb);
+  void BuildFruit(int p, int f, PlantBodies* pb);
+  void BuildArm(const Eigen::VectorXd& q0);
+  static Eigen::Isometry3d LeafRestFrame(const LeafSpec& leaf);
+  int Category(const btCollisionObject* other, const btCollisionObject* self_arm) const;
+  void RecordContacts();
+
+  /// Joint impulses of every awake plant solved exactly ahead of Bullet's step. A plant with
+  /// a part in the broadphase's overlapping pairs with the arm or the probe (within about
+  /// 4 cm: Bullet pads each box by its 2 cm contact threshold), or touching the ground, keeps
+  /// its rows in Bullet's solver for the contacts' share; the others are done. The pairs are
+  /// the last step's: a part would have to close 4 cm in one step (10 m/s) to be touched
+  /// unseen.
+  void PredictPlantJoints();
+
+  /// A peduncle pulled harder than its break force lets go. (Bullet's breaking threshold
+  /// would compare each row's impulse, spring rows included, and clamp it there.)
+  void BreakOverloadedPeduncles();
+  void CheckDivergence();
+  static const char* PartName(int part);
+};
+
+}  // namespace cropsim::sim
