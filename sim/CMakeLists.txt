@@ -51,6 +51,10 @@ add_library(cropsim_sim
   world_plants.cpp
   world_arm.cpp
   world_contacts.cpp
+  world_render.cpp
+  depth_camera.cpp
+  camera_rig.cpp
+  frame_io.cpp
   plant_joint.cpp
   plant_tree_solver.cpp
   execution.cpp

@@ -7,6 +7,18 @@
 
 namespace cropsim::sim {
 
+WorldOptions WorldOptionsFrom(const PhysicsConfig& physics) {
+  WorldOptions wo;
+  wo.rate_hz = physics.rate_hz;
+  wo.solver_iterations = physics.solver_iterations;
+  wo.motor_kp = physics.motor_kp;
+  wo.grip_force_N = physics.grip_force_N;
+  wo.max_speed_m_s = physics.max_speed_m_s;
+  wo.max_kinetic_energy_J = physics.max_kinetic_energy_J;
+  wo.implicit_springs = physics.implicit_springs;
+  return wo;
+}
+
 World::World(const SceneSpec& scene, const RobotModel& robot, const Eigen::VectorXd& q0,
              const WorldOptions& options)
     : impl_(std::make_unique<Impl>(scene, robot, options)) {

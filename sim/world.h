@@ -12,7 +12,9 @@
 #include <optional>
 #include <string>
 
+#include "core/render_geometry.h"
 #include "core/robot_model.h"
+#include "core/scenario.h"
 #include "core/scene.h"
 
 namespace cropsim::sim {
@@ -43,6 +45,9 @@ struct WorldOptions {
   double sleep_angular_rad_s = 0.05;  // sleeps (Bullet's deactivation) until touched
   bool allow_sleeping = true;         // resting plant parts sleep until touched (Bullet islands)
 };
+
+/// World options from a scenario's `physics` section (the rest keep their defaults).
+WorldOptions WorldOptionsFrom(const PhysicsConfig& physics);
 
 /// Categories of arm contacts (parameters.md harvest outcome).
 enum class ContactCategory {
@@ -134,6 +139,24 @@ class World {
   /// [N] plant parts pushed back on it during the last step.
   void SetProbe(const Eigen::Vector3d& p_W, double radius_m);
   Eigen::Vector3d ProbeForce() const;
+
+  /// The world as the camera sees it now (world_render.cpp): stem segments (cylinders), leaf
+  /// blades (flat lanceolate outlines in the mid-plane of Bullet's blade box) and petioles,
+  /// fruits (ellipsoids) and peduncles, the support wires (from the scene's clips up to the
+  /// head), the ground, the arm's and gripper's collision shapes and the probe, each at its
+  /// current Bullet pose with an instance label and a material.
+  RenderGeometry ExportRenderGeometry() const;
+  /// Pose in W of a link of the robot (URDF name) at the simulated joint positions; throws
+  /// InputError for an unknown link.
+  Eigen::Isometry3d LinkPoseW(const std::string& link) const;
+  /// The first object along the segment from_W → to_W by Bullet's btCollisionWorld::rayTest
+  /// (the naive per-pixel baseline of `cropsim bench render`).
+  struct RayHit {
+    bool hit = false;
+    Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+    InstanceLabel label;
+  };
+  RayHit RayTest(const Eigen::Vector3d& from_W, const Eigen::Vector3d& to_W) const;
 
   /// Physics step wall time statistics are measured by the caller; these count bodies.
   int body_count() const;

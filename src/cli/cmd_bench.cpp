@@ -12,6 +12,7 @@ void AddBenchCommand(CLI::App& app) {
   AddBenchPlanCommand(*bench);
   AddBenchTrialCommand(*bench);
   AddBenchSweepCommand(*bench);
+  AddBenchRenderCommand(*bench);
 }
 
 }  // namespace cropsim::cli

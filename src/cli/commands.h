@@ -16,5 +16,7 @@ void AddTrialCommand(CLI::App& app);
 void AddBenchTrialCommand(CLI::App& bench);
 void AddSweepCommands(CLI::App& app);
 void AddBenchSweepCommand(CLI::App& bench);
+void AddRenderCommand(CLI::App& app);
+void AddBenchRenderCommand(CLI::App& bench);
 
 }  // namespace cropsim::cli

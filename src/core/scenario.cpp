@@ -135,6 +135,36 @@ void ReadTarget(YamlMap& m, TargetConfig* t) {
   m.Finish();
 }
 
+void ReadCamera(YamlMap& m, CameraConfig* c) {
+  m.Read("name", &c->name);
+  if (c->name.empty()) m.Fail("name", "expected a non-empty camera name");
+  m.ReadEnum("mount", &c->mount, {"eye_in_hand", "fixed"});
+  m.Read("link", &c->link);
+  m.ReadVector("position_m", &c->position_m, 3);
+  m.ReadVector("look_at_m", &c->look_at_m, 3);
+  CameraIntrinsics& k = c->intrinsics;
+  m.Read("width", &k.width, 1, 8192);
+  m.Read("height", &k.height, 1, 8192);
+  ReadPositive(m, "fx", &k.fx, 1e5);
+  ReadPositive(m, "fy", &k.fy, 1e5);
+  // The principal point defaults to the image centre (pixel centres at integers).
+  k.cx = 0.5 * (k.width - 1);
+  k.cy = 0.5 * (k.height - 1);
+  m.Read("cx", &k.cx, -1e5, 1e5);
+  m.Read("cy", &k.cy, -1e5, 1e5);
+  ReadPositive(m, "near_m", &k.near_m, 100);
+  ReadPositive(m, "far_m", &k.far_m, 1000);
+  if (!(k.far_m > k.near_m))
+    m.Fail("far_m", "value " + Num(k.far_m) + " must be > near_m (" + Num(k.near_m) + ")");
+  m.ReadEnum("noise", &c->noise, {"none", "d435", "d415", "kinect_v1"});
+  if (c->mount == "fixed") {
+    const Eigen::Vector3d p(c->position_m[0], c->position_m[1], c->position_m[2]);
+    const Eigen::Vector3d q(c->look_at_m[0], c->look_at_m[1], c->look_at_m[2]);
+    if ((q - p).norm() < 1e-6) m.Fail("look_at_m", "the camera looks at its own position");
+  }
+  m.Finish();
+}
+
 }  // namespace
 
 CropConfig CropPreset(const std::string& preset) {
@@ -201,6 +231,23 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     ReadPositive(*m, "max_kinetic_energy_J", &p.max_kinetic_energy_J);
     m->Read("implicit_springs", &p.implicit_springs);
     m->Finish();
+  }
+  if (root.Has("camera")) {
+    const YAML::Node node = root.Raw("camera");
+    std::vector<YamlMap> maps;
+    if (node.IsSequence()) {
+      for (size_t i = 0; i < node.size(); ++i)
+        maps.emplace_back(node[i], source_name, "camera[" + std::to_string(i) + "]");
+    } else {
+      maps.emplace_back(node, source_name, "camera");
+    }
+    for (YamlMap& m : maps) {
+      CameraConfig c;
+      ReadCamera(m, &c);
+      for (const CameraConfig& other : s.cameras)
+        if (other.name == c.name) m.Fail("name", "camera name '" + c.name + "' is used twice");
+      s.cameras.push_back(c);
+    }
   }
   root.Finish();
   return s;
@@ -313,6 +360,25 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   doc["physics"]["max_speed_m_s"] = p.max_speed_m_s;
   doc["physics"]["max_kinetic_energy_J"] = p.max_kinetic_energy_J;
   doc["physics"]["implicit_springs"] = p.implicit_springs;
+  // Written only when given, so that scenarios without a camera keep their digest.
+  for (const CameraConfig& c : s.cameras) {
+    YAML::Node n;
+    n["name"] = c.name;
+    n["mount"] = c.mount;
+    n["link"] = c.link;
+    n["position_m"] = ListNode(c.position_m);
+    n["look_at_m"] = ListNode(c.look_at_m);
+    n["width"] = c.intrinsics.width;
+    n["height"] = c.intrinsics.height;
+    n["fx"] = c.intrinsics.fx;
+    n["fy"] = c.intrinsics.fy;
+    n["cx"] = c.intrinsics.cx;
+    n["cy"] = c.intrinsics.cy;
+    n["near_m"] = c.intrinsics.near_m;
+    n["far_m"] = c.intrinsics.far_m;
+    n["noise"] = c.noise;
+    doc["camera"].push_back(n);
+  }
   return doc;
 }
 

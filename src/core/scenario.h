@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "core/depth_frame.h"
+
 namespace cropsim {
 
 class YamlMap;
@@ -110,6 +112,19 @@ struct PhysicsConfig {
                                      // at low rates (exists to test divergence detection)
 };
 
+/// A depth camera (parameters.md "Depth sensor noise"; sim::DepthCamera renders it). In YAML
+/// `camera:` is one mapping or a list of them (names unique); absent: no camera.
+struct CameraConfig {
+  std::string name = "camera";
+  std::string mount = "eye_in_hand";    // eye_in_hand | fixed
+  std::string link = "camera_optical";  // eye_in_hand: URDF link whose frame is C (REP 103
+                                        // optical: z forward, x right, y down)
+  std::vector<double> position_m{-0.6, 0.0, 1.5};  // fixed: camera centre in W [m]
+  std::vector<double> look_at_m{0.55, 0.0, 1.0};   // fixed: a point on the optical axis in W [m]
+  CameraIntrinsics intrinsics;                     // width, height, fx, fy, cx, cy, near_m, far_m
+  std::string noise = "none";                      // none | d435 | d415 | kinect_v1
+};
+
 struct Scenario {
   std::string source = "<built-in>";  // where it was loaded from (messages only)
   uint64_t seed = 1;
@@ -121,6 +136,7 @@ struct Scenario {
   StemEstimateConfig stem_estimate;
   ThresholdConfig thresholds;
   PhysicsConfig physics;
+  std::vector<CameraConfig> cameras;
 };
 
 /// Loads a scenario; every key is optional, unknown keys and out-of-range values are errors

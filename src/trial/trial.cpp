@@ -12,6 +12,7 @@
 #include "core/random.h"
 #include "planning/harvest.h"
 #include "planning/ik.h"
+#include "sim/camera_rig.h"
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
@@ -318,15 +319,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   rec["fruits_knocked_off"] = 0;
 
   t = Clock::now();
-  sim::WorldOptions wo;
-  wo.rate_hz = s.physics.rate_hz;
-  wo.solver_iterations = s.physics.solver_iterations;
-  wo.motor_kp = s.physics.motor_kp;
-  wo.grip_force_N = s.physics.grip_force_N;
-  wo.max_speed_m_s = s.physics.max_speed_m_s;
-  wo.max_kinetic_energy_J = s.physics.max_kinetic_energy_J;
-  wo.implicit_springs = s.physics.implicit_springs;
-  sim::World world(scene, *robot, q0, wo);
+  sim::World world(scene, *robot, q0, sim::WorldOptionsFrom(s.physics));
   timings["build"] = Since(t);
   t = Clock::now();
   // The planner must see the plant as it hangs, not as it was generated: settle_s is the
@@ -500,6 +493,11 @@ RobotModel LoadTrialRobot(const Scenario& s) {
 void ValidateScenario(const Scenario& s, const RobotModel& robot) {
   PlannerFromScenario(s);
   StartConfiguration(s, robot);
+  for (const CameraConfig& c : s.cameras) sim::ValidateCamera(c, robot, s.source);
+}
+
+Eigen::VectorXd TrialStartConfiguration(const Scenario& s, const RobotModel& robot) {
+  return StartConfiguration(s, robot);
 }
 
 std::string EffectiveScenarioYaml(const Scenario& s) {

@@ -33,6 +33,10 @@ RobotModel LoadTrialRobot(const Scenario& scenario);
 /// configuration against the robot. Throws InputError naming the key.
 void ValidateScenario(const Scenario& scenario, const RobotModel& robot);
 
+/// The arm's configuration at the start of a trial (robot.start_q, or the built-in ready pose,
+/// or mid-range for a URDF); throws InputError naming `robot.start_q`.
+Eigen::VectorXd TrialStartConfiguration(const Scenario& scenario, const RobotModel& robot);
+
 /// The full effective scenario as YAML, with the planner's defaults written out too.
 std::string EffectiveScenarioYaml(const Scenario& scenario);
 

@@ -1,0 +1,91 @@
+#include "sim/camera_rig.h"
+
+#include <sstream>
+
+#include "core/error.h"
+
+namespace cropsim::sim {
+
+NoiseParams NoiseFromName(const std::string& name, const std::string& key) {
+  for (NoiseModel m :
+       {NoiseModel::kNone, NoiseModel::kD435, NoiseModel::kD415, NoiseModel::kKinectV1})
+    if (name == NoiseModelName(m)) return NoiseParams::ForModel(m);
+  std::ostringstream out;
+  out << "key '" << key << "': unknown noise model '" << name << "'; expected one of";
+  for (const auto& n : NoiseModelNames()) out << " " << n;
+  throw InputError(out.str());
+}
+
+Eigen::Isometry3d LookAtPose(const Eigen::Vector3d& p_W, const Eigen::Vector3d& target_W) {
+  const Eigen::Vector3d z = (target_W - p_W).normalized();
+  Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ());
+  if (x.norm() < 1e-6) x = z.cross(Eigen::Vector3d::UnitY());  // looking straight up or down
+  x.normalize();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear().col(0) = x;
+  X.linear().col(1) = z.cross(x);
+  X.linear().col(2) = z;
+  X.translation() = p_W;
+  return X;
+}
+
+void ValidateCamera(const CameraConfig& c, const RobotModel& robot, const std::string& source) {
+  const std::string where = source + ": camera '" + c.name + "': ";
+  if (c.mount == "eye_in_hand" && robot.FindLink(c.link) < 0 && c.link != robot.tip_link) {
+    std::ostringstream out;
+    out << where << "key 'link': '" << c.link << "' is not a link of robot '" << robot.name
+        << "' attached to its chain; links:";
+    for (const auto& l : robot.links) out << " " << l.name;
+    throw InputError(out.str());
+  }
+  const std::string why = c.intrinsics.Validate();
+  if (!why.empty()) throw InputError(where + why);
+  try {
+    NoiseFromName(c.noise);
+  } catch (const InputError& e) {
+    throw InputError(where + e.what());
+  }
+}
+
+CameraConfig ObserverCamera(const Scenario& s) {
+  CameraConfig c;
+  c.name = "observer";
+  c.mount = "fixed";
+  const double yaw = s.robot.base_yaw_rad;
+  const Eigen::Vector2d base(s.robot.base_xy_m[0], s.robot.base_xy_m[1]);
+  const Eigen::Vector2d ahead(std::cos(yaw), std::sin(yaw)), side(-std::sin(yaw), std::cos(yaw));
+  // Behind the robot, a little to its right, above the fruit zone, looking at the row.
+  const Eigen::Vector2d eye = base - 0.9 * ahead - 0.7 * side;
+  const Eigen::Vector2d look = base + s.crop.row_x_m * ahead;
+  c.position_m = {eye.x(), eye.y(), 1.9};
+  c.look_at_m = {look.x(), look.y(), 0.9};
+  c.intrinsics.fx = c.intrinsics.fy = 520;
+  c.intrinsics.far_m = 10;
+  return c;
+}
+
+CameraConfig FindCamera(const Scenario& s, const std::string& name) {
+  if (name == "observer") return ObserverCamera(s);
+  if (s.cameras.empty()) {
+    if (name.empty() || name == "camera") return CameraConfig{};
+  } else {
+    if (name.empty()) return s.cameras.front();
+    for (const auto& c : s.cameras)
+      if (c.name == name) return c;
+  }
+  std::ostringstream out;
+  out << s.source << ": no camera named '" << name << "'; cameras:";
+  if (s.cameras.empty()) out << " camera (the default)";
+  for (const auto& c : s.cameras) out << " " << c.name;
+  out << " observer";
+  throw InputError(out.str());
+}
+
+Eigen::Isometry3d CameraPose(const CameraConfig& c, const World& world) {
+  if (c.mount == "fixed")
+    return LookAtPose(Eigen::Vector3d(c.position_m[0], c.position_m[1], c.position_m[2]),
+                      Eigen::Vector3d(c.look_at_m[0], c.look_at_m[1], c.look_at_m[2]));
+  return world.LinkPoseW(c.link);
+}
+
+}  // namespace cropsim::sim

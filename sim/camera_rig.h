@@ -1,0 +1,36 @@
+#pragma once
+/// Cameras of a scenario in a world: the noise model by name, the mount (eye-in-hand on a
+/// URDF link, or fixed in W looking at a point) and the built-in observer view.
+#include <Eigen/Geometry>
+#include <string>
+
+#include "core/robot_model.h"
+#include "core/scenario.h"
+#include "sim/depth_camera.h"
+#include "sim/world.h"
+
+namespace cropsim::sim {
+
+/// The noise model called `name`; throws InputError naming `key` and the value.
+NoiseParams NoiseFromName(const std::string& name, const std::string& key = "camera.noise");
+
+/// Pose of a camera at p_W looking at target_W, REP 103 optical (z forward, x right, y down,
+/// image up towards +z of W where the view allows).
+Eigen::Isometry3d LookAtPose(const Eigen::Vector3d& p_W, const Eigen::Vector3d& target_W);
+
+/// Checks what the scenario reader cannot: the camera's link on the robot, its intrinsics and
+/// noise. Throws InputError naming the source, the camera and the key.
+void ValidateCamera(const CameraConfig& camera, const RobotModel& robot, const std::string& source);
+
+/// The camera called `name` ("" → the first; a scenario without cameras has one default
+/// eye-in-hand camera "camera"; "observer" is always the ObserverCamera). Throws InputError
+/// listing the names for an unknown one.
+CameraConfig FindCamera(const Scenario& scenario, const std::string& name);
+
+/// A fixed camera behind and above the robot looking at the row: for videos and snapshots.
+CameraConfig ObserverCamera(const Scenario& scenario);
+
+/// X_WC of the camera in the world's current state.
+Eigen::Isometry3d CameraPose(const CameraConfig& camera, const World& world);
+
+}  // namespace cropsim::sim

@@ -1,0 +1,531 @@
+#include "sim/depth_camera.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+
+namespace cropsim::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kTile = 8;  // [px]
+
+/// Entering hit of o + t d (t > 0) with the sphere |p| = r, or +∞ (also from inside).
+inline double HitSphere(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double r) {
+  const double c = o.squaredNorm() - r * r;
+  const double b = o.dot(d);
+  if (c <= 0 || b >= 0) return kInf;
+  const double disc = b * b - d.squaredNorm() * c;
+  if (disc < 0) return kInf;
+  return c / (-b + std::sqrt(disc));  // the near root, without cancellation
+}
+
+/// Entering hit of the infinite cylinder x² + y² = r² with |z| ≤ h.
+inline double HitCylinderSide(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double r,
+                              double h) {
+  const double c = o.x() * o.x() + o.y() * o.y() - r * r;
+  const double b = o.x() * d.x() + o.y() * d.y();
+  if (c <= 0 || b >= 0) return kInf;
+  const double a = d.x() * d.x() + d.y() * d.y();
+  const double disc = b * b - a * c;
+  if (disc < 0) return kInf;
+  const double t = c / (-b + std::sqrt(disc));
+  return std::abs(o.z() + t * d.z()) <= h ? t : kInf;
+}
+
+inline double HitCylinder(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double r, double h) {
+  double best = HitCylinderSide(o, d, r, h);
+  for (double s : {1.0, -1.0}) {  // caps, approached from outside
+    if (s * o.z() > h && s * d.z() < 0) {
+      const double t = (s * h - o.z()) / d.z();
+      const double x = o.x() + t * d.x(), y = o.y() + t * d.y();
+      if (x * x + y * y <= r * r) best = std::min(best, t);
+    }
+  }
+  return best;
+}
+
+inline double HitCapsule(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double r, double h) {
+  const double zc = std::clamp(o.z(), -h, h);
+  if (Eigen::Vector3d(o.x(), o.y(), o.z() - zc).squaredNorm() <= r * r) return kInf;  // inside
+  // The capsule is the union of a cylinder and two spheres: its entry is the first entry
+  // into any of them.
+  double best = HitCylinderSide(o, d, r, h);
+  best = std::min(best, HitSphere(o - Eigen::Vector3d(0, 0, h), d, r));
+  best = std::min(best, HitSphere(o + Eigen::Vector3d(0, 0, h), d, r));
+  return best;
+}
+
+inline double HitBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& e) {
+  double t_near = -kInf, t_far = kInf;
+  for (int i = 0; i < 3; ++i) {
+    if (d[i] == 0) {
+      if (std::abs(o[i]) > e[i]) return kInf;
+      continue;
+    }
+    const double inv = 1.0 / d[i];
+    double t1 = (-e[i] - o[i]) * inv, t2 = (e[i] - o[i]) * inv;
+    if (t1 > t2) std::swap(t1, t2);
+    t_near = std::max(t_near, t1);
+    t_far = std::min(t_far, t2);
+  }
+  return t_near <= t_far && t_near > 0 ? t_near : kInf;
+}
+
+inline double HitLeaf(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double length,
+                      double width) {
+  if (d.z() == 0) return kInf;
+  const double t = -o.z() / d.z();
+  if (!(t > 0)) return kInf;
+  const double x = o.x() + t * d.x();
+  if (x <= 0 || x >= length) return kInf;
+  const double y = o.y() + t * d.y();
+  return std::abs(y) <= 0.5 * width * LeafBladeHalfWidthFraction(x / length) ? t : kInf;
+}
+
+/// Hit in the primitive's frame P.
+inline double HitLocal(const RenderPrimitive& p, const Eigen::Vector3d& o,
+                       const Eigen::Vector3d& d) {
+  switch (p.shape) {
+    case PrimitiveShape::kSphere:
+      return HitSphere(o, d, p.radius_m);
+    case PrimitiveShape::kEllipsoid: {
+      const Eigen::Vector3d inv = p.semi_axes_m.cwiseInverse();
+      return HitSphere(o.cwiseProduct(inv), d.cwiseProduct(inv), 1.0);
+    }
+    case PrimitiveShape::kCylinder:
+      return HitCylinder(o, d, p.radius_m, 0.5 * p.length_m);
+    case PrimitiveShape::kCapsule:
+      return HitCapsule(o, d, p.radius_m, 0.5 * p.length_m);
+    case PrimitiveShape::kBox:
+      return HitBox(o, d, p.half_extents_m);
+    case PrimitiveShape::kLeafBlade:
+      return HitLeaf(o, d, p.length_m, p.width_m);
+  }
+  return kInf;
+}
+
+/// Outward normal in P at a surface point q_P (leaf: +z; the caller faces it to the ray).
+Eigen::Vector3d NormalLocal(const RenderPrimitive& p, const Eigen::Vector3d& q) {
+  switch (p.shape) {
+    case PrimitiveShape::kSphere:
+      return q;
+    case PrimitiveShape::kEllipsoid:
+      return q.cwiseQuotient(p.semi_axes_m.cwiseAbs2());
+    case PrimitiveShape::kCylinder: {
+      const double h = 0.5 * p.length_m;
+      const double radial = std::hypot(q.x(), q.y()) - p.radius_m;
+      const double axial = std::abs(q.z()) - h;
+      if (axial > radial) return {0, 0, q.z() > 0 ? 1.0 : -1.0};
+      return {q.x(), q.y(), 0};
+    }
+    case PrimitiveShape::kCapsule: {
+      const double h = 0.5 * p.length_m;
+      return q - Eigen::Vector3d(0, 0, std::clamp(q.z(), -h, h));
+    }
+    case PrimitiveShape::kBox: {
+      int axis = 0;
+      double best = -kInf;
+      for (int i = 0; i < 3; ++i) {
+        const double s = std::abs(q[i]) / std::max(p.half_extents_m[i], 1e-12);
+        if (s > best) best = s, axis = i;
+      }
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      n[axis] = q[axis] > 0 ? 1 : -1;
+      return n;
+    }
+    case PrimitiveShape::kLeafBlade:
+      return Eigen::Vector3d::UnitZ();
+  }
+  return Eigen::Vector3d::UnitZ();
+}
+
+/// Oriented bounding box of a primitive in P: centre and half extents.
+void LocalBox(const RenderPrimitive& p, Eigen::Vector3d* c, Eigen::Vector3d* e) {
+  *c = Eigen::Vector3d::Zero();
+  switch (p.shape) {
+    case PrimitiveShape::kSphere:
+      *e = Eigen::Vector3d::Constant(p.radius_m);
+      return;
+    case PrimitiveShape::kEllipsoid:
+      *e = p.semi_axes_m.cwiseAbs();
+      return;
+    case PrimitiveShape::kCylinder:
+      *e = Eigen::Vector3d(p.radius_m, p.radius_m, 0.5 * p.length_m);
+      return;
+    case PrimitiveShape::kCapsule:
+      *e = Eigen::Vector3d(p.radius_m, p.radius_m, 0.5 * p.length_m + p.radius_m);
+      return;
+    case PrimitiveShape::kBox:
+      *e = p.half_extents_m.cwiseAbs();
+      return;
+    case PrimitiveShape::kLeafBlade:
+      *c = Eigen::Vector3d(0.5 * p.length_m, 0, 0);
+      *e = Eigen::Vector3d(0.5 * p.length_m, 0.5 * p.width_m, 1e-9);
+      return;
+  }
+}
+
+/// Linear [0, 1] → 8-bit sRGB through a table (pow per channel was most of a frame's time).
+class SrgbTable {
+ public:
+  static constexpr int kSize = 4096;
+  SrgbTable() {
+    for (int i = 0; i < kSize; ++i) {
+      const double c = static_cast<double>(i) / (kSize - 1);
+      const double s = c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
+      table_[i] = static_cast<uint8_t>(std::lround(255.0 * s));
+    }
+  }
+  uint8_t operator()(double linear) const {
+    const double c = std::clamp(linear, 0.0, 1.0);
+    return table_[static_cast<int>(c * (kSize - 1) + 0.5)];
+  }
+
+ private:
+  uint8_t table_[kSize];
+};
+const SrgbTable kSrgb;
+
+/// x^40 by squaring (the highlight's exponent).
+inline double Pow40(double x) {
+  const double x2 = x * x, x4 = x2 * x2, x8 = x4 * x4, x16 = x8 * x8, x32 = x16 * x16;
+  return x32 * x8;
+}
+
+}  // namespace
+
+const char* NoiseModelName(NoiseModel model) {
+  switch (model) {
+    case NoiseModel::kNone:
+      return "none";
+    case NoiseModel::kD435:
+      return "d435";
+    case NoiseModel::kD415:
+      return "d415";
+    case NoiseModel::kKinectV1:
+      return "kinect_v1";
+  }
+  return "?";
+}
+
+std::vector<std::string> NoiseModelNames() { return {"none", "d435", "d415", "kinect_v1"}; }
+
+NoiseParams NoiseParams::ForModel(NoiseModel model) {
+  NoiseParams n;
+  n.model = model;
+  switch (model) {
+    case NoiseModel::kNone:
+      n.depth_unit_m = 0;
+      break;
+    case NoiseModel::kD435:  // baseline 50 mm, HFOV 87°: f ≈ 447 px at 848 px
+      n.focal_px = 447;
+      n.baseline_m = 0.050;
+      n.min_range_m = 0.17;
+      n.max_range_m = 10;
+      n.dropout_gain = 0.6;
+      n.edge_fraction = 0.5;
+      break;
+    case NoiseModel::kD415:  // baseline 55 mm, HFOV 65°: f ≈ 1005 px at 1280 px
+      n.focal_px = 1005;
+      n.baseline_m = 0.055;
+      n.min_range_m = 0.3;  // assumed (the datasheet's minimum depth at a reduced resolution)
+      n.max_range_m = 10;
+      n.dropout_gain = 0.6;
+      n.edge_fraction = 0.5;
+      break;
+    case NoiseModel::kKinectV1:  // structured light: f 580 px, B 75 mm, 1/8 px disparity
+      n.focal_px = 580;
+      n.baseline_m = 0.075;
+      n.depth_unit_m = 0;
+      n.disparity_step_px = 0.125;
+      n.min_range_m = 0.5;
+      n.max_range_m = 4.0;
+      n.dropout_gain = 1.0;
+      n.edge_fraction = 0.5;
+      break;
+  }
+  return n;
+}
+
+double NoiseParams::AxialSigma(double z, double theta) const {
+  switch (model) {
+    case NoiseModel::kNone:
+      return 0;
+    case NoiseModel::kD435:
+    case NoiseModel::kD415:
+      return z * z * subpixel_px / (focal_px * baseline_m);  // an RMS, not squared again
+    case NoiseModel::kKinectV1: {
+      const double th = std::min(theta, 89.0 * M_PI / 180);
+      const double g = th / (M_PI / 2 - th);
+      return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4) + 0.0001 / std::sqrt(z) * g * g;
+    }
+  }
+  return 0;
+}
+
+double NoiseParams::QuantumAt(double z) const {
+  if (disparity_step_px > 0) return z * z / (focal_px * baseline_m) * disparity_step_px;
+  return depth_unit_m;
+}
+
+double NoiseParams::LateralSigmaPx(double theta) const {
+  if (model != NoiseModel::kKinectV1) return 0;
+  const double th = std::min(theta, 89.0 * M_PI / 180);
+  return 0.8 + 0.035 * th / (M_PI / 2 - th);
+}
+
+DepthCamera::DepthCamera(const CameraIntrinsics& intrinsics, const NoiseParams& noise)
+    : intrinsics_(intrinsics), noise_(noise) {
+  const std::string why = intrinsics.Validate();
+  if (!why.empty()) throw InputError("camera intrinsics: " + why);
+}
+
+double IntersectPrimitive(const RenderPrimitive& p, const Eigen::Vector3d& o_W,
+                          const Eigen::Vector3d& d_W) {
+  const Eigen::Isometry3d X_PW = p.X_WP.inverse();
+  return HitLocal(p, X_PW * o_W, X_PW.linear() * d_W);
+}
+
+void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) {
+  const CameraIntrinsics& K = intrinsics_;
+  const int W = K.width, H = K.height;
+  const int tiles_x = (W + kTile - 1) / kTile, tiles_y = (H + kTile - 1) / kTile;
+  tiles_.resize(static_cast<size_t>(tiles_x) * tiles_y);
+  for (auto& t : tiles_) t.clear();
+  prepared_.clear();
+  const Eigen::Isometry3d X_CW = X_WC.inverse();
+  for (const RenderPrimitive& p : g.primitives) {
+    const Eigen::Isometry3d X_CP = X_CW * p.X_WP;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero(), e = Eigen::Vector3d::Zero();
+    LocalBox(p, &c, &e);
+    double z_min = kInf, u_lo = kInf, u_hi = -kInf, v_lo = kInf, v_hi = -kInf;
+    bool behind = true, straddles = false;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d corner(k & 1 ? e.x() : -e.x(), k & 2 ? e.y() : -e.y(),
+                                   k & 4 ? e.z() : -e.z());
+      const Eigen::Vector3d q = X_CP * (c + corner);
+      z_min = std::min(z_min, q.z());
+      if (q.z() > 0) behind = false;
+      if (q.z() < 1e-6) {
+        straddles = true;
+        continue;
+      }
+      const double u = K.fx * q.x() / q.z() + K.cx, v = K.fy * q.y() / q.z() + K.cy;
+      u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u);
+      v_lo = std::min(v_lo, v), v_hi = std::max(v_hi, v);
+    }
+    if (behind) continue;
+    int tx0 = 0, tx1 = tiles_x - 1, ty0 = 0, ty1 = tiles_y - 1;
+    if (straddles) {
+      z_min = 0;  // the box reaches behind the camera: every tile
+    } else {
+      // The box projects inside the hull of its projected corners: pixels whose centre
+      // lies in [u_lo, u_hi] × [v_lo, v_hi] (rounded outwards).
+      const int px0 = static_cast<int>(std::floor(u_lo)), px1 = static_cast<int>(std::ceil(u_hi));
+      const int py0 = static_cast<int>(std::floor(v_lo)), py1 = static_cast<int>(std::ceil(v_hi));
+      if (px1 < 0 || py1 < 0 || px0 >= W || py0 >= H) continue;
+      tx0 = std::max(px0, 0) / kTile, tx1 = std::min(px1, W - 1) / kTile;
+      ty0 = std::max(py0, 0) / kTile, ty1 = std::min(py1, H - 1) / kTile;
+    }
+    const int index = static_cast<int>(prepared_.size());
+    const Eigen::Isometry3d X_PC = X_CP.inverse();
+    prepared_.push_back({&p, X_PC.linear(), X_PC.translation()});
+    // Each candidate tile's frustum (four planes through the camera centre, bounding the
+    // rays of its pixel centres with half a pixel to spare) against the box: thin stems and
+    // leaves at a slant cover far fewer tiles than their rectangles.
+    const Eigen::Vector3d c_C = X_CP * c;
+    Eigen::Matrix3d A = X_CP.linear();
+    for (int i = 0; i < 3; ++i) A.col(i) *= e[i];
+    auto outside = [&](const Eigen::Vector3d& n) {
+      const Eigen::Vector3d proj = (A.transpose() * n).cwiseAbs();
+      return n.dot(c_C) + proj.sum() < 0;
+    };
+    for (int ty = ty0; ty <= ty1; ++ty) {
+      const double y_top = (ty * kTile - 0.5 - K.cy) / K.fy;
+      const double y_bottom = (std::min(H, (ty + 1) * kTile) - 0.5 - K.cy) / K.fy;
+      if (outside({0, 1, -y_top}) || outside({0, -1, y_bottom})) continue;
+      for (int tx = tx0; tx <= tx1; ++tx) {
+        const double x_left = (tx * kTile - 0.5 - K.cx) / K.fx;
+        const double x_right = (std::min(W, (tx + 1) * kTile) - 0.5 - K.cx) / K.fx;
+        if (outside({1, 0, -x_left}) || outside({-1, 0, x_right})) continue;
+        tiles_[ty * tiles_x + tx].emplace_back(z_min, index);
+      }
+    }
+  }
+  for (auto& t : tiles_) std::sort(t.begin(), t.end());
+
+  const size_t n = static_cast<size_t>(W) * H;
+  t_.assign(n, kInf);
+  hit_.assign(n, -1);
+  const Eigen::Vector3d o_W = X_WC.translation();
+  const Eigen::Vector3d R2 = X_WC.linear().row(2).transpose();  // z_W of a direction in C
+  const bool ground = g.has_ground && o_W.z() > g.ground_z_m;
+  for (int ty = 0; ty < tiles_y; ++ty) {
+    for (int tx = 0; tx < tiles_x; ++tx) {
+      const auto& list = tiles_[ty * tiles_x + tx];
+      const int v1 = std::min(H, (ty + 1) * kTile), u1 = std::min(W, (tx + 1) * kTile);
+      for (int v = ty * kTile; v < v1; ++v) {
+        const double y = (v - K.cy) / K.fy;
+        for (int u = tx * kTile; u < u1; ++u) {
+          const Eigen::Vector3d d_C((u - K.cx) / K.fx, y, 1.0);
+          double best = kInf;
+          int who = -1;
+          if (ground) {
+            const double dz = R2.dot(d_C);
+            if (dz < 0) {
+              best = (g.ground_z_m - o_W.z()) / dz;
+              who = -2;
+            }
+          }
+          for (const auto& [z_min, i] : list) {
+            if (z_min >= best) break;
+            const Prepared& pr = prepared_[i];
+            const double t = HitLocal(*pr.prim, pr.o_P, pr.R_PC * d_C);
+            if (t < best) best = t, who = i;
+          }
+          const size_t k = static_cast<size_t>(v) * W + u;
+          t_[k] = best;
+          hit_[k] = who;
+        }
+      }
+    }
+  }
+}
+
+void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, DepthFrame* f) {
+  const CameraIntrinsics& K = intrinsics_;
+  const int W = K.width, H = K.height;
+  const size_t n = static_cast<size_t>(W) * H;
+  f->depth_m.assign(n, std::numeric_limits<float>::quiet_NaN());
+  f->rgb.assign(3 * n, 0);
+  f->labels.assign(n, 0);
+  cos_.assign(n, 0.0f);
+  const Eigen::Vector3d sun = Eigen::Vector3d(0.3, -0.25, 1.0).normalized();  // in W
+  const Eigen::Matrix3d R_WC = X_WC.linear();
+  const uint32_t ground_code = InstanceLabel{-1, PartKind::kGround, -1}.Code();
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const size_t k = static_cast<size_t>(v) * W + u;
+      const int who = hit_[k];
+      uint8_t* rgb = &f->rgb[3 * k];
+      if (who == -1) {  // the greenhouse roof, seen through
+        rgb[0] = 196, rgb[1] = 206, rgb[2] = 214;
+        continue;
+      }
+      const Eigen::Vector3d d_C((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);
+      const Eigen::Vector3d view_W = -(R_WC * d_C).normalized();
+      const double t = t_[k];
+      Eigen::Vector3d n_W;
+      const Material* mat;
+      if (who == -2) {
+        n_W = Eigen::Vector3d::UnitZ();
+        mat = &g.ground_material;
+        f->labels[k] = ground_code;
+      } else {
+        const Prepared& pr = prepared_[who];
+        const Eigen::Vector3d q_P = pr.o_P + t * (pr.R_PC * d_C);
+        n_W = (pr.prim->X_WP.linear() * NormalLocal(*pr.prim, q_P)).normalized();
+        if (n_W.dot(view_W) < 0) n_W = -n_W;  // two-sided leaves
+        mat = &pr.prim->material;
+        f->labels[k] = pr.prim->label.Code();
+      }
+      const double cos_i = std::clamp(n_W.dot(view_W), 0.0, 1.0);
+      cos_[k] = static_cast<float>(cos_i);
+      if (t >= K.near_m && t <= K.far_m) f->depth_m[k] = static_cast<float>(t);
+      // Lambert: sky-like ambient, a sun from above and a head lamp; Blinn highlight.
+      const double diffuse = 0.18 + 0.5 * std::max(0.0, n_W.dot(sun)) + 0.4 * cos_i;
+      const double spec =
+          mat->specular > 0
+              ? mat->specular * Pow40(std::max(0.0, n_W.dot((sun + view_W).normalized())))
+              : 0;
+      for (int c = 0; c < 3; ++c) rgb[c] = kSrgb(mat->rgb[c] * diffuse + 0.6 * spec);
+    }
+  }
+}
+
+void DepthCamera::AddNoise(DepthFrame* f, Rng* rng) const {
+  const NoiseParams& nz = noise_;
+  const CameraIntrinsics& K = intrinsics_;
+  const int W = K.width, H = K.height;
+  const double z_lo = std::max(K.near_m, nz.min_range_m), z_hi = std::min(K.far_m, nz.max_range_m);
+  auto z_at = [&](int u, int v) { return t_[static_cast<size_t>(v) * W + u]; };
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const size_t k = static_cast<size_t>(v) * W + u;
+      float& out = f->depth_m[k];
+      int su = u, sv = v;  // the pixel whose surface this one returns (lateral jitter)
+      const bool kinect = nz.model == NoiseModel::kKinectV1;
+      const double lateral =
+          kinect ? nz.LateralSigmaPx(std::acos(std::min(1.0, static_cast<double>(cos_[k])))) : 0;
+      if (lateral > 0) {
+        su = std::clamp(static_cast<int>(std::lround(u + lateral * rng->Normal())), 0, W - 1);
+        sv = std::clamp(static_cast<int>(std::lround(v + lateral * rng->Normal())), 0, H - 1);
+      }
+      const size_t s = static_cast<size_t>(sv) * W + su;
+      double z = t_[s];
+      if (!std::isfinite(z)) {
+        out = std::numeric_limits<float>::quiet_NaN();
+        continue;
+      }
+      const double cos_i = cos_[s];
+      // Depth edge: the 4-neighbour with the largest step.
+      if (nz.edge_fraction > 0) {
+        double jump = 0, z_nb = z;
+        const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+        for (int i = 0; i < 4; ++i) {
+          const int nu = su + du[i], nv = sv + dv[i];
+          if (nu < 0 || nv < 0 || nu >= W || nv >= H) continue;
+          const double zn = z_at(nu, nv);
+          const double step = std::isfinite(zn) ? std::abs(zn - z) : kInf;
+          if (step > jump) jump = step, z_nb = zn;
+        }
+        if (jump > nz.edge_jump_m && rng->Uniform() < nz.edge_fraction) {
+          if (!std::isfinite(z_nb)) {
+            out = std::numeric_limits<float>::quiet_NaN();
+            continue;
+          }
+          const double alpha = rng->Uniform();
+          z = alpha * z + (1 - alpha) * z_nb;  // a mixed ("flying") pixel
+        }
+      }
+      if (nz.dropout_gain > 0 && rng->Uniform() < nz.dropout_gain * (1 - cos_i)) {
+        out = std::numeric_limits<float>::quiet_NaN();
+        continue;
+      }
+      const double theta = kinect ? std::acos(std::min(1.0, cos_i)) : 0;  // stereo: unused
+      const double sigma = nz.AxialSigma(z, theta);
+      const double q = nz.QuantumAt(z);
+      const double gauss = std::sqrt(std::max(0.0, sigma * sigma - q * q / 12));
+      z += gauss * rng->Normal();
+      if (nz.disparity_step_px > 0 && z > 0) {
+        const double fb = nz.focal_px * nz.baseline_m;
+        const double disparity = std::round(fb / z / nz.disparity_step_px) * nz.disparity_step_px;
+        z = disparity > 0 ? fb / disparity : kInf;
+      } else if (q > 0) {
+        z = std::round(z / q) * q;
+      }
+      out =
+          z >= z_lo && z <= z_hi ? static_cast<float>(z) : std::numeric_limits<float>::quiet_NaN();
+    }
+  }
+}
+
+DepthFrame DepthCamera::Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC,
+                               Rng* rng, double time_s) {
+  DepthFrame frame;
+  frame.intrinsics = intrinsics_;
+  frame.X_WC = X_WC;
+  frame.time_s = time_s;
+  Trace(geometry, X_WC);
+  Shade(geometry, X_WC, &frame);
+  if (noise_.model != NoiseModel::kNone) {
+    CROPSIM_CHECK(rng != nullptr, "DepthCamera::Render: a noise model needs a random stream");
+    AddNoise(&frame, rng);
+  }
+  return frame;
+}
+
+}  // namespace cropsim::sim

@@ -1,0 +1,101 @@
+#pragma once
+/// sim::DepthCamera: render geometry + intrinsics + X_WC + a noise model → a DepthFrame
+/// (depth, shaded RGB, instance labels). It knows nothing of Bullet: the world exports its
+/// state as RenderGeometry (World::ExportRenderGeometry) and tests build one by hand.
+///
+/// Rendering casts one primary ray per pixel centre with analytic ray–primitive
+/// intersections (in double precision, in each primitive's own frame). The acceleration is
+/// a screen-space tile grid: each primitive's oriented bounding box is projected to a pixel
+/// rectangle and listed in the 8 × 8 tiles whose frusta it meets, sorted by the nearest depth of
+/// its box; a pixel tests a tile's primitives front to back and stops at the first whose box lies
+/// behind the nearest hit so far. Closed solids count only entering hits (a camera inside its own
+/// housing sees out of it); leaf blades are two-sided.
+///
+/// Noise (parameters.md "Depth sensor noise"): axial Gaussian noise of the model's σ_z,
+/// Kinect v1's lateral jitter, dropouts with probability gain·(1 − cos θ), mixed pixels
+/// along depth edges, quantisation (stereo: the depth unit; Kinect: 1/8 px of disparity)
+/// and NaN outside the sensor's range. σ_z is the total: the Gaussian part is reduced by the
+/// quantisation's q²/12 so that the output's spread matches the published figures.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/depth_frame.h"
+#include "core/random.h"
+#include "core/render_geometry.h"
+
+namespace cropsim::sim {
+
+enum class NoiseModel { kNone, kD435, kD415, kKinectV1 };
+const char* NoiseModelName(NoiseModel model);
+/// The names the scenario accepts: none, d435, d415, kinect_v1.
+std::vector<std::string> NoiseModelNames();
+
+struct NoiseParams {
+  NoiseModel model = NoiseModel::kNone;
+  // Active stereo (D4xx): RMS_z = z² σ_sub / (f B), with the device's native focal length
+  // (disparity is matched at the native resolution, whatever the rendered intrinsics).
+  double subpixel_px = 0.08;     // σ_sub [px]
+  double focal_px = 0;           // native focal length [px]
+  double baseline_m = 0;         // [m]
+  double depth_unit_m = 0.001;   // stereo output step [m]; Kinect: 0 (disparity steps instead)
+  double disparity_step_px = 0;  // Kinect v1: 1/8 px of disparity (f 580 px, B 75 mm)
+  double min_range_m = 0;        // sensor's own range [m], intersected with near/far
+  double max_range_m = 10;
+  double dropout_gain = 0;    // p(no return) = gain · (1 − cos θ), θ the incidence angle
+  double edge_fraction = 0;   // probability that a pixel on a depth edge returns a mixed depth
+  double edge_jump_m = 0.02;  // a depth step larger than this between 4-neighbours is an edge
+  /// The published defaults of a model.
+  static NoiseParams ForModel(NoiseModel model);
+  /// Axial σ_z [m] at depth z [m] and incidence angle θ [rad] (before quantisation).
+  double AxialSigma(double z_m, double theta_rad) const;
+  /// Quantisation step [m] at depth z (0: none).
+  double QuantumAt(double z_m) const;
+  /// Kinect v1 lateral σ [px] at incidence θ (0 for the others).
+  double LateralSigmaPx(double theta_rad) const;
+};
+
+class DepthCamera {
+ public:
+  /// Throws InputError naming the field and value if the intrinsics are not usable.
+  explicit DepthCamera(const CameraIntrinsics& intrinsics, const NoiseParams& noise = {});
+
+  /// One frame of `geometry` seen from X_WC (C in REP 103 optical convention). `rng` draws
+  /// the noise (unused, may be null, for NoiseModel::kNone).
+  DepthFrame Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, Rng* rng,
+                    double time_s = 0);
+
+  const CameraIntrinsics& intrinsics() const { return intrinsics_; }
+  const NoiseParams& noise() const { return noise_; }
+  /// Noise-free depth along the optical axis [m] of the last frame (+∞: no surface), and the
+  /// cosine of the incidence angle there.
+  const std::vector<double>& ideal_depth() const { return t_; }
+  const std::vector<float>& cos_incidence() const { return cos_; }
+
+ private:
+  void Trace(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC);
+  void Shade(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, DepthFrame* frame);
+  void AddNoise(DepthFrame* frame, Rng* rng) const;
+
+  CameraIntrinsics intrinsics_;
+  NoiseParams noise_;
+  // Scratch reused across frames.
+  struct Prepared {
+    const RenderPrimitive* prim;
+    Eigen::Matrix3d R_PC;  // ray directions C → P
+    Eigen::Vector3d o_P;   // camera origin in P
+  };
+  std::vector<Prepared> prepared_;
+  std::vector<std::vector<std::pair<double, int>>> tiles_;
+  std::vector<double> t_;   // per pixel: nearest hit depth
+  std::vector<int> hit_;    // per pixel: primitive index, −2 ground, −1 none
+  std::vector<float> cos_;  // per pixel: |cos θ|
+};
+
+/// Intersection of one ray with one primitive, for tests and the renderer: the ray
+/// o_W + t d_W (t > 0), entering hits only (two-sided for leaf blades). Returns +∞ if none.
+double IntersectPrimitive(const RenderPrimitive& primitive, const Eigen::Vector3d& o_W,
+                          const Eigen::Vector3d& d_W);
+
+}  // namespace cropsim::sim

@@ -1,0 +1,251 @@
+// `cropsim render`: one camera frame of a scenario's settled world, written for people
+// (PNGs) and tools (16-bit depth, binary PCD, JSON); `cropsim bench render`: our renderer
+// against a naive per-pixel btCollisionWorld::rayTest on the same world.
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "core/random.h"
+#include "core/scenario.h"
+#include "sim/camera_rig.h"
+#include "sim/depth_camera.h"
+#include "sim/execution.h"
+#include "sim/frame_io.h"
+#include "sim/greenhouse.h"
+#include "sim/world.h"
+#include "trial/trial.h"
+
+namespace cropsim::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// The scenario's world built and settled as a trial's is before it plans.
+struct SettledWorld {
+  RobotModel robot;
+  std::unique_ptr<SceneSpec> scene;
+  std::unique_ptr<sim::World> world;
+};
+
+SettledWorld Settle(const Scenario& s) {
+  SettledWorld w;
+  w.robot = trial::LoadTrialRobot(s);
+  trial::ValidateScenario(s, w.robot);
+  const Eigen::VectorXd q0 = trial::TrialStartConfiguration(s, w.robot);
+  w.scene = std::make_unique<SceneSpec>(
+      sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed));
+  w.world = std::make_unique<sim::World>(*w.scene, w.robot, q0, sim::WorldOptionsFrom(s.physics));
+  sim::SettleToRestOptions so;
+  so.min_s = s.physics.settle_s;
+  so.max_s = std::max(so.max_s, s.physics.settle_s);
+  const sim::SettleToRestResult r = sim::SettleToRest(*w.world, q0, so);
+  if (!r.ok) throw std::runtime_error("the world diverged while settling: " + *w.world->diverged());
+  return w;
+}
+
+struct RenderArgs {
+  std::string scenario;
+  uint64_t seed = 0;
+  bool seed_given = false;
+  std::string camera;
+  std::string out_dir;
+};
+
+void Render(const RenderArgs& a) {
+  Scenario s = a.scenario.empty() ? DefaultScenario() : LoadScenarioFile(a.scenario);
+  if (a.seed_given) s.seed = a.seed;
+  const CameraConfig cam = sim::FindCamera(s, a.camera);
+  SettledWorld w = Settle(s);
+  sim::ValidateCamera(cam, w.robot, s.source);
+  sim::DepthCamera camera(cam.intrinsics, sim::NoiseFromName(cam.noise));
+  Rng rng(DeriveSeed(s.seed, "camera/" + cam.name, 0));
+  const auto t0 = Clock::now();
+  const RenderGeometry g = w.world->ExportRenderGeometry();
+  const DepthFrame f = camera.Render(g, sim::CameraPose(cam, *w.world), &rng, w.world->time_s());
+  const double ms = 1e3 * Since(t0);
+  nlohmann::json extra = {{"camera", cam.name},   {"mount", cam.mount},
+                          {"noise", cam.noise},   {"seed", s.seed},
+                          {"scenario", s.source}, {"scenario_digest", ScenarioDigest(s)}};
+  if (cam.mount == "eye_in_hand") extra["link"] = cam.link;
+  sim::WriteFrame(f, a.out_dir, extra.dump());
+  int valid = 0;
+  for (float z : f.depth_m) valid += std::isfinite(z);
+  std::cout << "camera '" << cam.name << "' (" << cam.mount << ", noise " << cam.noise
+            << "): " << f.width() << "x" << f.height() << ", " << g.primitives.size()
+            << " primitives, " << std::fixed << std::setprecision(1)
+            << 100.0 * valid / f.depth_m.size() << " % valid depth, " << std::setprecision(2) << ms
+            << " ms (export + render)\n"
+            << "wrote " << a.out_dir
+            << "/{depth.png, depth_color.png, rgb.png, labels.png, cloud.pcd, camera.json}\n";
+}
+
+struct BenchArgs {
+  uint64_t seed = 1;
+  int repeats = 20;
+};
+
+void Bench(const BenchArgs& a) {
+  Scenario s = DefaultScenario();
+  s.crop = CropPreset("greenhouse");
+  s.seed = a.seed;
+  SettledWorld w = Settle(s);
+  const CameraConfig cam = sim::ObserverCamera(s);
+  const Eigen::Isometry3d X_WC = sim::CameraPose(cam, *w.world);
+  const CameraIntrinsics& K = cam.intrinsics;
+  sim::DepthCamera ours(K);
+  sim::DepthCamera noisy(K, sim::NoiseParams::ForModel(sim::NoiseModel::kD435));
+  Rng rng(DeriveSeed(s.seed, "camera/bench", 0));
+
+  std::vector<double> export_ms, render_ms, noisy_ms;
+  RenderGeometry g;
+  DepthFrame f;
+  for (int i = 0; i < a.repeats; ++i) {
+    auto t = Clock::now();
+    g = w.world->ExportRenderGeometry();
+    export_ms.push_back(1e3 * Since(t));
+    t = Clock::now();
+    f = ours.Render(g, X_WC, nullptr);
+    render_ms.push_back(1e3 * Since(t));
+    t = Clock::now();
+    noisy.Render(g, X_WC, &rng);
+    noisy_ms.push_back(1e3 * Since(t));
+  }
+  // Naive: one Bullet rayTest per pixel centre, to the far plane.
+  const Eigen::Vector3d o = X_WC.translation(), z_W = X_WC.linear().col(2);
+  std::vector<double> naive_z(f.depth_m.size(), NAN);
+  std::vector<InstanceLabel> naive_label(f.depth_m.size());
+  const auto t = Clock::now();
+  for (int v = 0; v < K.height; ++v)
+    for (int u = 0; u < K.width; ++u) {
+      const Eigen::Vector3d d_W = X_WC.linear() * K.Ray(u, v);
+      const sim::World::RayHit hit = w.world->RayTest(o, o + K.far_m * d_W);
+      const size_t k = static_cast<size_t>(v) * K.width + u;
+      if (!hit.hit) continue;
+      const double z = (hit.p_W - o).dot(z_W);
+      if (z >= K.near_m && z <= K.far_m) naive_z[k] = z;
+      naive_label[k] = hit.label;
+    }
+  const double naive_ms = 1e3 * Since(t);
+  // Depth difference where both saw the same part. Bullet's leaf is a 2 mm box, ours the
+  // blade's mid-plane (1 mm apart) with a lanceolate outline: leaves are reported apart.
+  double worst = 0, worst_leaf = 0;
+  size_t worst_k = 0;
+  std::array<double, kPartKindCount> kind_worst{}, kind_interior{};
+  std::array<int, kPartKindCount> kind_over{}, kind_pixels{};
+  int same = 0, same_leaf = 0, differ = 0;
+  for (size_t k = 0; k < naive_z.size(); ++k) {
+    const bool a_ok = std::isfinite(f.depth_m[k]), b_ok = std::isfinite(naive_z[k]);
+    if (!a_ok && !b_ok) continue;
+    const InstanceLabel ours_l = InstanceLabel::FromCode(f.labels[k]);
+    auto kind = [](PartKind p) {  // Bullet's leaf and fruit bodies carry petiole and peduncle
+      return p == PartKind::kPetiole    ? PartKind::kLeaf
+             : p == PartKind::kPeduncle ? PartKind::kFruit
+                                        : p;
+    };
+    const bool match = a_ok && b_ok && kind(ours_l.kind) == naive_label[k].kind &&
+                       ours_l.plant == naive_label[k].plant && ours_l.index == naive_label[k].index;
+    if (!match) {
+      ++differ;
+      continue;
+    }
+    const double dz = std::abs(f.depth_m[k] - naive_z[k]);
+    const int kk = static_cast<int>(naive_label[k].kind);
+    kind_worst[kk] = std::max(kind_worst[kk], dz);
+    kind_over[kk] += dz > 1e-4;
+    // Interior: no 4-neighbour whose depth (ours) steps by more than 1 cm, nor a different
+    // part there (silhouettes are where Bullet's rounded margins and ours part ways).
+    bool interior = true;
+    const int u = static_cast<int>(k % K.width), v = static_cast<int>(k / K.width);
+    for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+      const int nu = u + du, nv = v + dv;
+      if (nu < 0 || nv < 0 || nu >= K.width || nv >= K.height) continue;
+      const size_t n = static_cast<size_t>(nv) * K.width + nu;
+      if (f.labels[n] != f.labels[k] || !(std::abs(f.depth_m[n] - f.depth_m[k]) <= 0.01))
+        interior = false;
+    }
+    if (interior) kind_interior[kk] = std::max(kind_interior[kk], dz);
+    ++kind_pixels[kk];
+    if (naive_label[k].kind == PartKind::kLeaf) {
+      ++same_leaf;
+      worst_leaf = std::max(worst_leaf, dz);
+    } else {
+      ++same;
+      if (dz > worst) worst = dz, worst_k = k;
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const double rays = static_cast<double>(K.width) * K.height;
+  const double ours_ms = median(render_ms);
+  std::cout << std::fixed << "render: greenhouse seed " << a.seed << ", observer camera " << K.width
+            << "x" << K.height << ", " << g.primitives.size() << " primitives, one core\n"
+            << std::setprecision(2) << "  ours  export geometry   " << std::setw(9)
+            << median(export_ms) << " ms  (median of " << a.repeats << ")\n"
+            << "  ours  depth+RGB+labels  " << std::setw(9) << ours_ms << " ms   "
+            << std::setprecision(1) << rays / ours_ms / 1e3 << " Mrays/s   (goal: <= 15 ms)\n"
+            << std::setprecision(2) << "  ours  + d435 noise      " << std::setw(9)
+            << median(noisy_ms) << " ms\n"
+            << "  naive rayTest per pixel " << std::setw(9) << naive_ms << " ms   "
+            << std::setprecision(2) << rays / naive_ms / 1e3 << " Mrays/s\n"
+            << "  ratio naive / ours      " << std::setw(9) << std::setprecision(1)
+            << naive_ms / ours_ms << " x   (goal: >= 30x)\n"
+            << std::scientific << std::setprecision(2)
+            << "  largest |depth difference|, same part, not leaves: " << worst << " m over "
+            << same << " pixels (goal: <= 1e-4 m), at pixel (" << worst_k % K.width << ", "
+            << worst_k / K.width << ") on " << PartKindName(naive_label[worst_k].kind) << " "
+            << naive_label[worst_k].index << "\n"
+            << "  largest |depth difference| on leaves (2 mm box vs mid-plane blade): "
+            << worst_leaf << " m over " << same_leaf << " pixels\n"
+            << "  pixels where the two see different parts or only one sees a surface: " << differ
+            << " (leaf outlines: lanceolate vs box)\n  per part: largest |difference| (all; "
+               "interior pixels), pixels above 1e-4 m / pixels:\n";
+  for (int i = 1; i < kPartKindCount; ++i)
+    if (kind_pixels[i] > 0)
+      std::cout << "    " << std::setw(8) << PartKindName(static_cast<PartKind>(i)) << " "
+                << kind_worst[i] << " m; " << kind_interior[i] << " m; " << kind_over[i] << " / "
+                << kind_pixels[i] << "\n";
+}
+
+}  // namespace
+
+void AddRenderCommand(CLI::App& app) {
+  auto a = std::make_shared<RenderArgs>();
+  auto* cmd = app.add_subcommand(
+      "render",
+      "One camera frame of the settled world: depth (16-bit mm PNG and colour map), "
+      "RGB, labels, binary PCD cloud and the camera JSON");
+  cmd->add_option("--scenario", a->scenario, "scenario YAML (default: the built-in lab scenario)");
+  cmd->add_option("--seed", a->seed, "override the scenario's seed")->each([a](const std::string&) {
+    a->seed_given = true;
+  });
+  cmd->add_option(
+      "--camera", a->camera,
+      "camera name from the scenario's `camera:` section, or 'observer' (default: the first)");
+  cmd->add_option("--out", a->out_dir, "output folder")->required();
+  cmd->callback([a] { Render(*a); });
+}
+
+void AddBenchRenderCommand(CLI::App& bench) {
+  auto a = std::make_shared<BenchArgs>();
+  auto* cmd = bench.add_subcommand(
+      "render",
+      "Depth camera: our renderer vs naive per-pixel Bullet rayTest, same greenhouse frame");
+  cmd->add_option("--seed", a->seed, "greenhouse seed");
+  cmd->add_option("--repeats", a->repeats, "frames timed for our renderer (median)")
+      ->check(CLI::Range(1, 10000));
+  cmd->callback([a] { Bench(*a); });
+}
+
+}  // namespace cropsim::cli
