@@ -326,16 +326,7 @@ bool StageSettle(TrialRun& r) {
   r.p_W_view = r.scene.X_WB.translation();
 
   t = Clock::now();
-  sim::WorldOptions wo;
-  wo.rate_hz = s.physics.rate_hz;
-  wo.solver_iterations = s.physics.solver_iterations;
-  wo.motor_kp = s.physics.motor_kp;
-  wo.grip_force_N = s.physics.grip_force_N;
-  wo.max_speed_m_s = s.physics.max_speed_m_s;
-  wo.max_kinetic_energy_J = s.physics.max_kinetic_energy_J;
-  wo.implicit_springs = s.physics.implicit_springs;
-  r.world = std::make_unique<sim::World>(r.scene, *r.robot, r.q0, wo);
-  r.Time("build", t);
+  r.world = std::make_unique<sim::World>(r.scene, *r.robot, r.q0, sim::WorldOptionsFrom(s.physics));
   t = Clock::now();
   // The planner must see the plant as it hangs, not as it was generated: settle_s is the
   // minimum, then until every plant body is at rest.
@@ -638,6 +629,11 @@ RobotModel LoadTrialRobot(const Scenario& s) {
 void ValidateScenario(const Scenario& s, const RobotModel& robot) {
   PlannerFromScenario(s);
   StartConfiguration(s, robot);
+  for (const CameraConfig& c : s.cameras) sim::ValidateCamera(c, robot, s.source);
+}
+
+Eigen::VectorXd TrialStartConfiguration(const Scenario& s, const RobotModel& robot) {
+  return StartConfiguration(s, robot);
 }
 
 std::string EffectiveScenarioYaml(const Scenario& s) {
