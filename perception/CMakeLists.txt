@@ -1,1 +1,33 @@
-# perception: nothing to build yet
+# perception: depth frames → cylinders and spheroids → PerceivedScene; OctoMap occupancy.
+# src/ core, planning (its scene types and DistanceField), PCL, OpenCV, OctoMap: no Bullet.
+find_package(PCL 1.10 REQUIRED COMPONENTS common io features search kdtree sample_consensus
+             segmentation filters)
+find_package(octomap REQUIRED)
+find_package(dynamicEDT3D REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+
+add_library(cropsim_perception
+  fitting.cpp
+  io.cpp
+  occupancy.cpp
+  perceived_scene.cpp
+  pipeline.cpp
+)
+add_library(cropsim::perception ALIAS cropsim_perception)
+target_link_libraries(cropsim_perception
+  PUBLIC cropsim::core cropsim::planning
+  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs ${PCL_LIBRARIES} ${OCTOMAP_LIBRARIES}
+          ${DYNAMICEDT3D_LIBRARIES})
+target_include_directories(cropsim_perception SYSTEM PRIVATE ${PCL_INCLUDE_DIRS}
+  ${OCTOMAP_INCLUDE_DIRS} ${DYNAMICEDT3D_INCLUDE_DIRS})
+target_compile_definitions(cropsim_perception PRIVATE ${PCL_DEFINITIONS})
+
+# Peers for `cropsim bench perception` (PCL's recipe, CGAL's Efficient RANSAC); CGAL stays in
+# peers/cgal_ransac.cpp.
+find_package(CGAL REQUIRED)
+add_library(cropsim_perception_peers peers/pcl_recipe.cpp peers/cgal_ransac.cpp)
+target_link_libraries(cropsim_perception_peers
+  PUBLIC cropsim::perception
+  PRIVATE ${PCL_LIBRARIES} CGAL::CGAL)
+target_include_directories(cropsim_perception_peers SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(cropsim_perception_peers PRIVATE ${PCL_DEFINITIONS})

@@ -14,6 +14,7 @@ add_executable(cropsim
   cmd_sweep.cpp
   cmd_bench_sweep.cpp
   trial_adapter.cpp
+  cmd_perceive.cpp
 )
 target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim::sim cropsim::trial
-  cropsim::experiment cropsim_kdl_peer CLI11::CLI11)
+  cropsim::experiment cropsim_kdl_peer CLI11::CLI11 cropsim::perception)

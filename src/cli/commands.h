@@ -16,5 +16,6 @@ void AddTrialCommand(CLI::App& app);
 void AddBenchTrialCommand(CLI::App& bench);
 void AddSweepCommands(CLI::App& app);
 void AddBenchSweepCommand(CLI::App& bench);
+void AddPerceiveCommand(CLI::App& app);
 
 }  // namespace cropsim::cli

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   cropsim::cli::AddBenchCommand(app);
   cropsim::cli::AddTrialCommand(app);
   cropsim::cli::AddSweepCommands(app);
+  cropsim::cli::AddPerceiveCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,232 @@
+#include "perception/fitting.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace cropsim::perception {
+namespace {
+
+/// Robust Levenberg–Marquardt on residuals e_i(θ) with Cauchy weights of scale s (IRLS): each
+/// step solves (JᵀWJ + λ·diag) δ = −JᵀWe with a forward-difference Jacobian; a step is kept
+/// if the Cauchy cost Σ log(1 + (e/s)²) falls. `project` may clamp θ after a step.
+template <typename ResidualFn, typename ProjectFn>
+Eigen::VectorXd RobustLm(const ResidualFn& residuals, Eigen::VectorXd theta, double scale,
+                         int iterations, const ProjectFn& project) {
+  const int k = static_cast<int>(theta.size());
+  Eigen::VectorXd e = residuals(theta);
+  auto cost = [&](const Eigen::VectorXd& r) {
+    return (1.0 + (r.array() / scale).square()).log().sum();
+  };
+  double c0 = cost(e);
+  double lambda = 1e-3;
+  const int n = static_cast<int>(e.size());
+  Eigen::MatrixXd J(n, k);
+  for (int it = 0; it < iterations; ++it) {
+    for (int j = 0; j < k; ++j) {
+      Eigen::VectorXd t = theta;
+      const double h = 1e-6 * std::max(1.0, std::abs(theta[j]));
+      t[j] += h;
+      J.col(j) = (residuals(t) - e) / h;
+    }
+    const Eigen::ArrayXd w = 1.0 / (1.0 + (e.array() / scale).square());
+    const Eigen::MatrixXd JtW = J.transpose() * w.matrix().asDiagonal();
+    const Eigen::MatrixXd H = JtW * J;
+    const Eigen::VectorXd g = JtW * e;
+    bool improved = false;
+    for (int tries = 0; tries < 8; ++tries) {
+      Eigen::MatrixXd A = H;
+      A.diagonal() += lambda * (H.diagonal().array() + 1e-12).matrix();
+      Eigen::VectorXd t = theta - A.ldlt().solve(g);
+      project(t);
+      const Eigen::VectorXd et = residuals(t);
+      const double c1 = cost(et);
+      if (std::isfinite(c1) && c1 < c0) {
+        const double gain = c0 - c1;
+        theta = t;
+        e = et;
+        c0 = c1;
+        lambda = std::max(lambda * 0.3, 1e-9);
+        improved = true;
+        if (gain < 1e-9 * (1 + c0)) it = iterations;  // converged
+        break;
+      }
+      lambda *= 10;
+    }
+    if (!improved) break;
+  }
+  return theta;
+}
+
+}  // namespace
+
+Circle2 FitCircleAlgebraic(const std::vector<Eigen::Vector2d>& points) {
+  Circle2 out;
+  if (points.size() < 3) return out;
+  // Centre the data for conditioning.
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d Atb = Eigen::Vector3d::Zero();
+  for (const auto& p0 : points) {
+    const Eigen::Vector2d p = p0 - mean;
+    const Eigen::Vector3d a(p.x(), p.y(), 1.0);
+    const double b = -(p.squaredNorm());
+    AtA += a * a.transpose();
+    Atb += a * b;
+  }
+  const Eigen::Vector3d x = AtA.ldlt().solve(Atb);
+  if (!x.allFinite()) return out;
+  const Eigen::Vector2d c(-x[0] / 2, -x[1] / 2);
+  const double r2 = c.squaredNorm() - x[2];
+  if (!(r2 > 0)) return out;
+  out.center = c + mean;
+  out.radius_m = std::sqrt(r2);
+  out.ok = true;
+  return out;
+}
+
+double Cylinder::DistanceToAxis(const Eigen::Vector3d& p) const {
+  return (p - point).cross(direction).norm();
+}
+
+CylinderFitResult RefineCylinder(const std::vector<FitPoint>& points, const Cylinder& init,
+                                 const CylinderFitOptions& options) {
+  CylinderFitResult out;
+  out.cylinder = init;
+  if (points.size() < 6 || !(init.radius_m > 0)) return out;
+  // θ = (x0, y0, a, b, r): axis through (x0, y0, z_ref) along (a, b, 1) / |·|.
+  double z_ref = 0;
+  for (const auto& fp : points) z_ref += fp.p.z();
+  z_ref /= static_cast<double>(points.size());
+  Eigen::Vector3d d0 = init.direction.z() < 0 ? Eigen::Vector3d(-init.direction) : init.direction;
+  if (d0.z() < 1e-3) d0 = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d c0 = init.point + d0 * ((z_ref - init.point.z()) / d0.z());
+  Eigen::VectorXd theta(5);
+  theta << c0.x(), c0.y(), d0.x() / d0.z(), d0.y() / d0.z(), init.radius_m;
+  auto unpack = [z_ref](const Eigen::VectorXd& t, Eigen::Vector3d* c, Eigen::Vector3d* d) {
+    *c = Eigen::Vector3d(t[0], t[1], z_ref);
+    *d = Eigen::Vector3d(t[2], t[3], 1.0).normalized();
+  };
+  auto residuals = [&](const Eigen::VectorXd& t) {
+    Eigen::Vector3d c, d;
+    unpack(t, &c, &d);
+    Eigen::VectorXd e(points.size());
+    for (size_t i = 0; i < points.size(); ++i) e[i] = (points[i].p - c).cross(d).norm() - t[4];
+    return e;
+  };
+  const double max_slope = std::tan(options.max_tilt_rad);
+  auto project = [max_slope](Eigen::VectorXd& t) {
+    const double s = std::hypot(t[2], t[3]);
+    if (s > max_slope) {
+      t[2] *= max_slope / s;
+      t[3] *= max_slope / s;
+    }
+    t[4] = std::max(t[4], 1e-4);
+  };
+  theta = RobustLm(residuals, theta, options.scale_m, options.iterations, project);
+  Eigen::Vector3d c, d;
+  unpack(theta, &c, &d);
+  out.cylinder.point = c;
+  out.cylinder.direction = d;
+  out.cylinder.radius_m = theta[4];
+  const Eigen::VectorXd e = residuals(theta);
+  double ss = 0, bias = 0, wsum = 0;
+  int n_in = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (std::abs(e[i]) > 2.5 * options.scale_m) continue;
+    ++n_in;
+    ss += e[i] * e[i];
+    // Second-order bias of the orthogonal distance under noise along the ray.
+    const Eigen::Vector3d q = points[i].p - c;
+    Eigen::Vector3d radial = q - q.dot(d) * d;
+    const double rn = radial.norm();
+    if (rn < 1e-9) continue;
+    radial /= rn;
+    const Eigen::Vector3d u = points[i].ray - points[i].ray.dot(d) * d;
+    const double t2 = std::max(0.0, u.squaredNorm() - std::pow(u.dot(radial), 2));
+    const double w = 1.0 / (1.0 + std::pow(e[i] / options.scale_m, 2));
+    bias += w * points[i].sigma_m * points[i].sigma_m * t2 / (2 * theta[4]);
+    wsum += w;
+  }
+  out.inliers = n_in;
+  out.rms_m = n_in > 0 ? std::sqrt(ss / n_in) : 0;
+  if (options.correct_radius_bias && wsum > 0) {
+    out.radius_bias_m = bias / wsum;
+    out.cylinder.radius_m = std::max(1e-4, theta[4] - out.radius_bias_m);
+  }
+  out.ok = n_in >= 6 && std::isfinite(out.cylinder.radius_m);
+  return out;
+}
+
+double Spheroid::Residual(const Eigen::Vector3d& p) const {
+  const Eigen::Vector3d q = p - center;
+  const double qn = q.norm();
+  if (qn < 1e-12) return -std::min(radius_m, half_length_m);
+  const double s = std::sqrt((q.x() * q.x() + q.y() * q.y()) / (radius_m * radius_m) +
+                             q.z() * q.z() / (half_length_m * half_length_m));
+  return qn * (1.0 - 1.0 / s);
+}
+
+bool FitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, Spheroid* sphere) {
+  if (points.size() < 4) return false;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix4d AtA = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d Atb = Eigen::Vector4d::Zero();
+  for (const auto& p0 : points) {
+    const Eigen::Vector3d p = p0 - mean;
+    const Eigen::Vector4d a(p.x(), p.y(), p.z(), 1.0);
+    AtA += a * a.transpose();
+    Atb += a * (-p.squaredNorm());
+  }
+  const Eigen::Vector4d x = AtA.ldlt().solve(Atb);
+  if (!x.allFinite()) return false;
+  const Eigen::Vector3d c = -0.5 * x.head<3>();
+  const double r2 = c.squaredNorm() - x[3];
+  if (!(r2 > 0)) return false;
+  sphere->center = c + mean;
+  sphere->radius_m = sphere->half_length_m = std::sqrt(r2);
+  return true;
+}
+
+SpheroidFitResult RefineSpheroid(const std::vector<Eigen::Vector3d>& points, const Spheroid& init,
+                                 double scale_m, bool fit_half_length, int iterations) {
+  SpheroidFitResult out;
+  out.spheroid = init;
+  if (points.size() < 5) return out;
+  Eigen::VectorXd theta(fit_half_length ? 5 : 4);
+  theta << init.center, init.radius_m, 0;
+  if (fit_half_length) theta[4] = init.half_length_m;
+  auto make = [fit_half_length](const Eigen::VectorXd& t) {
+    Spheroid s;
+    s.center = t.head<3>();
+    s.radius_m = t[3];
+    s.half_length_m = fit_half_length ? t[4] : t[3];
+    return s;
+  };
+  auto residuals = [&](const Eigen::VectorXd& t) {
+    const Spheroid s = make(t);
+    Eigen::VectorXd e(points.size());
+    for (size_t i = 0; i < points.size(); ++i) e[i] = s.Residual(points[i]);
+    return e;
+  };
+  auto project = [](Eigen::VectorXd& t) {
+    for (int j = 3; j < t.size(); ++j) t[j] = std::max(t[j], 1e-3);
+  };
+  theta = RobustLm(residuals, theta, scale_m, iterations, project);
+  out.spheroid = make(theta);
+  const Eigen::VectorXd e = residuals(theta);
+  double ss = 0;
+  for (int i = 0; i < e.size(); ++i) {
+    if (std::abs(e[i]) > 2.5 * scale_m) continue;
+    ++out.inliers;
+    ss += e[i] * e[i];
+  }
+  out.rms_m = out.inliers > 0 ? std::sqrt(ss / out.inliers) : 0;
+  out.ok = out.inliers >= 5 && out.spheroid.center.allFinite();
+  return out;
+}
+
+}  // namespace cropsim::perception

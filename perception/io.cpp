@@ -1,0 +1,441 @@
+#include "perception/io.h"
+
+#include <pcl/features/normal_3d.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <set>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace cropsim::perception {
+namespace {
+
+nlohmann::json ReadJson(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file + ": cannot open");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw InputError(file + ": not valid JSON: " + e.what());
+  }
+}
+
+double Number(const nlohmann::json& j, const std::string& file, const char* key) {
+  if (!j.contains(key)) throw InputError(file + ": missing key '" + key + "'");
+  if (!j[key].is_number())
+    throw InputError(file + ": key '" + key + "' = " + j[key].dump() + ": expected a number");
+  return j[key].get<double>();
+}
+
+/// PCL's reader crashes on some malformed headers: check the header ourselves first (the
+/// keys of PCD v0.7 up to DATA, with a point count that matches WIDTH × HEIGHT).
+void CheckPcdHeader(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file + ": cannot open");
+  std::set<std::string> seen;
+  long width = -1, height = 1, points = -1;
+  std::string line;
+  for (int n = 0; n < 64 && std::getline(in, line); ++n) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    static const std::set<std::string> kKeys = {"VERSION", "FIELDS", "SIZE",      "TYPE",   "COUNT",
+                                                "WIDTH",   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+    if (!kKeys.count(key))
+      throw InputError(file + ": not a PCD file (header line '" + line.substr(0, 40) +
+                       "': expected one of VERSION FIELDS SIZE TYPE COUNT WIDTH HEIGHT VIEWPOINT "
+                       "POINTS DATA)");
+    seen.insert(key);
+    if (key == "WIDTH") ls >> width;
+    if (key == "HEIGHT") ls >> height;
+    if (key == "POINTS") ls >> points;
+    if (key == "DATA") break;
+  }
+  for (const char* k : {"FIELDS", "SIZE", "TYPE", "WIDTH", "POINTS", "DATA"})
+    if (!seen.count(k)) throw InputError(file + ": PCD header has no " + k + " line");
+  if (width <= 0 || height <= 0 || points != width * height)
+    throw InputError(file + ": PCD header: POINTS " + std::to_string(points) +
+                     " but WIDTH × HEIGHT = " + std::to_string(width) + " × " +
+                     std::to_string(height));
+}
+
+}  // namespace
+
+CameraIntrinsics LoadIntrinsicsJson(const std::string& file) {
+  nlohmann::json j = ReadJson(file);
+  if (!j.is_object()) throw InputError(file + ": expected a JSON object");
+  if (j.contains("intrinsics") && j["intrinsics"].is_object()) j = j["intrinsics"];  // camera.json
+  CameraIntrinsics K;
+  K.fx = Number(j, file, "fx");
+  K.fy = Number(j, file, "fy");
+  K.cx = Number(j, file, "cx");
+  K.cy = Number(j, file, "cy");
+  const double w = Number(j, file, "width"), h = Number(j, file, "height");
+  if (w != std::floor(w) || h != std::floor(h))
+    throw InputError(file + ": width/height must be whole pixel counts");
+  K.width = static_cast<int>(w);
+  K.height = static_cast<int>(h);
+  if (j.contains("near_m")) K.near_m = Number(j, file, "near_m");
+  if (j.contains("far_m")) K.far_m = Number(j, file, "far_m");
+  const std::string why = K.Validate();
+  if (!why.empty()) throw InputError(file + ": " + why);
+  return K;
+}
+
+Eigen::Isometry3d LoadPoseJson(const std::string& file) {
+  const nlohmann::json j = ReadJson(file);
+  const char* key = j.contains("matrix")           ? "matrix"
+                    : j.contains("X_WC_row_major") ? "X_WC_row_major"  // camera.json
+                                                   : "X_WC";
+  if (!j.contains(key)) throw InputError(file + ": missing key 'matrix' (4×4 row-major X_WC)");
+  std::vector<double> v;
+  const nlohmann::json& m = j[key];
+  auto take = [&](const nlohmann::json& x) {
+    if (!x.is_number())
+      throw InputError(file + ": key '" + key + "': " + x.dump() + " is not a number");
+    v.push_back(x.get<double>());
+  };
+  if (!m.is_array()) throw InputError(file + ": key '" + key + "' must be an array");
+  for (const auto& row : m) {
+    if (row.is_array())
+      for (const auto& x : row) take(x);
+    else
+      take(row);
+  }
+  if (v.size() != 16)
+    throw InputError(file + ": key '" + key + "' has " + std::to_string(v.size()) +
+                     " numbers, expected 16 (4×4 row-major)");
+  Eigen::Matrix4d M;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) M(r, c) = v[4 * r + c];
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  if (!M.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+      std::abs(R.determinant() - 1) > 1e-6 ||
+      (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw InputError(file + ": key '" + key +
+                     "' is not a rigid transform (rotation must be orthonormal with determinant "
+                     "1, last row 0 0 0 1)");
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.matrix() = M;
+  return X;
+}
+
+DepthFrame LoadFrameFiles(const std::string& depth_png, const std::string& intrinsics_json,
+                          const std::string& rgb_png, const std::string& pose_json,
+                          double depth_scale_m) {
+  DepthFrame f;
+  f.intrinsics = LoadIntrinsicsJson(intrinsics_json);
+  if (!pose_json.empty()) f.X_WC = LoadPoseJson(pose_json);
+  const cv::Mat d = cv::imread(depth_png, cv::IMREAD_UNCHANGED);
+  if (d.empty()) throw InputError(depth_png + ": cannot read the depth image");
+  if (d.type() != CV_16UC1)
+    throw InputError(depth_png + ": expected a 16-bit single-channel PNG (depth in mm)");
+  if (d.cols != f.intrinsics.width || d.rows != f.intrinsics.height)
+    throw InputError(depth_png + ": image is " + std::to_string(d.cols) + "×" +
+                     std::to_string(d.rows) + " px but " + intrinsics_json + " says " +
+                     std::to_string(f.intrinsics.width) + "×" +
+                     std::to_string(f.intrinsics.height));
+  f.depth_m.resize(static_cast<size_t>(d.cols) * d.rows);
+  for (int v = 0; v < d.rows; ++v)
+    for (int u = 0; u < d.cols; ++u) {
+      const uint16_t mm = d.at<uint16_t>(v, u);
+      f.depth_m[static_cast<size_t>(v) * d.cols + u] = mm == 0
+                                                           ? std::numeric_limits<float>::quiet_NaN()
+                                                           : static_cast<float>(mm * depth_scale_m);
+    }
+  if (!rgb_png.empty()) {
+    cv::Mat bgr = cv::imread(rgb_png, cv::IMREAD_COLOR);
+    if (bgr.empty()) throw InputError(rgb_png + ": cannot read the colour image");
+    if (bgr.cols != d.cols || bgr.rows != d.rows)
+      throw InputError(rgb_png + ": image is " + std::to_string(bgr.cols) + "×" +
+                       std::to_string(bgr.rows) + " px, the depth image " + std::to_string(d.cols) +
+                       "×" + std::to_string(d.rows));
+    cv::Mat rgb;
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    f.rgb.assign(rgb.data, rgb.data + rgb.total() * 3);
+  }
+  return f;
+}
+
+std::vector<DepthFrame> LoadRenderFolder(const std::string& dir) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(dir)) throw InputError(dir + ": not a directory");
+  auto opt = [](const fs::path& p) { return fs::exists(p) ? p.string() : std::string(); };
+  std::vector<DepthFrame> frames;
+  const fs::path root(dir);
+  if (fs::exists(root / "depth.png")) {
+    // `cropsim render` writes camera.json (intrinsics and X_WC); intrinsics.json and
+    // pose.json are accepted too.
+    const fs::path camera = root / "camera.json";
+    const bool has_camera = fs::exists(camera) && !fs::exists(root / "intrinsics.json");
+    frames.push_back(LoadFrameFiles(
+        (root / "depth.png").string(),
+        has_camera ? camera.string() : (root / "intrinsics.json").string(), opt(root / "rgb.png"),
+        has_camera && !fs::exists(root / "pose.json") ? camera.string() : opt(root / "pose.json")));
+    return frames;
+  }
+  for (int i = 0;; ++i) {
+    char prefix[16];
+    std::snprintf(prefix, sizeof prefix, "%03d_", i);
+    const fs::path depth = root / (std::string(prefix) + "depth.png");
+    if (!fs::exists(depth)) break;
+    frames.push_back(LoadFrameFiles(depth.string(),
+                                    (root / (std::string(prefix) + "intrinsics.json")).string(),
+                                    opt(root / (std::string(prefix) + "rgb.png")),
+                                    opt(root / (std::string(prefix) + "pose.json"))));
+  }
+  if (frames.empty())
+    throw InputError(dir + ": no depth.png (or 000_depth.png, ...) in the folder");
+  return frames;
+}
+
+PcdPoints LoadPcdPoints(const std::string& file, const Eigen::Isometry3d& X_WS,
+                        const PipelineOptions& options) {
+  pcl::PCLPointCloud2 blob;
+  pcl::PCDReader reader;
+  if (!std::filesystem::exists(file)) throw InputError(file + ": no such file");
+  CheckPcdHeader(file);
+  Eigen::Vector4f origin4 = Eigen::Vector4f::Zero();
+  Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
+  int version = 0;
+  if (reader.read(file, blob, origin4, orientation, version) < 0 || blob.width * blob.height == 0)
+    throw InputError(file + ": not a readable PCD point cloud (or empty)");
+  const Eigen::Vector3d origin = origin4.head<3>().cast<double>();  // VIEWPOINT, cloud frame
+  bool has_rgb = false;
+  for (const auto& f : blob.fields) has_rgb = has_rgb || f.name == "rgb" || f.name == "rgba";
+  pcl::PointCloud<pcl::PointXYZRGB>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZRGB>);
+  pcl::fromPCLPointCloud2(blob, *cloud);
+  pcl::PointCloud<pcl::PointXYZRGB>::Ptr valid(new pcl::PointCloud<pcl::PointXYZRGB>);
+  for (const auto& p : cloud->points)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) valid->push_back(p);
+  PcdPoints result;
+  result.origin_W = X_WS * origin;
+  std::vector<SurfacePoint>& out = result.points;
+  if (valid->size() < 10) return result;
+  pcl::NormalEstimation<pcl::PointXYZRGB, pcl::Normal> ne;
+  ne.setInputCloud(valid);
+  pcl::search::KdTree<pcl::PointXYZRGB>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZRGB>);
+  ne.setSearchMethod(tree);
+  ne.setKSearch(16);
+  ne.setViewPoint(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
+                  static_cast<float>(origin.z()));
+  pcl::PointCloud<pcl::Normal> normals;
+  ne.compute(normals);
+  std::vector<uint8_t> rgb;
+  rgb.reserve(valid->size() * 3);
+  for (const auto& p : valid->points) {
+    rgb.push_back(p.r);
+    rgb.push_back(p.g);
+    rgb.push_back(p.b);
+  }
+  const std::vector<uint8_t> cls =
+      ColourClasses(rgb.data(), static_cast<int>(valid->size()), options);
+  const Eigen::Matrix3d R = X_WS.linear();
+  for (size_t i = 0; i < valid->size(); ++i) {
+    const auto& p = valid->points[i];
+    const Eigen::Vector3d p_S(p.x, p.y, p.z);
+    const double range = (p_S - origin).norm();
+    if (range < options.min_range_m || range > options.max_range_m) continue;
+    SurfacePoint sp;
+    sp.p_W = X_WS * p_S;
+    const auto& n = normals.points[i];
+    if (std::isfinite(n.normal_x)) sp.n_W = R * Eigen::Vector3d(n.normal_x, n.normal_y, n.normal_z);
+    sp.ray_W = R * ((p_S - origin) / range);
+    sp.depth_m = range;
+    sp.cls = has_rgb ? static_cast<SurfacePoint::Class>(cls[i]) : SurfacePoint::kUnknown;
+    out.push_back(sp);
+  }
+  return result;
+}
+
+nlohmann::json SceneToJson(const PerceivedScene& scene) {
+  using nlohmann::json;
+  auto vec = [](const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); };
+  json j;
+  j["status"] = SceneStatusName(scene.status);
+  if (!scene.message.empty()) j["message"] = scene.message;
+  j["frame"] = "W";
+  j["frames"] = scene.frames;
+  j["points_valid"] = scene.points_valid;
+  j["stem_candidates"] = scene.stem_candidates;
+  j["fruit_candidates"] = scene.fruit_candidates;
+  json stems = json::array();
+  for (const PerceivedStem& s : scene.stems) {
+    json pieces = json::array();
+    for (const StemPiece& p : s.pieces)
+      pieces.push_back({{"bottom_m", vec(p.p_W_bottom)},
+                        {"top_m", vec(p.p_W_top)},
+                        {"radius_m", p.radius_m},
+                        {"rms_m", p.rms_m},
+                        {"inliers", p.inliers}});
+    stems.push_back({{"status", ObjectStatusName(s.status)},
+                     {"point_m", vec(s.p_W_axis)},
+                     {"direction", vec(s.direction)},
+                     {"radius_m", s.radius_m},
+                     {"radius_unrefined_m", s.radius_unrefined_m},
+                     {"z_range_m", json::array({s.z_min_m, s.z_max_m})},
+                     {"rms_m", s.rms_m},
+                     {"inliers", s.inliers},
+                     {"arc_fraction", s.arc_fraction},
+                     {"pieces", pieces}});
+  }
+  j["stems"] = stems;
+  json fruits = json::array();
+  for (const PerceivedFruit& f : scene.fruits)
+    fruits.push_back({{"status", ObjectStatusName(f.status)},
+                      {"center_m", vec(f.p_W_center)},
+                      {"radius_m", f.radius_m},
+                      {"half_length_m", f.half_length_m},
+                      {"rms_m", f.rms_m},
+                      {"inliers", f.inliers},
+                      {"stem", f.stem},
+                      {"association_confidence", f.association_confidence}});
+  j["fruits"] = fruits;
+  const StageTimings& t = scene.timings;
+  j["timings_ms"] = {
+      {"cloud", t.cloud_ms}, {"normals", t.normals_ms}, {"segmentation", t.segmentation_ms},
+      {"stems", t.stems_ms}, {"fruits", t.fruits_ms},   {"association", t.association_ms},
+      {"total", t.total_ms}};
+  return j;
+}
+
+void WriteOverlayPng(const std::string& file, const DepthFrame* frame,
+                     const std::vector<SurfacePoint>& points, const PerceivedScene& scene) {
+  const int W = frame ? frame->width() : 640, H = frame ? frame->height() : 480;
+  cv::Mat left(H, W, CV_8UC3, cv::Scalar(0, 0, 0));
+  if (frame && !frame->rgb.empty()) {
+    cv::Mat rgb(H, W, CV_8UC3, const_cast<uint8_t*>(frame->rgb.data()));
+    cv::cvtColor(rgb, left, cv::COLOR_RGB2BGR);
+  } else if (frame) {
+    for (int v = 0; v < H; ++v)
+      for (int u = 0; u < W; ++u) {
+        const float z = frame->depth(u, v);
+        const int g =
+            std::isfinite(z) ? std::clamp(static_cast<int>(255 * (1.6 - z) / 1.5), 0, 255) : 0;
+        left.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+      }
+  }
+  const cv::Scalar kStem(255, 255, 0), kStemAmb(0, 200, 255), kFruit(255, 0, 255),
+      kAssoc(255, 255, 255);
+  if (frame) {
+    const Eigen::Isometry3d X_CW = frame->X_WC.inverse();
+    const CameraIntrinsics& K = frame->intrinsics;
+    auto project = [&](const Eigen::Vector3d& p_W, cv::Point* px) {
+      const Eigen::Vector3d p = X_CW * p_W;
+      if (p.z() <= 0.01) return false;
+      *px = cv::Point(static_cast<int>(std::lround(K.fx * p.x() / p.z() + K.cx)),
+                      static_cast<int>(std::lround(K.fy * p.y() / p.z() + K.cy)));
+      return true;
+    };
+    const Eigen::Vector3d cam = frame->X_WC.translation();
+    for (const PerceivedStem& s : scene.stems) {
+      const cv::Scalar col = s.status == ObjectStatus::kFound ? kStem : kStemAmb;
+      for (const StemPiece& p : s.pieces) {
+        // Silhouette lines: the axis offset by ±r perpendicular to the axis and the view.
+        const Eigen::Vector3d d = (p.p_W_top - p.p_W_bottom).normalized();
+        const Eigen::Vector3d mid = 0.5 * (p.p_W_top + p.p_W_bottom);
+        const Eigen::Vector3d side = d.cross(mid - cam).normalized() * p.radius_m;
+        cv::Point a, b;
+        for (double sgn : {-1.0, 1.0})
+          if (project(p.p_W_bottom + sgn * side, &a) && project(p.p_W_top + sgn * side, &b))
+            cv::line(left, a, b, col, 1, cv::LINE_AA);
+        if (project(p.p_W_bottom, &a) && project(p.p_W_top, &b))
+          cv::line(left, a, b, col, 1, cv::LINE_AA);
+      }
+    }
+    for (size_t i = 0; i < scene.fruits.size(); ++i) {
+      const PerceivedFruit& f = scene.fruits[i];
+      cv::Point c, e;
+      if (!project(f.p_W_center, &c)) continue;
+      // Outline: the spheroid's silhouette approximated by its axes in the image.
+      const Eigen::Vector3d view = (f.p_W_center - cam).normalized();
+      const Eigen::Vector3d side = view.cross(Eigen::Vector3d::UnitZ()).normalized();
+      cv::Point sx, sz;
+      project(f.p_W_center + side * f.radius_m, &sx);
+      project(f.p_W_center + Eigen::Vector3d(0, 0, f.half_length_m), &sz);
+      const int ax = static_cast<int>(std::hypot(sx.x - c.x, sx.y - c.y));
+      const int az = static_cast<int>(std::hypot(sz.x - c.x, sz.y - c.y));
+      cv::ellipse(left, c, cv::Size(ax, az), 0, 0, 360,
+                  f.status == ObjectStatus::kFound ? kFruit : kStemAmb, 2, cv::LINE_AA);
+      cv::drawMarker(left, c, kFruit, cv::MARKER_CROSS, 10, 1);
+      if (f.stem >= 0 && project(scene.stems[f.stem].AxisPointAtHeight(f.p_W_center.z()), &e)) {
+        cv::line(left, c, e, kAssoc, 1, cv::LINE_AA);
+        char txt[64];
+        std::snprintf(txt, sizeof txt, "F%zu->S%d %.2f", i, f.stem, f.association_confidence);
+        cv::putText(left, txt, c + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, kAssoc, 1);
+      }
+    }
+    for (size_t s = 0; s < scene.stems.size(); ++s) {
+      cv::Point top;
+      if (project(scene.stems[s].pieces.back().p_W_top, &top))
+        cv::putText(left, "S" + std::to_string(s), top + cv::Point(4, 12), cv::FONT_HERSHEY_SIMPLEX,
+                    0.45, kStem, 1);
+    }
+  }
+  // Top view: x–y in W, square around the fits (or the points).
+  const int T = H;
+  cv::Mat top(T, T, CV_8UC3, cv::Scalar(30, 30, 30));
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  auto grow = [&](const Eigen::Vector2d& p, double m) {
+    lo = lo.cwiseMin(p - Eigen::Vector2d::Constant(m));
+    hi = hi.cwiseMax(p + Eigen::Vector2d::Constant(m));
+  };
+  for (const auto& s : scene.stems) grow(s.p_W_axis.head<2>(), 0.08);
+  for (const auto& f : scene.fruits) grow(f.p_W_center.head<2>(), f.radius_m + 0.04);
+  if (lo.x() > hi.x())
+    for (const auto& p : points) grow(p.p_W.head<2>(), 0.01);
+  if (lo.x() > hi.x()) grow(Eigen::Vector2d::Zero(), 0.2);
+  const double span = std::max(hi.x() - lo.x(), hi.y() - lo.y());
+  const Eigen::Vector2d mid = 0.5 * (lo + hi);
+  const double scale = (T - 20) / span;  // px per m
+  // Image axes: right = +y... use x right, y up.
+  auto to_px = [&](const Eigen::Vector2d& p) {
+    return cv::Point(static_cast<int>(T / 2 + (p.x() - mid.x()) * scale),
+                     static_cast<int>(T / 2 - (p.y() - mid.y()) * scale));
+  };
+  for (const auto& sp : points) {
+    const cv::Point q = to_px(sp.p_W.head<2>());
+    if (q.x < 0 || q.y < 0 || q.x >= T || q.y >= T) continue;
+    const cv::Vec3b col = sp.cls == SurfacePoint::kGreen   ? cv::Vec3b(60, 160, 60)
+                          : sp.cls == SurfacePoint::kFruit ? cv::Vec3b(60, 60, 200)
+                                                           : cv::Vec3b(140, 140, 140);
+    top.at<cv::Vec3b>(q) = col;
+  }
+  for (const auto& s : scene.stems) {
+    for (const auto& p : s.pieces) {
+      const Eigen::Vector3d m = 0.5 * (p.p_W_bottom + p.p_W_top);
+      cv::circle(top, to_px(m.head<2>()), std::max(1, static_cast<int>(p.radius_m * scale)),
+                 s.status == ObjectStatus::kFound ? kStem : kStemAmb, 1, cv::LINE_AA);
+    }
+  }
+  for (const auto& f : scene.fruits) {
+    cv::circle(top, to_px(f.p_W_center.head<2>()),
+               std::max(1, static_cast<int>(f.radius_m * scale)), kFruit, 1, cv::LINE_AA);
+    if (f.stem >= 0)
+      cv::line(top, to_px(f.p_W_center.head<2>()),
+               to_px(scene.stems[f.stem].AxisPointAtHeight(f.p_W_center.z()).head<2>()), kAssoc, 1);
+  }
+  char legend[128];
+  std::snprintf(legend, sizeof legend, "top view x-y (W), %.0f mm across", span * 1000);
+  cv::putText(top, legend, cv::Point(8, 16), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+              cv::Scalar(220, 220, 220), 1);
+  std::snprintf(legend, sizeof legend, "%s: %zu stems, %zu fruits, %.1f ms",
+                SceneStatusName(scene.status), scene.stems.size(), scene.fruits.size(),
+                scene.timings.total_ms);
+  cv::putText(left, legend, cv::Point(8, 16), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(255, 255, 255), 1);
+  cv::Mat out;
+  cv::hconcat(left, top, out);
+  if (!cv::imwrite(file, out)) throw InputError(file + ": cannot write the overlay PNG");
+}
+
+}  // namespace cropsim::perception

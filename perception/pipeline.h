@@ -1,0 +1,110 @@
+#pragma once
+/// perception::Pipeline: depth (+ RGB) frames with intrinsics and camera poses → stems as
+/// cylinders and fruits as spheroids in W (a PerceivedScene). It reads depth, RGB, the
+/// intrinsics and X_WC only — never the label image — so it runs unchanged on a real sensor.
+///
+/// Stages: back-projection into W with a range filter; colour classes from HSV (OpenCV):
+/// green (stems, leaves, peduncles), red/yellow (fruits); normals from the organised image;
+/// depth-edge pixels dropped (mixed "flying" pixels); stems: every green point with a
+/// near-horizontal normal votes for axis positions p − r·n_h (r over the radius range) in
+/// horizontal slabs, vote peaks chained up the height into stem hypotheses, each fitted by
+/// an algebraic circle fit per slab (initial axis), then a robust geometric Levenberg–
+/// Marquardt cylinder fit (IRLS) with a second-order radius-bias correction for the depth
+/// noise; split into pieces where one cylinder leaves a slab off-axis (a bent stem). Fruits:
+/// red/yellow points clustered in voxels, spheres by MSAC per cluster (several fruits per
+/// cluster), refined to vertical spheroids. Association: each fruit to the stem whose axis
+/// at the fruit's height lies at a peduncle's distance, with green (peduncle) points in the
+/// corridor between, confidence from the ratio of the two best scores.
+/// Several frames are fused by pooling their points in W before the fits.
+#include <string>
+#include <vector>
+
+#include "core/depth_frame.h"
+#include "perception/perceived_scene.h"
+
+namespace cropsim::perception {
+
+struct PipelineOptions {
+  // Range filter along the optical axis.
+  double min_range_m = 0.15;
+  double max_range_m = 1.5;
+  // Colour classes, OpenCV HSV (H in [0, 180), S and V in [0, 255]).
+  int green_hue_min = 30;  // green: H in [green_hue_min, green_hue_max]
+  int green_hue_max = 95;
+  int fruit_red_hue_max = 12;  // red: H ≤ this or H ≥ fruit_red_hue_wrap
+  int fruit_red_hue_wrap = 165;
+  int fruit_yellow_hue_max = 29;  // yellow/orange: (fruit_red_hue_max, this]
+  int min_saturation = 60;
+  int min_value = 25;
+  /// Without RGB every point is a stem candidate and fruits are not searched.
+  // Normals from the organised image: tangents over ±normal_half_window_px.
+  int normal_half_window_px = 3;
+  /// A pixel whose depth differs from a neighbour within normal_half_window_px by more than
+  /// this is a depth edge (mixed pixels): dropped from the fits.
+  double edge_jump_m = 0.012;
+  /// Points whose normal is more than this from the view ray are dropped (grazing returns).
+  double max_incidence_rad = 1.30;
+  // Stems.
+  double stem_radius_min_m = 0.003;
+  double stem_radius_max_m = 0.011;
+  double stem_max_tilt_rad = 0.35;  // from the vertical
+  double stem_vote_cell_m = 0.002;  // axis-voting grid
+  double stem_slab_m = 0.04;        // height of a voting slab / fitting piece
+  int stem_min_votes = 25;          // votes of a slab peak
+  int stem_min_slabs = 2;           // slabs a stem must span
+  int stem_min_inliers = 60;
+  double fit_threshold_m = 0.003;  // inlier band around a cylinder or sphere surface
+  double bend_offset_m = 0.002;    // slab off the single axis by more: split pieces
+  /// Depth noise σ_z = depth_sigma_per_m2 · z² (stereo: σ_sub / (f·B)); 0.0026 is a D435 at
+  /// 615 px. Only the radius-bias correction uses it.
+  double depth_sigma_per_m2 = 0.0026;    // [1/m]
+  double stem_ambiguous_rms_m = 0.0025;  // a stem fit with a larger RMS is ambiguous
+  // Fruits.
+  double fruit_radius_min_m = 0.025;
+  double fruit_radius_max_m = 0.07;
+  double fruit_cluster_cell_m = 0.008;
+  int fruit_min_inliers = 80;
+  int fruit_ransac_iterations = 150;
+  double fruit_voxel_m = 0.003;  // fruit points are thinned to one per voxel
+  double stem_voxel_m = 0.0015;  // stem candidates are thinned to one per voxel
+  // Association.
+  double peduncle_max_m = 0.10;  // fruit surface to stem axis, at most [m]
+  double association_ambiguous_below = 0.7;
+  uint64_t seed = 1;  // MSAC sampling stream
+
+  /// True if usable; otherwise *why names the first bad field and its value.
+  bool IsValid(std::string* why) const;
+};
+
+/// A point with its surface normal, both in W, the unit ray from the sensor and the sensor's
+/// depth (for the noise model), and its colour class.
+struct SurfacePoint {
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+  Eigen::Vector3d n_W = Eigen::Vector3d::Zero();  // unit, towards the sensor; zero if unknown
+  Eigen::Vector3d ray_W = Eigen::Vector3d::UnitX();
+  double depth_m = 0;
+  enum Class : uint8_t { kOther, kGreen, kFruit, kUnknown } cls = kOther;
+};
+
+/// Colour class per pixel of packed RGB (3 bytes each) from OpenCV's HSV: kGreen, kFruit or
+/// kOther (too dark, too grey, or another hue).
+std::vector<uint8_t> ColourClasses(const uint8_t* rgb, int count, const PipelineOptions& options);
+
+class Pipeline {
+ public:
+  /// Throws InputError naming the field if the options are not valid.
+  explicit Pipeline(PipelineOptions options = {});
+  /// Runs on one or several frames (fused). Never throws on bad frames: the scene's status
+  /// is kInvalidInput and its message names the frame and what is wrong.
+  PerceivedScene Run(const std::vector<DepthFrame>& frames) const;
+  /// Runs on surface points already in W (an unorganised cloud with normals).
+  PerceivedScene RunPoints(const std::vector<SurfacePoint>& points) const;
+  /// The surface points of one frame (valid, in range, off depth edges), as Run uses them.
+  std::vector<SurfacePoint> FramePoints(const DepthFrame& frame, StageTimings* timings) const;
+  const PipelineOptions& options() const { return options_; }
+
+ private:
+  PipelineOptions options_;
+};
+
+}  // namespace cropsim::perception
