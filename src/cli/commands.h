@@ -18,5 +18,6 @@ void AddSweepCommands(CLI::App& app);
 void AddBenchSweepCommand(CLI::App& bench);
 void AddRenderCommand(CLI::App& app);
 void AddBenchRenderCommand(CLI::App& bench);
+void AddPerceiveCommand(CLI::App& app);
 
 }  // namespace cropsim::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   cropsim::cli::AddTrialCommand(app);
   cropsim::cli::AddSweepCommands(app);
   cropsim::cli::AddRenderCommand(app);
+  cropsim::cli::AddPerceiveCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
