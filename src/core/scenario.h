@@ -109,12 +109,12 @@ struct StemEstimateConfig {
 /// viewpoints raised fruit detectability from about 69 % to 90 %.
 struct LookConfig {
   int views = 3;                // 1: frontal only; then pairs from below, left and right
-  double distance_m = 0.45;     // camera centre to the looked-at point [m]
+  double distance_m = 0.35;     // camera centre to the looked-at point [m]
   double below_deg = 25;        // the extra views look up from this far below the horizontal
   double spread_deg = 30;       // ... and this far either side of the frontal view (azimuth)
   double height_m = 0;          // looked-at height; 0: the middle of the crop's fruit zone [m]
   double hold_s = 0.15;         // hold still before each frame [s]
-  double speed_fraction = 0.5;  // joint speed of the viewing moves, of each joint's limit
+  double speed_fraction = 0.8;  // joint speed of the viewing moves, of each joint's limit
   std::string camera;           // the camera's name ("": the first eye-in-hand camera)
 };
 

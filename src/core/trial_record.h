@@ -77,6 +77,7 @@ struct TrialRecord {
   nlohmann::json contacts;  // per category, sim's serialisation
   int fruits_knocked_off = 0;
   nlohmann::json physics;  // rates, bodies, settling
+  nlohmann::json look;     // perceived: the viewing poses, frames and contacts; else null
   /// Wall-clock seconds per stage: the only non-deterministic part; empty when left out.
   std::map<std::string, double> timings_s;
 

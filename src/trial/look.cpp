@@ -52,7 +52,7 @@ nlohmann::json LookResult::ToJson() const {
       {"frames", frames.size()},
       {"motion_s", motion_s},
       {"diverged", diverged},
-      {"reason", reason},
+      {"reason", reason}, {"skipped", skipped}, {"moves_s", moves_s},
       {"p_W_first_camera_m", {p_W_first_camera.x(), p_W_first_camera.y(), p_W_first_camera.z()}},
       {"p_W_looked_at_m", {p_W_looked_at.x(), p_W_looked_at.y(), p_W_looked_at.z()}}};
 }
@@ -116,7 +116,7 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
   const double rate = std::min(s.physics.rate_hz, 120.0);
   Eigen::VectorXd q = q0;
   const double t_start = world->time_s();
-  std::vector<std::string> skipped;
+  std::vector<std::string>& skipped = r.skipped;
   for (int k = 0; k < static_cast<int>(views.size()); ++k) {
     if (moving) {
       const Eigen::Isometry3d X_BT = X_BW * views[k] * X_TC.inverse();
@@ -126,8 +126,9 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
                           ", " + std::to_string(sol.position_error_m) + " m)");
         continue;
       }
-      const sim::ExecutionResult ex = sim::ExecuteTrajectory(
-          *world, robot, JointMove(robot, q, sol.q, s.look.speed_fraction, rate), eo);
+      const JointTrajectory move = JointMove(robot, q, sol.q, s.look.speed_fraction, rate);
+      r.moves_s.push_back(move.duration_s());
+      const sim::ExecutionResult ex = sim::ExecuteTrajectory(*world, robot, move, eo);
       if (world->diverged()) {
         r.diverged = true;
         r.reason = "simulation diverged during the viewing motion: " + *world->diverged();
@@ -144,7 +145,9 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
     ++r.views_reached;
   }
   if (moving && !r.diverged && (q - q0).norm() > 1e-12) {
-    sim::ExecuteTrajectory(*world, robot, JointMove(robot, q, q0, s.look.speed_fraction, rate), eo);
+    const JointTrajectory back = JointMove(robot, q, q0, s.look.speed_fraction, rate);
+    r.moves_s.push_back(back.duration_s());
+    sim::ExecuteTrajectory(*world, robot, back, eo);
     sim::Settle(*world, q0, s.look.hold_s);
     if (world->diverged()) {
       r.diverged = true;

@@ -30,7 +30,9 @@ struct LookResult {
   Eigen::Vector3d p_W_first_camera = Eigen::Vector3d::Zero();  // the frontal view's camera
   Eigen::Vector3d p_W_looked_at = Eigen::Vector3d::Zero();
   bool diverged = false;
-  std::string reason;             // why no frame was taken (unreachable views, divergence), if none
+  std::string reason;  // why no frame was taken (unreachable views, divergence), if none
+  std::vector<std::string> skipped;  // the views the arm could not reach, and why
+  std::vector<double> moves_s;       // duration of each viewing move, the return last [s]
   nlohmann::json ToJson() const;  // for the record's `look` block
 };
 

@@ -298,6 +298,15 @@ struct TrialRun {
   bool Fail(const std::string& outcome, const std::string& reason) {
     rec.outcome = outcome;
     rec.reason = reason;
+    // Nothing was selected: the target's errors are unknown, the detection flags say why.
+    if (outcome == "fruit_not_detected" || outcome == "stem_not_detected") {
+      EstimateRecord& e = rec.estimate;
+      e.fruit_detected = outcome == "stem_not_detected";
+      e.stem_detected = e.association_correct = false;
+      e.stem_error_m = e.stem_error_along_ray_m = e.stem_error_across_ray_m = NAN;
+      e.stem_tilt_error_deg = e.stem_radius_error_m = NAN;
+      e.fruit_center_error_m = e.fruit_radius_error_m = NAN;
+    }
     return false;
   }
 };
@@ -481,7 +490,10 @@ bool StagePlan(TrialRun& r) {
   r.target_truth = r.estimate.mode == "perceived"
                        ? MatchFruitToTruth(p.estimate.fruits[p.index], r.scene, *r.world)
                        : r.scene.FruitByIndex(p.index);
+  const int views = rec.estimate.views, frames = rec.estimate.frames;
   rec.estimate = ScoreEstimate(p.estimate, p.index, r.target_truth, r.scene, *r.world, r.p_W_view);
+  rec.estimate.views = views;
+  rec.estimate.frames = frames;
   rec.target_index = p.index;
   rec.candidates_tried = static_cast<int>(r.tried.size());
   rec.fruit_side = SideName(p.side);
