@@ -30,8 +30,9 @@ std::string Failure(const World& world, const FruitRef& target, const ExecutionO
   }
   // Damage is a push hard enough to break a stem in bending; brushes are recorded in the
   // contacts and are no failure, on the target's stem or a neighbour's.
-  for (const auto& [category, name] : {std::pair{ContactCategory::kTargetStem, "the target stem"},
-                                      std::pair{ContactCategory::kOtherStems, "a neighbouring stem"}}) {
+  for (const auto& [category, name] :
+       {std::pair{ContactCategory::kTargetStem, "the target stem"},
+        std::pair{ContactCategory::kOtherStems, "a neighbouring stem"}}) {
     const ContactStats& stem = world.contacts()[static_cast<int>(category)];
     if (stem.peak_force_N > o.stem_damage_force_N) {
       *outcome = Outcome::kStemDamage;

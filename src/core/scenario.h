@@ -130,7 +130,7 @@ struct ThresholdConfig {
   /// F ≈ 5–18 N: 8 N is the low end for the lab stems. Brushes (1–2 N) stay far below and
   /// are recorded (contacts.*), never failures.
   double stem_damage_force_N = 8;
-  double hold_distance_m = 0.03;    // fruit centre to TCP at the drop point: still held
+  double hold_distance_m = 0.03;  // fruit centre to TCP at the drop point: still held
 };
 
 struct PhysicsConfig {

@@ -107,6 +107,12 @@ LogisticFit FitLogistic(const std::vector<double>& x, const std::vector<int>& y)
   }
   f.b0 = beta[0];
   f.b1 = beta[1];
+  // Newton "converges" on separated data too, at a linear predictor of tens: no finite MLE.
+  for (int i = 0; f.converged && i < f.n; ++i)
+    if (std::abs(f.b0 + f.b1 * x[i]) > 30) {
+      f.converged = false;
+      f.note = "no finite maximum (the outcomes are separated by the covariate)";
+    }
   if (f.converged) {
     info.setZero();
     f.log_likelihood = 0;

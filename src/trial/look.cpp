@@ -52,7 +52,9 @@ nlohmann::json LookResult::ToJson() const {
       {"frames", frames.size()},
       {"motion_s", motion_s},
       {"diverged", diverged},
-      {"reason", reason}, {"skipped", skipped}, {"moves_s", moves_s},
+      {"reason", reason},
+      {"skipped", skipped},
+      {"moves_s", moves_s},
       {"p_W_first_camera_m", {p_W_first_camera.x(), p_W_first_camera.y(), p_W_first_camera.z()}},
       {"p_W_looked_at_m", {p_W_looked_at.x(), p_W_looked_at.y(), p_W_looked_at.z()}}};
 }

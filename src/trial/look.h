@@ -33,7 +33,7 @@ struct LookResult {
   std::string reason;  // why no frame was taken (unreachable views, divergence), if none
   std::vector<std::string> skipped;  // the views the arm could not reach, and why
   std::vector<double> moves_s;       // duration of each viewing move, the return last [s]
-  nlohmann::json ToJson() const;  // for the record's `look` block
+  nlohmann::json ToJson() const;     // for the record's `look` block
 };
 
 /// The camera poses X_WC of the scenario's viewing poses, looking at p_W_target from the

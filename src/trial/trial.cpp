@@ -335,8 +335,7 @@ bool StageSettle(TrialRun& r) {
   r.p_W_view = r.scene.X_WB.translation();
 
   t = Clock::now();
-  r.world =
-      std::make_unique<sim::World>(r.scene, *r.robot, r.q0, sim::WorldOptionsFrom(s.physics));
+  r.world = std::make_unique<sim::World>(r.scene, *r.robot, r.q0, sim::WorldOptionsFrom(s.physics));
   r.Time("build", t);
   t = Clock::now();
   // The planner must see the plant as it hangs, not as it was generated: settle_s is the

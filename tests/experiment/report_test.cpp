@@ -89,11 +89,11 @@ TEST(Report, SuccessRateAndBreakdownPerCell) {
   const std::string md = Slurp(dir / "summary.md");
   EXPECT_NE(md.find("8 of 8 trials, 4 per cell"), std::string::npos) << md;
   EXPECT_NE(md.find("| a | 4 | 75.0 % |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| stem_collision 1 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| stem_damage 1 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| b | 4 | 25.0 % |"), std::string::npos) << md;
   EXPECT_NE(md.find("grasp_missed 2, unreachable 1"), std::string::npos) << md;
   const std::string trials = Slurp(dir / "trials.csv");
-  EXPECT_NE(trials.find("\n3,0,a,stem_collision,0.003,5\n"), std::string::npos) << trials;
+  EXPECT_NE(trials.find("\n3,0,a,stem_damage,0.003,,,1,5\n"), std::string::npos) << trials;
   EXPECT_NE(Slurp(dir / "summary.csv").find("\n1,b,4,1,0.250000,"), std::string::npos);
   fs::remove_all(dir);
 }

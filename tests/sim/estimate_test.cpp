@@ -198,8 +198,8 @@ TEST(PerceivedTrial, PlanDoesNotChangeWhenTheTruthIsMovedAfterTheFramesAreTaken)
 }
 
 TEST(PerceivedTrial, ViewingPoseOutOfReachIsViewUnreachable) {
-  const Scenario s = FromYaml(
-      "seed: 1\nstem_estimate: {mode: perceived}\nlook: {views: 1, distance_m: 2.5}\n");
+  const Scenario s =
+      FromYaml("seed: 1\nstem_estimate: {mode: perceived}\nlook: {views: 1, distance_m: 2.5}\n");
   TrialOptions o;
   o.include_timings = false;
   const TrialRecord r = RunTrialRecord(s, o);

@@ -161,9 +161,10 @@ TEST(ArmExecution, PushThroughTheStemIsStemDamageAndTheSameContactBelowTheLimitI
   const SceneSpec scene = LabScene(1);
   const RobotModel robot = BuiltInArm();
   const Eigen::Vector3d stem = scene.StemAxisAt(0, 0.6);  // below the fruits
-  // TCP straight through the stem along +x, level, from 25 cm in front to 10 cm behind it.
+  // TCP straight through the stem along +x, level, from 25 cm in front to 25 cm behind it:
+  // the gripper drags the stem far enough to break it.
   const Eigen::Vector3d a = stem - Eigen::Vector3d(0.25, 0, 0),
-                        b = stem + Eigen::Vector3d(0.10, 0, 0);
+                        b = stem + Eigen::Vector3d(0.25, 0, 0);
   Eigen::Isometry3d X_start = Eigen::Isometry3d::Identity();
   X_start.translation() = scene.X_WB.inverse() * a;
   const planning::IkResult ik = planning::SolvePoseIk(robot, X_start, trial::BuiltInReadyPose());
