@@ -221,6 +221,7 @@ NoiseParams NoiseParams::ForModel(NoiseModel model) {
       n.depth_unit_m = 0;
       break;
     case NoiseModel::kD435:  // baseline 50 mm, HFOV 87°: f ≈ 447 px at 848 px
+      n.depth_unit_m = 1e-4;  // the configurable depth unit at 100 µm (1 mm would swamp σ < 0.5 mm)
       n.focal_px = 447;
       n.baseline_m = 0.050;
       n.min_range_m = 0.17;
@@ -229,6 +230,7 @@ NoiseParams NoiseParams::ForModel(NoiseModel model) {
       n.edge_fraction = 0.5;
       break;
     case NoiseModel::kD415:  // baseline 55 mm, HFOV 65°: f ≈ 1005 px at 1280 px
+      n.depth_unit_m = 1e-4;
       n.focal_px = 1005;
       n.baseline_m = 0.055;
       n.min_range_m = 0.3;  // assumed (the datasheet's minimum depth at a reduced resolution)

@@ -39,7 +39,7 @@ struct NoiseParams {
   double subpixel_px = 0.08;     // σ_sub [px]
   double focal_px = 0;           // native focal length [px]
   double baseline_m = 0;         // [m]
-  double depth_unit_m = 0.001;   // stereo output step [m]; Kinect: 0 (disparity steps instead)
+  double depth_unit_m = 0;       // stereo output step [m] (D4xx: 1e-4); Kinect: 0 (disparity)
   double disparity_step_px = 0;  // Kinect v1: 1/8 px of disparity (f 580 px, B 75 mm)
   double min_range_m = 0;        // sensor's own range [m], intersected with near/far
   double max_range_m = 10;

@@ -1,0 +1,408 @@
+// The depth camera: noise-free depth against independent intersections (sphere tracing of
+// exact signed distances), noise statistics against the published formulas, dropouts,
+// labels on the Bullet world's surfaces, the frame following the physics, bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <limits>
+
+#include "../common/input_error.h"
+#include "core/random.h"
+#include "core/scenario.h"
+#include "sim/camera_rig.h"
+#include "sim/depth_camera.h"
+#include "sim/execution.h"
+#include "sim/greenhouse.h"
+#include "sim/world.h"
+
+namespace cropsim::sim {
+namespace {
+
+using cropsim::testing::InputErrorOf;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+Eigen::Isometry3d Pose(const Eigen::Vector3d& p, const Eigen::AngleAxisd& r) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = r.toRotationMatrix();
+  X.translation() = p;
+  return X;
+}
+
+// Exact signed distances in the primitive's frame (Quilez's formulas).
+double SdfSphere(const Eigen::Vector3d& q, double r) { return q.norm() - r; }
+double SdfBox(const Eigen::Vector3d& q, const Eigen::Vector3d& e) {
+  const Eigen::Vector3d d = q.cwiseAbs() - e;
+  return d.cwiseMax(0.0).norm() + std::min(d.maxCoeff(), 0.0);
+}
+double SdfCylinder(const Eigen::Vector3d& q, double r, double h) {
+  const Eigen::Vector2d d(std::hypot(q.x(), q.y()) - r, std::abs(q.z()) - h);
+  return d.cwiseMax(0.0).norm() + std::min(d.maxCoeff(), 0.0);
+}
+double SdfCapsule(const Eigen::Vector3d& q, double r, double h) {
+  return (q - Eigen::Vector3d(0, 0, std::clamp(q.z(), -h, h))).norm() - r;
+}
+
+/// First t along o + t d (|d| = 1 here) where the exact SDF reaches 0, by sphere tracing.
+double Trace(const std::function<double(const Eigen::Vector3d&)>& sdf, const Eigen::Vector3d& o,
+             const Eigen::Vector3d& d) {
+  double t = 0;
+  for (int i = 0; i < 5000 && t < 10; ++i) {
+    const double s = sdf(o + t * d);
+    if (s < 1e-11) return t;
+    t += s;
+  }
+  return kInf;
+}
+
+TEST(DepthCamera, NoiseFreeDepthEqualsIndependentIntersectionsAtEveryPixel) {
+  RenderGeometry g;
+  g.has_ground = false;
+  RenderPrimitive sphere;
+  sphere.shape = PrimitiveShape::kSphere;
+  sphere.radius_m = 0.08;
+  sphere.X_WP = Pose({0.9, -0.15, 0.05}, Eigen::AngleAxisd(0, Eigen::Vector3d::UnitZ()));
+  sphere.label = {0, PartKind::kFruit, 0};
+  RenderPrimitive cylinder;
+  cylinder.shape = PrimitiveShape::kCylinder;
+  cylinder.radius_m = 0.03;
+  cylinder.length_m = 0.4;
+  cylinder.X_WP =
+      Pose({1.0, 0.1, 0.0}, Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 0.3, 0).normalized()));
+  cylinder.label = {0, PartKind::kStem, 1};
+  RenderPrimitive capsule;
+  capsule.shape = PrimitiveShape::kCapsule;
+  capsule.radius_m = 0.025;
+  capsule.length_m = 0.2;
+  capsule.X_WP =
+      Pose({0.8, 0.0, -0.15}, Eigen::AngleAxisd(1.2, Eigen::Vector3d(0.2, 1, 0.5).normalized()));
+  capsule.label = {-1, PartKind::kArm, 3};
+  RenderPrimitive box;
+  box.shape = PrimitiveShape::kBox;
+  box.half_extents_m = {0.05, 0.08, 0.03};
+  box.X_WP =
+      Pose({1.1, -0.05, 0.12}, Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 1, 1).normalized()));
+  box.label = {-1, PartKind::kGripper, 9};
+  RenderPrimitive leaf;
+  leaf.shape = PrimitiveShape::kLeafBlade;
+  leaf.length_m = 0.16;
+  leaf.width_m = 0.07;
+  leaf.X_WP =
+      Pose({0.7, 0.05, 0.1}, Eigen::AngleAxisd(1.3, Eigen::Vector3d(0.3, 1, 0.2).normalized()));
+  leaf.label = {0, PartKind::kLeaf, 2};
+  g.primitives = {sphere, cylinder, capsule, box, leaf};
+
+  CameraIntrinsics K;
+  K.width = 160;
+  K.height = 120;
+  K.fx = K.fy = 150;
+  K.cx = 79.5;
+  K.cy = 59.5;
+  K.near_m = 0.05;
+  K.far_m = 5;
+  const Eigen::Isometry3d X_WC = LookAtPose({0, 0.02, 0.03}, {1, 0, 0});
+  DepthCamera camera(K);
+  const DepthFrame f = camera.Render(g, X_WC, nullptr);
+  ASSERT_EQ(f.Validate(), "");
+
+  std::vector<std::function<double(const Eigen::Vector3d&)>> sdf;
+  for (const RenderPrimitive& p : g.primitives) {
+    const Eigen::Isometry3d X_PW = p.X_WP.inverse();
+    if (p.shape == PrimitiveShape::kSphere)
+      sdf.push_back([=](const Eigen::Vector3d& x) { return SdfSphere(X_PW * x, p.radius_m); });
+    if (p.shape == PrimitiveShape::kCylinder)
+      sdf.push_back([=](const Eigen::Vector3d& x) {
+        return SdfCylinder(X_PW * x, p.radius_m, 0.5 * p.length_m);
+      });
+    if (p.shape == PrimitiveShape::kCapsule)
+      sdf.push_back([=](const Eigen::Vector3d& x) {
+        return SdfCapsule(X_PW * x, p.radius_m, 0.5 * p.length_m);
+      });
+    if (p.shape == PrimitiveShape::kBox)
+      sdf.push_back([=](const Eigen::Vector3d& x) { return SdfBox(X_PW * x, p.half_extents_m); });
+  }
+  int hits = 0, leaf_hits = 0;
+  for (int v = 0; v < K.height; ++v) {
+    for (int u = 0; u < K.width; ++u) {
+      const Eigen::Vector3d d_W = (X_WC.linear() * K.Ray(u, v)).normalized();
+      const Eigen::Vector3d o = X_WC.translation();
+      const double z_per_t = d_W.dot(X_WC.linear().col(2));
+      double best = kInf;
+      uint32_t label = 0;
+      for (size_t i = 0; i < sdf.size(); ++i) {
+        const double t = Trace(sdf[i], o, d_W);
+        if (t < best) best = t, label = g.primitives[i].label.Code();
+      }
+      // The leaf: the plane of its frame, inside the outline.
+      const Eigen::Vector3d n = leaf.X_WP.linear().col(2), x_axis = leaf.X_WP.linear().col(0);
+      const double t_leaf = n.dot(leaf.X_WP.translation() - o) / n.dot(d_W);
+      if (t_leaf > 0 && t_leaf < best) {
+        const Eigen::Vector3d q = leaf.X_WP.inverse() * (o + t_leaf * d_W);
+        if (q.x() > 0 && q.x() < leaf.length_m &&
+            std::abs(q.y()) <=
+                0.5 * leaf.width_m * LeafBladeHalfWidthFraction(q.x() / leaf.length_m)) {
+          best = t_leaf;
+          label = leaf.label.Code();
+          (void)x_axis;
+        }
+      }
+      const size_t k = static_cast<size_t>(v) * K.width + u;
+      if (!std::isfinite(best)) {
+        EXPECT_TRUE(std::isnan(f.depth_m[k])) << "pixel " << u << "," << v;
+        EXPECT_EQ(f.labels[k], 0u);
+        continue;
+      }
+      ++hits;
+      leaf_hits += label == leaf.label.Code();
+      EXPECT_NEAR(f.depth_m[k], best * z_per_t, 1e-5) << "pixel " << u << "," << v;
+      EXPECT_EQ(f.labels[k], label) << "pixel " << u << "," << v;
+    }
+  }
+  EXPECT_GT(hits, 1500) << "the scene fills a good part of the image";
+  EXPECT_GT(leaf_hits, 100);
+}
+
+/// Depth residuals (measured − ideal) of a large plate 3° off facing the camera at depth z,
+/// over several frames: their RMS, and the fraction of pixels without a return.
+struct PlateStats {
+  double rms_m = 0;
+  double dropout = 0;
+};
+PlateStats Plate(NoiseModel model, double z, double tilt_rad, int frames) {
+  RenderGeometry g;
+  g.has_ground = false;
+  RenderPrimitive plate;
+  plate.shape = PrimitiveShape::kBox;
+  plate.half_extents_m = {5, 5, 0.001};
+  plate.X_WP = Pose({0, 0, z + 0.001}, Eigen::AngleAxisd(tilt_rad, Eigen::Vector3d::UnitX()));
+  g.primitives = {plate};
+  CameraIntrinsics K;
+  K.width = 200;
+  K.height = 150;
+  K.fx = K.fy = 300;
+  K.cx = 99.5;
+  K.cy = 74.5;
+  K.far_m = 8;
+  DepthCamera ideal(K);
+  const DepthFrame truth = ideal.Render(g, Eigen::Isometry3d::Identity(), nullptr);
+  DepthCamera camera(K, NoiseParams::ForModel(model));
+  double sum2 = 0;
+  long n = 0, dropped = 0, total = 0;
+  for (int i = 0; i < frames; ++i) {
+    Rng rng(DeriveSeed(7, "plate", i));
+    const DepthFrame f = camera.Render(g, Eigen::Isometry3d::Identity(), &rng);
+    for (size_t k = 0; k < f.depth_m.size(); ++k) {
+      ++total;
+      if (!std::isfinite(f.depth_m[k])) {
+        ++dropped;
+        continue;
+      }
+      const double r = f.depth_m[k] - truth.depth_m[k];
+      sum2 += r * r;
+      ++n;
+    }
+  }
+  return {std::sqrt(sum2 / n), static_cast<double>(dropped) / total};
+}
+
+TEST(DepthNoise, StereoSigmaMatchesZSquaredFormulaAtHalfAndOneMetre) {
+  // RMS_z = z² σ_sub / (f B): D435 0.9 mm at 0.5 m and 3.6 mm at 1 m (parameters.md).
+  for (auto [model, f_px, baseline] : {std::tuple{NoiseModel::kD435, 447.0, 0.050},
+                                       std::tuple{NoiseModel::kD415, 1005.0, 0.055}}) {
+    for (double z : {0.5, 1.0}) {
+      const double expected = z * z * 0.08 / (f_px * baseline);
+      const PlateStats s = Plate(model, z, 3 * M_PI / 180, 4);
+      EXPECT_NEAR(s.rms_m / expected, 1.0, 0.10) << NoiseModelName(model) << " at " << z << " m";
+    }
+  }
+  EXPECT_NEAR(Plate(NoiseModel::kD435, 0.5, 0, 1).rms_m, 0.0009, 0.0001);
+  EXPECT_NEAR(Plate(NoiseModel::kD435, 1.0, 0, 1).rms_m, 0.0036, 0.0004);
+}
+
+TEST(DepthNoise, KinectSigmaMatchesNguyenAxialModelAtHalfAndOneMetre) {
+  for (double z : {0.6, 1.0}) {  // the Kinect's minimum range is 0.5 m
+    const double theta = 3 * M_PI / 180;
+    const double expected = 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4) +
+                            0.0001 / std::sqrt(z) * std::pow(theta / (M_PI / 2 - theta), 2);
+    const PlateStats s = Plate(NoiseModel::kKinectV1, z, theta, 4);
+    EXPECT_NEAR(s.rms_m / expected, 1.0, 0.10) << "kinect_v1 at " << z << " m";
+  }
+  EXPECT_NEAR(Plate(NoiseModel::kKinectV1, 1.0, 0, 2).rms_m, 0.0019, 0.0002);
+  // Inside its minimum range the Kinect returns nothing.
+  EXPECT_GT(Plate(NoiseModel::kKinectV1, 0.45, 0, 1).dropout, 0.99);
+}
+
+TEST(DepthNoise, DropoutsRiseWithIncidenceAngle) {
+  for (NoiseModel model : {NoiseModel::kD435, NoiseModel::kKinectV1}) {
+    double last = -1;
+    for (double deg : {0.0, 30.0, 50.0, 70.0}) {
+      const double d = Plate(model, 1.0, deg * M_PI / 180, 1).dropout;
+      EXPECT_GT(d, last) << NoiseModelName(model) << " at " << deg << "°";
+      last = d;
+    }
+    EXPECT_LT(Plate(model, 1.0, 0, 1).dropout, 0.05) << "facing the camera: almost all return";
+    EXPECT_GT(last, 0.3);
+  }
+}
+
+TEST(DepthNoise, MixedPixelsAppearBetweenForegroundAndBackgroundAtDepthEdges) {
+  RenderGeometry g;
+  g.has_ground = false;
+  RenderPrimitive back, front;
+  back.shape = front.shape = PrimitiveShape::kBox;
+  back.half_extents_m = {5, 5, 0.01};
+  back.X_WP.translation() = Eigen::Vector3d(0, 0, 1.51);
+  front.half_extents_m = {0.1, 0.1, 0.01};
+  front.X_WP.translation() = Eigen::Vector3d(0, 0, 1.01);
+  g.primitives = {back, front};
+  CameraIntrinsics K;
+  DepthCamera camera(K, NoiseParams::ForModel(NoiseModel::kD435));
+  Rng rng(3);
+  const DepthFrame f = camera.Render(g, Eigen::Isometry3d::Identity(), &rng);
+  int mixed = 0;
+  for (float z : f.depth_m) mixed += std::isfinite(z) && z > 1.05 && z < 1.45;
+  EXPECT_GT(mixed, 50) << "flying pixels between the plate and the wall";
+  EXPECT_LT(mixed, 1000) << "only along the edge";
+}
+
+TEST(DepthCameraWorld, EveryStemPixelLiesOnTheSimulatedStemSurface) {
+  const Scenario s = DefaultScenario();
+  const SceneSpec scene = GenerateGreenhouse(s.crop, RobotBasePose(s.robot), 2);
+  const RobotModel robot = BuiltInArm();
+  WorldOptions o;
+  o.with_arm = false;
+  World w(scene, robot, Eigen::VectorXd(), o);
+  ASSERT_TRUE(Settle(w, Eigen::VectorXd(), 1.0));
+  const double z_mid = scene.fruit({0, 0}).p_W_center.z();
+  const Eigen::Vector3d p_stem = w.StemAxisAt(0, z_mid);
+  DepthCamera camera(CameraIntrinsics{});
+  const DepthFrame f =
+      camera.Render(w.ExportRenderGeometry(),
+                    LookAtPose(p_stem + Eigen::Vector3d(-0.45, 0.1, 0.05), p_stem), nullptr);
+  const OrganisedCloud cloud = FrameToCloud(f, true);
+  int stem_pixels = 0;
+  for (const CloudPoint& pt : cloud.points) {
+    const InstanceLabel l = InstanceLabel::FromCode(pt.label);
+    if (l.kind != PartKind::kStem || !pt.p.allFinite()) continue;
+    ++stem_pixels;
+    const StemSegment& spec = scene.plants[l.plant].stem[l.index];
+    const Eigen::Isometry3d X_WS = w.StemSegmentPose(l.plant, l.index);
+    const Eigen::Vector3d q = X_WS.inverse() * pt.p.cast<double>();
+    const double half = 0.5 * (spec.p_W_top - spec.p_W_bottom).norm();
+    // On the side at the radius, or on an end cap within it (float cloud: ~1e-6 m).
+    const double radial = std::hypot(q.x(), q.y());
+    const bool side = std::abs(radial - spec.radius_m) < 2e-5 && std::abs(q.z()) <= half + 2e-5;
+    const bool cap = std::abs(std::abs(q.z()) - half) < 2e-5 && radial <= spec.radius_m + 2e-5;
+    EXPECT_TRUE(side || cap) << "stem " << l.index << ": radial " << radial << " vs "
+                             << spec.radius_m << ", z " << q.z() << " of ±" << half;
+  }
+  EXPECT_GT(stem_pixels, 500);
+}
+
+TEST(DepthCameraWorld, LeafPushedByTheProbeAppearsWhereBulletHasIt) {
+  const Scenario s = DefaultScenario();
+  SceneSpec scene = GenerateGreenhouse(s.crop, RobotBasePose(s.robot), 1);
+  PlantSpec& plant = scene.plants[0];
+  plant.fruits.clear();
+  plant.leaves.resize(1);
+  const LeafSpec leaf = plant.leaves[0];
+  const RobotModel robot = BuiltInArm();
+  WorldOptions o;
+  o.with_arm = false;
+  o.allow_sleeping = false;
+  World w(scene, robot, Eigen::VectorXd(), o);
+  ASSERT_TRUE(Settle(w, Eigen::VectorXd(), 2.0));
+  const double s_mid = leaf.petiole_length_m + 0.5 * leaf.blade_length_m;
+  const Eigen::Vector3d p_rest = w.LeafPose(0, 0) * Eigen::Vector3d(s_mid, 0, 0);
+  const Eigen::Vector3d n_rest = w.LeafPose(0, 0).linear().col(2);
+  for (int k = 0; k < 480; ++k) {  // press 3 cm into the blade from above, at 1 mm per step
+    w.SetProbe(p_rest + (0.01 + std::max(-0.03, 0.04 - 0.001 * k)) * n_rest, 0.01);
+    ASSERT_TRUE(w.Step());
+  }
+  const Eigen::Isometry3d X_WL = w.LeafPose(0, 0);  // Bullet's pushed leaf
+  const Eigen::Vector3d p_blade = X_WL * Eigen::Vector3d(s_mid, 0, 0);
+  ASSERT_GT((p_blade - p_rest).norm(), 0.01) << "the probe moved the leaf";
+  // A camera under the blade (the probe is above it) and out beyond its tip, away from the
+  // stem, 0.3 m from the blade centre.
+  const Eigen::Vector3d n = X_WL.linear().col(2);
+  const Eigen::Vector3d view = (n - 0.8 * X_WL.linear().col(0)).normalized();
+  CameraIntrinsics K;
+  DepthCamera camera(K);
+  const DepthFrame f =
+      camera.Render(w.ExportRenderGeometry(), LookAtPose(p_blade - 0.3 * view, p_blade), nullptr);
+  const size_t centre = static_cast<size_t>(240) * K.width + 320;  // (319.5, 239.5) ± 0.5 px
+  const InstanceLabel l = InstanceLabel::FromCode(f.labels[centre]);
+  EXPECT_EQ(l.kind, PartKind::kLeaf);
+  EXPECT_EQ(l.index, 0);
+  // The pixel's ray is 0.5 px off the axis; the blade is flat: its depth is the plane's.
+  const Eigen::Isometry3d X_WC = f.X_WC;
+  const Eigen::Vector3d d_W = X_WC.linear() * K.Ray(320, 240);
+  const double t = n.dot(p_blade - X_WC.translation()) / n.dot(d_W);
+  EXPECT_NEAR(f.depth_m[centre], t, 1e-5);
+  EXPECT_NEAR(t, 0.3, 1e-3) << "the blade centre is on the axis";
+  // The same look at where the blade rested finds no surface 0.3 m away: the leaf has moved.
+  const DepthFrame before =
+      camera.Render(w.ExportRenderGeometry(), LookAtPose(p_rest - 0.3 * n_rest, p_rest), nullptr);
+  EXPECT_FALSE(std::abs(before.depth_m[centre] - 0.3) < 0.005) << before.depth_m[centre];
+}
+
+TEST(CameraInput, BadIntrinsicsRangeNoiseAndLinkAreErrorsNamingKeyAndValue) {
+  auto load = [](const std::string& yaml) { return LoadScenario(YAML::Load(yaml), "cam.yaml"); };
+  std::string e = InputErrorOf([&] { load("camera: {fx: 0}"); });
+  EXPECT_NE(e.find("camera.fx"), std::string::npos) << e;
+  EXPECT_NE(e.find("0"), std::string::npos) << e;
+  e = InputErrorOf([&] { load("camera: {fy: -300}"); });
+  EXPECT_NE(e.find("camera.fy"), std::string::npos) << e;
+  EXPECT_NE(e.find("-300"), std::string::npos) << e;
+  e = InputErrorOf([&] { load("camera: {width: 0}"); });
+  EXPECT_NE(e.find("camera.width"), std::string::npos) << e;
+  e = InputErrorOf([&] { load("camera: {near_m: 2, far_m: 1.5}"); });
+  EXPECT_NE(e.find("camera.far_m"), std::string::npos) << e;
+  EXPECT_NE(e.find("1.5"), std::string::npos) << e;
+  e = InputErrorOf([&] { load("camera: {noise: kinect_v2}"); });
+  EXPECT_NE(e.find("camera.noise"), std::string::npos) << e;
+  EXPECT_NE(e.find("kinect_v2"), std::string::npos) << e;
+  e = InputErrorOf([&] { load("camera: [{name: a}, {name: a}]"); });
+  EXPECT_NE(e.find("camera[1].name"), std::string::npos) << e;
+  e = InputErrorOf([&] { load("camera: {zoom: 2}"); });
+  EXPECT_NE(e.find("zoom"), std::string::npos) << e;
+
+  const Scenario s = load("camera: {name: wrist, link: no_such_link}");
+  e = InputErrorOf([&] { ValidateCamera(s.cameras[0], BuiltInArm(), s.source); });
+  EXPECT_NE(e.find("link"), std::string::npos) << e;
+  EXPECT_NE(e.find("no_such_link"), std::string::npos) << e;
+  EXPECT_NE(e.find("wrist"), std::string::npos) << e;
+  EXPECT_EQ(InputErrorOf([&] { ValidateCamera(load("camera: {}").cameras[0], BuiltInArm(), "x"); }),
+            "");
+  e = InputErrorOf([&] { FindCamera(s, "overhead"); });
+  EXPECT_NE(e.find("overhead"), std::string::npos) << e;
+
+  CameraIntrinsics K;
+  K.fx = -1;
+  e = InputErrorOf([&] { DepthCamera camera(K); });
+  EXPECT_NE(e.find("fx = -1"), std::string::npos) << e;
+  K = CameraIntrinsics{};
+  K.near_m = 3;
+  e = InputErrorOf([&] { DepthCamera camera(K); });
+  EXPECT_NE(e.find("far_m = 3"), std::string::npos) << e;
+  e = InputErrorOf([&] { NoiseFromName("d455"); });
+  EXPECT_NE(e.find("'d455'"), std::string::npos) << e;
+}
+
+TEST(CameraInput, ScenarioCameraRoundTripsAndAbsentCameraKeepsTheDigest) {
+  const Scenario plain = DefaultScenario();
+  EXPECT_TRUE(ScenarioToYaml(plain)["camera"].IsNull() || !ScenarioToYaml(plain)["camera"]);
+  const Scenario s = LoadScenario(
+      YAML::Load("camera: {name: top, mount: fixed, position_m: [0, 0, 2], look_at_m: [0.5, 0, 1], "
+                 "width: 320, height: 240, fx: 300, fy: 300, noise: kinect_v1}"),
+      "cam.yaml");
+  ASSERT_EQ(s.cameras.size(), 1u);
+  EXPECT_DOUBLE_EQ(s.cameras[0].intrinsics.cx, 159.5) << "principal point defaults to the centre";
+  const Scenario back = LoadScenario(ScenarioToYaml(s), "back.yaml");
+  EXPECT_EQ(ScenarioDigest(back), ScenarioDigest(s));
+  EXPECT_EQ(back.cameras[0].noise, "kinect_v1");
+  EXPECT_NE(ScenarioDigest(s), ScenarioDigest(plain));
+}
+
+}  // namespace
+}  // namespace cropsim::sim
