@@ -116,7 +116,7 @@ Eigen::Vector3d NormalLocal(const RenderPrimitive& p, const Eigen::Vector3d& q) 
       return q.cwiseQuotient(p.semi_axes_m.cwiseAbs2());
     case PrimitiveShape::kCylinder: {
       const double h = 0.5 * p.length_m;
-      const double radial = std::hypot(q.x(), q.y()) - p.radius_m;
+      const double radial = std::sqrt(q.x() * q.x() + q.y() * q.y()) - p.radius_m;
       const double axial = std::abs(q.z()) - h;
       if (axial > radial) return {0, 0, q.z() > 0 ? 1.0 : -1.0};
       return {q.x(), q.y(), 0};
@@ -360,8 +360,10 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
   for (auto& t : tiles_) std::sort(t.begin(), t.end());
 
   const size_t n = static_cast<size_t>(W) * H;
-  t_.assign(n, kInf);
-  hit_.assign(n, -1);
+  t_.resize(n);  // every pixel is written below
+  hit_.resize(n);
+  std::vector<double> xs(W);
+  for (int u = 0; u < W; ++u) xs[u] = (u - K.cx) / K.fx;
   const Eigen::Vector3d o_W = X_WC.translation();
   const Eigen::Vector3d R2 = X_WC.linear().row(2).transpose();  // z_W of a direction in C
   const bool ground = g.has_ground && o_W.z() > g.ground_z_m;
@@ -372,7 +374,7 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
       for (int v = ty * kTile; v < v1; ++v) {
         const double y = (v - K.cy) / K.fy;
         for (int u = tx * kTile; u < u1; ++u) {
-          const Eigen::Vector3d d_C((u - K.cx) / K.fx, y, 1.0);
+          const Eigen::Vector3d d_C(xs[u], y, 1.0);
           double best = kInf;
           int who = -1;
           if (ground) {
@@ -407,8 +409,17 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
   cos_.assign(n, 0.0f);
   const Eigen::Vector3d sun = Eigen::Vector3d(0.3, -0.25, 1.0).normalized();  // in W
   const Eigen::Matrix3d R_WC = X_WC.linear();
+  const Eigen::Vector3d R2 = R_WC.row(2).transpose();
   const uint32_t ground_code = InstanceLabel{-1, PartKind::kGround, -1}.Code();
+  // Lambert: sky-like ambient, a sun from above and a head lamp; Blinn highlight.
+  auto paint = [&](uint8_t* rgb, const Material& mat, double n_dot_sun, double cos_i, double spec) {
+    const double diffuse = 0.18 + 0.5 * std::max(0.0, n_dot_sun) + 0.4 * cos_i;
+    for (int c = 0; c < 3; ++c) rgb[c] = kSrgb(mat.rgb[c] * diffuse + 0.6 * spec);
+  };
+  std::vector<double> xs(W);
+  for (int u = 0; u < W; ++u) xs[u] = (u - K.cx) / K.fx;
   for (int v = 0; v < H; ++v) {
+    const double y = (v - K.cy) / K.fy;
     for (int u = 0; u < W; ++u) {
       const size_t k = static_cast<size_t>(v) * W + u;
       const int who = hit_[k];
@@ -417,33 +428,30 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
         rgb[0] = 196, rgb[1] = 206, rgb[2] = 214;
         continue;
       }
-      const Eigen::Vector3d d_C((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);
-      const Eigen::Vector3d view_W = -(R_WC * d_C).normalized();
+      const Eigen::Vector3d d_C(xs[u], y, 1.0);
       const double t = t_[k];
-      Eigen::Vector3d n_W;
-      const Material* mat;
-      if (who == -2) {
-        n_W = Eigen::Vector3d::UnitZ();
-        mat = &g.ground_material;
+      if (t >= K.near_m && t <= K.far_m) f->depth_m[k] = static_cast<float>(t);
+      if (who == -2) {  // the ground: normal +z in W
+        const double cos_i = std::clamp(-R2.dot(d_C) / d_C.norm(), 0.0, 1.0);
+        cos_[k] = static_cast<float>(cos_i);
         f->labels[k] = ground_code;
-      } else {
-        const Prepared& pr = prepared_[who];
-        const Eigen::Vector3d q_P = pr.o_P + t * (pr.R_PC * d_C);
-        n_W = (pr.prim->X_WP.linear() * NormalLocal(*pr.prim, q_P)).normalized();
-        if (n_W.dot(view_W) < 0) n_W = -n_W;  // two-sided leaves
-        mat = &pr.prim->material;
-        f->labels[k] = pr.prim->label.Code();
+        paint(rgb, g.ground_material, sun.z(), cos_i, 0);
+        continue;
       }
+      const Eigen::Vector3d view_W = -(R_WC * d_C).normalized();
+      const Prepared& pr = prepared_[who];
+      const Eigen::Vector3d q_P = pr.o_P + t * (pr.R_PC * d_C);
+      Eigen::Vector3d n_W = (pr.prim->X_WP.linear() * NormalLocal(*pr.prim, q_P)).normalized();
+      if (n_W.dot(view_W) < 0) n_W = -n_W;  // two-sided leaves
+      const Material& mat = pr.prim->material;
+      f->labels[k] = pr.prim->label.Code();
       const double cos_i = std::clamp(n_W.dot(view_W), 0.0, 1.0);
       cos_[k] = static_cast<float>(cos_i);
-      if (t >= K.near_m && t <= K.far_m) f->depth_m[k] = static_cast<float>(t);
-      // Lambert: sky-like ambient, a sun from above and a head lamp; Blinn highlight.
-      const double diffuse = 0.18 + 0.5 * std::max(0.0, n_W.dot(sun)) + 0.4 * cos_i;
       const double spec =
-          mat->specular > 0
-              ? mat->specular * Pow40(std::max(0.0, n_W.dot((sun + view_W).normalized())))
+          mat.specular > 0
+              ? mat.specular * Pow40(std::max(0.0, n_W.dot((sun + view_W).normalized())))
               : 0;
-      for (int c = 0; c < 3; ++c) rgb[c] = kSrgb(mat->rgb[c] * diffuse + 0.6 * spec);
+      paint(rgb, mat, n_W.dot(sun), cos_i, spec);
     }
   }
 }

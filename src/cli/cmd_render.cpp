@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -85,8 +86,28 @@ void Render(const RenderArgs& a) {
             << " primitives, " << std::fixed << std::setprecision(1)
             << 100.0 * valid / f.depth_m.size() << " % valid depth, " << std::setprecision(2) << ms
             << " ms (export + render)\n"
+            << "valid depth by part:";
+  std::array<int, kPartKindCount> pixels{}, valid_by_kind{};
+  for (size_t k = 0; k < f.labels.size(); ++k) {
+    const int kind = static_cast<int>(InstanceLabel::FromCode(f.labels[k]).kind);
+    ++pixels[kind];
+    valid_by_kind[kind] += std::isfinite(f.depth_m[k]);
+  }
+  for (int i = 1; i < kPartKindCount; ++i)
+    if (pixels[i] > 0)
+      std::cout << " " << PartKindName(static_cast<PartKind>(i)) << " " << std::setprecision(0)
+                << 100.0 * valid_by_kind[i] / pixels[i] << " % of " << pixels[i] << ";";
+  std::cout << "\n"
             << "wrote " << a.out_dir
             << "/{depth.png, depth_color.png, rgb.png, labels.png, cloud.pcd, camera.json}\n";
+}
+
+/// This thread's CPU time [s]: the machine may be shared, and a descheduled thread's wall
+/// time would count others' work.
+double CpuNow() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 struct BenchArgs {
@@ -110,21 +131,21 @@ void Bench(const BenchArgs& a) {
   RenderGeometry g;
   DepthFrame f;
   for (int i = 0; i < a.repeats; ++i) {
-    auto t = Clock::now();
+    double t = CpuNow();
     g = w.world->ExportRenderGeometry();
-    export_ms.push_back(1e3 * Since(t));
-    t = Clock::now();
+    export_ms.push_back(1e3 * (CpuNow() - t));
+    t = CpuNow();
     f = ours.Render(g, X_WC, nullptr);
-    render_ms.push_back(1e3 * Since(t));
-    t = Clock::now();
+    render_ms.push_back(1e3 * (CpuNow() - t));
+    t = CpuNow();
     noisy.Render(g, X_WC, &rng);
-    noisy_ms.push_back(1e3 * Since(t));
+    noisy_ms.push_back(1e3 * (CpuNow() - t));
   }
   // Naive: one Bullet rayTest per pixel centre, to the far plane.
   const Eigen::Vector3d o = X_WC.translation(), z_W = X_WC.linear().col(2);
   std::vector<double> naive_z(f.depth_m.size(), NAN);
   std::vector<InstanceLabel> naive_label(f.depth_m.size());
-  const auto t = Clock::now();
+  const double t = CpuNow();
   for (int v = 0; v < K.height; ++v)
     for (int u = 0; u < K.width; ++u) {
       const Eigen::Vector3d d_W = X_WC.linear() * K.Ray(u, v);
@@ -135,7 +156,7 @@ void Bench(const BenchArgs& a) {
       if (z >= K.near_m && z <= K.far_m) naive_z[k] = z;
       naive_label[k] = hit.label;
     }
-  const double naive_ms = 1e3 * Since(t);
+  const double naive_ms = 1e3 * (CpuNow() - t);
   // Depth difference where both saw the same part. Bullet's leaf is a 2 mm box, ours the
   // blade's mid-plane (1 mm apart) with a lanceolate outline: leaves are reported apart.
   double worst = 0, worst_leaf = 0;
@@ -190,7 +211,7 @@ void Bench(const BenchArgs& a) {
   const double rays = static_cast<double>(K.width) * K.height;
   const double ours_ms = median(render_ms);
   std::cout << std::fixed << "render: greenhouse seed " << a.seed << ", observer camera " << K.width
-            << "x" << K.height << ", " << g.primitives.size() << " primitives, one core\n"
+            << "x" << K.height << ", " << g.primitives.size() << " primitives, one thread's CPU time\n"
             << std::setprecision(2) << "  ours  export geometry   " << std::setw(9)
             << median(export_ms) << " ms  (median of " << a.repeats << ")\n"
             << "  ours  depth+RGB+labels  " << std::setw(9) << ours_ms << " ms   "
