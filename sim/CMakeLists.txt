@@ -55,6 +55,7 @@ add_library(cropsim_sim
   depth_camera.cpp
   camera_rig.cpp
   frame_io.cpp
+  video.cpp
   plant_joint.cpp
   plant_tree_solver.cpp
   execution.cpp
@@ -63,4 +64,4 @@ add_library(cropsim_sim
 add_library(cropsim::sim ALIAS cropsim_sim)
 target_link_libraries(cropsim_sim
   PUBLIC cropsim::core
-  PRIVATE cropsim_bullet opencv_core opencv_imgproc opencv_imgcodecs)
+  PRIVATE cropsim_bullet opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)

@@ -62,6 +62,7 @@ bool Track(World& world, const JointTrajectory& trajectory, bool reverse, double
     if (k * world.dt_s() > T) qd.setZero();
     world.SetJointTargets(q, qd);
     world.Step();
+    if (o.on_step) o.on_step(world);
     ++r->steps;
     std::string why = Failure(world, target, o, &r->outcome);
     if (!why.empty()) {

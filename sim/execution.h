@@ -5,6 +5,7 @@
 /// approach path to the drop point (the start pose). Expected failures are Outcome values.
 #include <Eigen/Core>
 #include <cmath>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,8 @@ struct ExecutionOptions {
   double grasp_hold_s = 0.2;      // gripper closing and cutting
   double arrive_s = 0.1;          // servo settling at the end of the approach
   int record_every = 0;           // keep every k-th executed configuration (0: none)
+  /// Called after every physics step of the motion (e.g. video frames); only reads.
+  std::function<void(const World&)> on_step;
 };
 
 struct ExecutionResult {

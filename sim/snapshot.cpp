@@ -7,6 +7,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/render_geometry.h"
+#include "sim/camera_rig.h"
+#include "sim/depth_camera.h"
+#include "sim/world.h"
 
 namespace cropsim::sim {
 namespace {
@@ -61,6 +65,60 @@ void DrawScene(cv::Mat& img, const View& v, const SnapshotInput& in) {
       cv::ellipse(img, v.Px(fruit.p_W_center), cv::Size(v.Len(ru), v.Len(rv)), 0, 0, 360,
                   target ? kTarget : kFruit, cv::FILLED, cv::LINE_AA);
       if (target) cv::drawMarker(img, v.Px(fruit.p_W_center), kText, cv::MARKER_DIAMOND, 10, 2);
+    }
+  }
+}
+
+/// The plants of a render geometry (the simulated state), projected: stems, petioles,
+/// peduncles and wires as thick lines, leaf blades as their outlines, fruits as the hull of
+/// their ellipsoid.
+void DrawGeometry(cv::Mat& img, const View& v, const RenderGeometry& g, const FruitRef& target) {
+  auto kind_order = {PartKind::kWire, PartKind::kLeaf,     PartKind::kPetiole,
+                     PartKind::kStem, PartKind::kPeduncle, PartKind::kFruit};
+  for (PartKind kind : kind_order) {
+    for (const RenderPrimitive& p : g.primitives) {
+      if (p.label.kind != kind) continue;
+      if (p.shape == PrimitiveShape::kCylinder || p.shape == PrimitiveShape::kCapsule) {
+        const Eigen::Vector3d a = p.X_WP * Eigen::Vector3d(0, 0, -0.5 * p.length_m);
+        const Eigen::Vector3d b = p.X_WP * Eigen::Vector3d(0, 0, 0.5 * p.length_m);
+        const cv::Scalar c = kind == PartKind::kWire      ? cv::Scalar(170, 170, 170)
+                             : kind == PartKind::kPetiole ? kLeaf
+                                                          : kStem;
+        cv::line(img, v.Px(a), v.Px(b), c, kind == PartKind::kStem ? v.Len(2 * p.radius_m) + 1 : 1,
+                 cv::LINE_AA);
+      } else if (p.shape == PrimitiveShape::kLeafBlade) {
+        std::vector<cv::Point> poly;
+        for (int i = 0; i <= 24; ++i) {
+          const double x = p.length_m * i / 24;
+          poly.push_back(v.Px(
+              p.X_WP *
+              Eigen::Vector3d(x, 0.5 * p.width_m * LeafBladeHalfWidthFraction(x / p.length_m), 0)));
+        }
+        for (int i = 23; i >= 1; --i) {
+          const double x = p.length_m * i / 24;
+          poly.push_back(v.Px(
+              p.X_WP * Eigen::Vector3d(
+                           x, -0.5 * p.width_m * LeafBladeHalfWidthFraction(x / p.length_m), 0)));
+        }
+        cv::fillConvexPoly(img, poly, kLeaf, cv::LINE_AA);
+      } else if (p.shape == PrimitiveShape::kEllipsoid || p.shape == PrimitiveShape::kSphere) {
+        const Eigen::Vector3d s = p.shape == PrimitiveShape::kSphere
+                                      ? Eigen::Vector3d::Constant(p.radius_m)
+                                      : p.semi_axes_m;
+        std::vector<cv::Point> px, hull;
+        for (int i = 0; i < 24; ++i) {
+          const double c = std::cos(2 * std::numbers::pi * i / 24),
+                       d = std::sin(2 * std::numbers::pi * i / 24);
+          for (const Eigen::Vector3d& q :
+               {Eigen::Vector3d(c, d, 0), Eigen::Vector3d(c, 0, d), Eigen::Vector3d(0, c, d)})
+            px.push_back(v.Px(p.X_WP * q.cwiseProduct(s)));
+        }
+        cv::convexHull(px, hull);
+        const bool is_target = p.label.plant == target.plant && p.label.index == target.fruit;
+        cv::fillConvexPoly(img, hull, is_target ? kTarget : kFruit, cv::LINE_AA);
+        if (is_target)
+          cv::drawMarker(img, v.Px(p.X_WP.translation()), kText, cv::MARKER_DIAMOND, 10, 2);
+      }
     }
   }
 }
@@ -135,7 +193,11 @@ void DrawPanel(cv::Mat& full, const View& v, const SnapshotInput& in, const std:
     b[v.u_axis] = 5;
     cv::line(img, v.Px(a), v.Px(b), cv::Scalar(232, 232, 232), 1);
   }
-  DrawScene(img, v, in);
+  if (in.world) {
+    DrawGeometry(img, v, in.world->ExportRenderGeometry(), in.target);
+  } else {
+    DrawScene(img, v, in);
+  }
   DrawArm(img, v, in);
   for (size_t i = 1; i < in.p_W_tcp_path.size(); ++i)
     cv::line(img, v.Px(in.p_W_tcp_path[i - 1]), v.Px(in.p_W_tcp_path[i]), kPath, 2, cv::LINE_AA);
@@ -143,13 +205,47 @@ void DrawPanel(cv::Mat& full, const View& v, const SnapshotInput& in, const std:
   if (v.v_axis == 1 && in.scene) {
     const double z = in.target.valid() ? in.scene->fruit(in.target).p_W_center.z() : 1.0;
     for (int p = 0; p < static_cast<int>(in.scene->plants.size()); ++p)
-      cv::circle(img, v.Px(in.scene->StemAxisAt(p, z)),
+      cv::circle(img, v.Px(in.world ? in.world->StemAxisAt(p, z) : in.scene->StemAxisAt(p, z)),
                  std::max(3, v.Len(in.scene->plants[p].stem.front().radius_m)), kStem, cv::FILLED,
                  cv::LINE_AA);
   }
   if (in.p_W_stem_estimate)
     cv::drawMarker(img, v.Px(*in.p_W_stem_estimate), kEstimate, cv::MARKER_CROSS, 14, 2);
   cv::putText(img, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, kText, 1, cv::LINE_AA);
+}
+
+/// The world rendered from a camera, with the TCP path, the target and the stem estimate.
+void DrawPerspective(cv::Mat& full, int x_offset, const SnapshotInput& in) {
+  cv::Mat img = full(cv::Rect(x_offset, kHeader, kPanel, kPanel));
+  CameraIntrinsics K = in.perspective->intrinsics;
+  const double scale = static_cast<double>(kPanel) / K.width;
+  K.fx *= scale, K.fy *= scale;
+  K.width = K.height = kPanel;
+  K.cx = K.cy = 0.5 * (kPanel - 1);
+  K.far_m = std::max(K.far_m, 20.0);
+  DepthCamera camera(K);
+  const Eigen::Isometry3d X_WC = CameraPose(*in.perspective, *in.world);
+  const DepthFrame f = camera.Render(in.world->ExportRenderGeometry(), X_WC, nullptr);
+  cv::Mat rgb(kPanel, kPanel, CV_8UC3, const_cast<uint8_t*>(f.rgb.data()));
+  cv::cvtColor(rgb, img, cv::COLOR_RGB2BGR);
+  const Eigen::Isometry3d X_CW = X_WC.inverse();
+  auto px = [&](const Eigen::Vector3d& p_W, cv::Point* out) {
+    const Eigen::Vector3d p = X_CW * p_W;
+    if (p.z() <= 0.01) return false;
+    *out = cv::Point(static_cast<int>(std::lround(K.fx * p.x() / p.z() + K.cx)),
+                     static_cast<int>(std::lround(K.fy * p.y() / p.z() + K.cy)));
+    return true;
+  };
+  cv::Point a, b;
+  for (size_t i = 1; i < in.p_W_tcp_path.size(); ++i)
+    if (px(in.p_W_tcp_path[i - 1], &a) && px(in.p_W_tcp_path[i], &b))
+      cv::line(img, a, b, kPath, 2, cv::LINE_AA);
+  if (in.p_W_stem_estimate && px(*in.p_W_stem_estimate, &a))
+    cv::drawMarker(img, a, kEstimate, cv::MARKER_CROSS, 16, 2);
+  if (in.target.valid() && px(in.world->FruitPose(in.target).translation(), &a))
+    cv::drawMarker(img, a, kText, cv::MARKER_DIAMOND, 12, 2);
+  cv::putText(img, "perspective: camera '" + in.perspective->name + "', simulated state at the end",
+              cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, kText, 1, cv::LINE_AA);
 }
 
 }  // namespace
@@ -180,9 +276,12 @@ void WriteSnapshot(const SnapshotInput& in, const std::string& png_file) {
   side.u0 = focus.x();
   side.v0 = 0.5 * std::min(top, 2.2);
   side.x_offset = kPanel + 10;
-  cv::Mat img(kPanel + kHeader + 30, 2 * kPanel + 10, CV_8UC3, cv::Scalar(255, 255, 255));
+  const bool perspective = in.perspective && in.world;
+  cv::Mat img(kPanel + kHeader + 30, (perspective ? 3 : 2) * kPanel + (perspective ? 20 : 10),
+              CV_8UC3, cv::Scalar(255, 255, 255));
   DrawPanel(img, topv, in, "top view: x right, y up (10 cm grid)");
   DrawPanel(img, side, in, "side view: x right, z up (10 cm grid)");
+  if (perspective) DrawPerspective(img, 2 * kPanel + 20, in);
   cv::putText(img, in.title, cv::Point(8, 26), cv::FONT_HERSHEY_SIMPLEX, 0.6, kText, 1,
               cv::LINE_AA);
   cv::putText(img,

@@ -19,6 +19,7 @@ struct TrialArgs {
   bool seed_given = false;
   std::string out_dir;
   std::string snapshot;
+  std::string video;
   std::string write_scenario;
   bool no_timings = false;
   std::string from_dir;  // a sweep's --out folder
@@ -55,6 +56,7 @@ void Run(const TrialArgs& a) {
   trial::TrialOptions options;
   options.include_timings = !a.no_timings;
   options.snapshot_png = a.snapshot;
+  options.video_file = a.video;
   options.robot = &robot;
   const std::vector<nlohmann::json> records = trial::RunTrials(s, options);
   std::string lines;
@@ -79,7 +81,11 @@ void AddTrialCommand(CLI::App& app) {
       "--seed", [args](uint64_t v) { args->seed = v, args->seed_given = true; },
       "override the scenario's seed");
   cmd->add_option("--out", args->out_dir, "write DIR/trial.jsonl and DIR/scenario.yaml");
-  cmd->add_option("--snapshot", args->snapshot, "draw the trial (top and side view) into this PNG");
+  cmd->add_option("--snapshot", args->snapshot,
+                  "draw the trial (top, side and perspective view) into this PNG");
+  cmd->add_option("--video", args->video,
+                  "render the motion from an observer camera at 20 frames per simulated second: "
+                  ".mp4, .avi, or a folder ending in / for PNG frames");
   cmd->add_option("--write-scenario", args->write_scenario,
                   "write the full effective scenario (defaults included) to this file and exit");
   cmd->add_flag("--no-timings", args->no_timings,

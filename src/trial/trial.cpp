@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -16,6 +17,7 @@
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
+#include "sim/video.h"
 #include "sim/world.h"
 
 namespace cropsim::trial {
@@ -437,7 +439,17 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   eo.stem_impulse_Ns = s.thresholds.stem_impulse_Ns;
   eo.hold_distance_m = s.thresholds.hold_distance_m;
   eo.grasp_hold_s = s.physics.grasp_hold_s;
+  if (!options.snapshot_png.empty()) eo.record_every = 12;  // the arm as simulated, drawn
+  std::unique_ptr<sim::TrialVideo> video;
+  if (!options.video_file.empty()) {
+    video = std::make_unique<sim::TrialVideo>(options.video_file, sim::ObserverCamera(s), 20.0);
+    video->SetOverlay(p.ref, p.stem_estimate,
+                      "cropsim trial: " + s.crop.preset + ", planner " + s.planner_name +
+                          ", fruit " + std::to_string(p.index) + " (" + SideName(p.side) + ")");
+    eo.on_step = [&video](const sim::World& w) { video->OnStep(w); };
+  }
   const sim::ExecutionResult ex = sim::ExecuteHarvest(world, *robot, p.plan.trajectory, p.ref, eo);
+  if (video) video->Finish(world, "outcome " + std::string(sim::OutcomeName(ex.outcome)));
   timings["approach"] = ex.approach_wall_s;
   if (ex.carry_wall_s > 0) timings["carry"] = ex.carry_wall_s;  // only when grasped
   rec["outcome"] = sim::OutcomeName(ex.outcome);
@@ -458,9 +470,11 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
     sim::SnapshotInput in;
     in.scene = &scene;
     in.robot = robot;
-    const auto& traj = p.plan.trajectory;
-    for (int k = 0; k <= 5; ++k)
-      in.arm_configurations.push_back(traj.q[(traj.q.size() - 1) * k / 5]);
+    // The arm as it moved in the simulation (the plan where nothing was executed).
+    const auto& qs = ex.q_executed.empty() ? p.plan.trajectory.q : ex.q_executed;
+    for (int k = 0; k <= 5; ++k) in.arm_configurations.push_back(qs[(qs.size() - 1) * k / 5]);
+    in.world = &world;
+    in.perspective = sim::ObserverCamera(s);
     in.p_W_tcp_path = ex.p_W_tcp;
     in.target = p.ref;
     in.p_W_stem_estimate = p.stem_estimate;
@@ -566,6 +580,7 @@ std::vector<json> RunTrials(const Scenario& scenario, const TrialOptions& option
     one.target.index = std::to_string(index);
     TrialOptions o = options;
     if (!o.snapshot_png.empty()) o.snapshot_png.clear();
+    o.video_file.clear();  // one trial per file
     out.push_back(RunOne(one, o));
   }
   return out;

@@ -22,6 +22,7 @@ namespace cropsim::trial {
 struct TrialOptions {
   bool include_timings = true;        // add the wall-clock `timings_s` object
   std::string snapshot_png;           // non-empty: draw the trial into this PNG
+  std::string video_file;             // non-empty: a video of the motion (.mp4, .avi, dir/)
   const RobotModel* robot = nullptr;  // shared model; null: loaded from the scenario
 };
 

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <limits>
 
@@ -14,7 +15,9 @@
 #include "sim/depth_camera.h"
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
+#include "sim/video.h"
 #include "sim/world.h"
+#include "trial/trial.h"
 
 namespace cropsim::sim {
 namespace {
@@ -402,6 +405,35 @@ TEST(CameraInput, ScenarioCameraRoundTripsAndAbsentCameraKeepsTheDigest) {
   EXPECT_EQ(ScenarioDigest(back), ScenarioDigest(s));
   EXPECT_EQ(back.cameras[0].noise, "kinect_v1");
   EXPECT_NE(ScenarioDigest(s), ScenarioDigest(plain));
+}
+
+}  // namespace
+}  // namespace cropsim::sim
+
+namespace cropsim::sim {
+namespace {
+
+TEST(TrialVideo, FramesAtTwentyPerSimulatedSecondAndTheRecordIsUnchanged) {
+  const Scenario s = DefaultScenario();
+  trial::TrialOptions plain;
+  plain.include_timings = false;
+  const nlohmann::json without = trial::RunTrial(s, plain);
+  const std::string dir = ::testing::TempDir() + "cropsim_video_test/";
+  std::filesystem::remove_all(dir);
+  trial::TrialOptions with = plain;
+  with.video_file = dir;
+  with.snapshot_png = ::testing::TempDir() + "cropsim_video_test.png";
+  const nlohmann::json record = trial::RunTrial(s, with);
+  EXPECT_EQ(record.dump(), without.dump()) << "watching does not change the trial";
+  int frames = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    frames += e.path().extension() == ".png";
+  const double motion_s = record["cycle_time_s"].get<double>();
+  ASSERT_GT(motion_s, 1.0);
+  EXPECT_NEAR(frames, 20 * motion_s, 3) << "one frame per 50 ms of the motion, plus the last";
+  EXPECT_TRUE(std::filesystem::exists(with.snapshot_png));
+  EXPECT_NE(InputErrorOf([&] { TrialVideo("x.gif", ObserverCamera(s), 20); }).find("'.gif'"),
+            std::string::npos);
 }
 
 }  // namespace
