@@ -18,6 +18,7 @@
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
+#include "sim/video.h"
 #include "sim/world.h"
 #include "trial/look.h"
 #include "trial/scene_estimate.h"
@@ -562,7 +563,19 @@ bool StageExecute(TrialRun& r) {
   eo.stem_damage_force_N = s.thresholds.stem_damage_force_N;
   eo.hold_distance_m = s.thresholds.hold_distance_m;
   eo.grasp_hold_s = s.physics.grasp_hold_s;
-  r.executed = sim::ExecuteHarvest(world, *r.robot, r.chosen->plan.trajectory, r.target_truth, eo);
+  if (!r.options.snapshot_png.empty()) eo.record_every = 12;  // the arm as simulated, drawn
+  const Planned& p = *r.chosen;
+  std::unique_ptr<sim::TrialVideo> video;
+  if (!r.options.video_file.empty()) {
+    video =
+        std::make_unique<sim::TrialVideo>(r.options.video_file, sim::ObserverCamera(s), 20.0);
+    video->SetOverlay(r.target_truth, r.rec.stem_estimate_m,
+                      "cropsim trial: " + s.crop.preset + ", planner " + s.planner_name +
+                          ", fruit " + std::to_string(p.index) + " (" + SideName(p.side) + ")");
+    eo.on_step = [&video](const sim::World& w) { video->OnStep(w); };
+  }
+  r.executed = sim::ExecuteHarvest(world, *r.robot, p.plan.trajectory, r.target_truth, eo);
+  if (video) video->Finish(world, "outcome " + std::string(sim::OutcomeName(r.executed.outcome)));
   r.rec.timings_s["approach"] = r.executed.approach_wall_s;
   if (r.executed.carry_wall_s > 0) r.rec.timings_s["carry"] = r.executed.carry_wall_s;
   return true;
@@ -592,8 +605,11 @@ void WriteTrialSnapshot(TrialRun& r) {
   sim::SnapshotInput in;
   in.scene = &r.scene;
   in.robot = r.robot;
-  const auto& traj = p.plan.trajectory;
-  for (int k = 0; k <= 5; ++k) in.arm_configurations.push_back(traj.q[(traj.q.size() - 1) * k / 5]);
+  // The arm as it moved in the simulation (the plan where nothing was executed).
+  const auto& qs = r.executed.q_executed.empty() ? p.plan.trajectory.q : r.executed.q_executed;
+  for (int k = 0; k <= 5; ++k) in.arm_configurations.push_back(qs[(qs.size() - 1) * k / 5]);
+  in.world = r.world.get();
+  in.perspective = sim::ObserverCamera(r.s);
   in.p_W_tcp_path = r.executed.p_W_tcp;
   in.target = r.target_truth;
   if (r.rec.stem_estimate_m) in.p_W_stem_estimate = *r.rec.stem_estimate_m;
@@ -734,6 +750,7 @@ std::vector<json> RunTrials(const Scenario& scenario, const TrialOptions& option
     one.target.index = std::to_string(index);
     TrialOptions o = options;
     if (!o.snapshot_png.empty()) o.snapshot_png.clear();
+    o.video_file.clear();  // one trial per file
     out.push_back(RunOne(one, o).ToJson());
   }
   return out;
