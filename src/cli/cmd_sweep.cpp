@@ -39,9 +39,9 @@ void RunSweepCommand(const SweepArgs& a) {
   if (a.check) {
     const auto validate = TrialScenarioValidator();
     for (int c = 0; c < e.num_cells(); ++c) {
-      const auto t = experiment::MakeTrial(e, c * e.trials_per_cell);
+      const auto t = experiment::MakeTrial(e, c * e.trials_per_cell, /*keep_lines=*/true);
       try {
-        validate(t.scenario, e.source);
+        validate(t.scenario, e.scenario_source);
       } catch (const InputError& ex) {
         throw InputError(e.source + ": cell " + std::to_string(c) + " " + t.factors.dump() + ": " +
                          ex.what());

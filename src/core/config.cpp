@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <sstream>
 
 #include "core/error.h"
@@ -20,19 +21,79 @@ YamlMap::YamlMap(YAML::Node node, std::string file, std::string path)
 
 YamlMap YamlMap::LoadFile(const std::string& file) {
   if (!std::filesystem::exists(file)) throw InputError(file + ": no such file");
+  YAML::Node doc;
   try {
-    return YamlMap(YAML::LoadFile(file), file);
+    doc = YAML::LoadFile(file);
   } catch (const YAML::Exception& e) {
     throw InputError(file + ": not valid YAML: " + e.what());
   }
+  RefuseEmptyDocument(doc, file, "expected a mapping of keys to values");
+  RefuseDuplicateKeys(doc, file);
+  return YamlMap(doc, file);
 }
 
 YamlMap YamlMap::LoadString(const std::string& text, const std::string& source_name) {
+  YAML::Node doc;
   try {
-    return YamlMap(YAML::Load(text), source_name);
+    doc = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InputError(source_name + ": not valid YAML: " + e.what());
   }
+  RefuseEmptyDocument(doc, source_name, "expected a mapping of keys to values");
+  RefuseDuplicateKeys(doc, source_name);
+  return YamlMap(doc, source_name);
+}
+
+void RefuseEmptyDocument(const YAML::Node& doc, const std::string& file,
+                         const std::string& expected) {
+  if (!doc || doc.IsNull()) throw InputError(file + ": the file is empty; " + expected);
+}
+
+void RefuseDuplicateKeys(const YAML::Node& doc, const std::string& file) {
+  if (doc.IsMap()) {
+    std::map<std::string, int> line_of;
+    for (const auto& kv : doc) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "?";
+      const int line = kv.first.Mark().line + 1;
+      const auto [it, fresh] = line_of.emplace(key, line);
+      if (!fresh)
+        throw InputError(file + ": key '" + key + "' is given twice (lines " +
+                         std::to_string(it->second) + " and " + std::to_string(line) +
+                         "); give each key once");
+      RefuseDuplicateKeys(kv.second, file);
+    }
+  } else if (doc.IsSequence()) {
+    for (const auto& x : doc) RefuseDuplicateKeys(x, file);
+  }
+}
+
+namespace {
+YAML::Node WithValueAtImpl(const YAML::Node& doc, const std::string& full_path, size_t begin,
+                           const YAML::Node& value) {
+  const size_t dot = full_path.find('.', begin);
+  const std::string key = full_path.substr(begin, dot == std::string::npos ? dot : dot - begin);
+  YAML::Node copy(YAML::NodeType::Map);
+  if (doc.IsMap())
+    for (const auto& kv : doc)
+      if (!(kv.first.IsScalar() && kv.first.Scalar() == key)) copy[kv.first] = kv.second;
+  if (dot == std::string::npos) {
+    copy[key] = value;
+    return copy;
+  }
+  const YAML::Node child = doc.IsMap() ? doc[key] : YAML::Node();
+  if (child && !child.IsNull() && !child.IsMap())
+    throw InputError("factor path '" + full_path + "': '" + full_path.substr(0, dot) +
+                     "' holds a value, not a mapping");
+  copy[key] = WithValueAtImpl(child ? child : YAML::Node(), full_path, dot + 1, value);
+  return copy;
+}
+}  // namespace
+
+YAML::Node WithValueAt(const YAML::Node& doc, const std::string& dotted_path,
+                       const YAML::Node& value) {
+  if (doc && !doc.IsNull() && !doc.IsMap())
+    throw InputError("factor path '" + dotted_path + "': the document is not a mapping");
+  return WithValueAtImpl(doc, dotted_path, 0, value);
 }
 
 std::string YamlMap::KeyPath(const std::string& key) const {
@@ -150,7 +211,8 @@ void YamlMap::ReadEnum(const std::string& key, std::string* value,
   *value = v;
 }
 
-void YamlMap::ReadVector(const std::string& key, std::vector<double>* value, size_t expected_size) {
+void YamlMap::ReadVector(const std::string& key, std::vector<double>* value, size_t expected_size,
+                         double lo, double hi) {
   YAML::Node n = Get(key);
   if (!n) return;
   if (!n.IsSequence()) Fail(key, "value " + Scalar(n) + " is not a list of numbers");
@@ -167,6 +229,9 @@ void YamlMap::ReadVector(const std::string& key, std::vector<double>* value, siz
     }
     if (!std::isfinite(v))
       Fail(key, "element " + std::to_string(i) + " " + Scalar(n[i]) + " is not finite");
+    if (v < lo || v > hi)
+      Fail(key, "element " + std::to_string(i) + " = " + Num(v) + " is out of range; expected [" +
+                    Num(lo) + ", " + Num(hi) + "]");
     out.push_back(v);
   }
   *value = std::move(out);

@@ -35,8 +35,10 @@ class YamlMap {
   /// A string that must be one of `allowed`.
   void ReadEnum(const std::string& key, std::string* value,
                 const std::vector<std::string>& allowed);
-  /// A fixed-length list of numbers.
-  void ReadVector(const std::string& key, std::vector<double>* value, size_t expected_size = 0);
+  /// A list of numbers (of expected_size when > 0), each within [lo, hi].
+  void ReadVector(const std::string& key, std::vector<double>* value, size_t expected_size = 0,
+                  double lo = -std::numeric_limits<double>::infinity(),
+                  double hi = std::numeric_limits<double>::infinity());
   /// A required child mapping, or std::nullopt when the key is absent.
   std::optional<YamlMap> Child(const std::string& key);
   /// A list of mappings.
@@ -65,5 +67,20 @@ class YamlMap {
   std::string path_;
   std::set<std::string> read_;
 };
+
+/// Throws InputError naming the file, the key and both lines if a mapping anywhere in `doc`
+/// gives a key twice (yaml-cpp would silently keep the first).
+void RefuseDuplicateKeys(const YAML::Node& doc, const std::string& file);
+
+/// Throws InputError "file: the file is empty; <expected>" for a document with nothing in it.
+void RefuseEmptyDocument(const YAML::Node& doc, const std::string& file,
+                         const std::string& expected);
+
+/// A copy of `doc` with the value at `dotted_path` set to `value`: the mappings along the path
+/// are new, every other node is shared with `doc` and so keeps its line number for messages
+/// (YAML::Clone loses them). Neither `doc` nor `value` is changed. Throws InputError when a
+/// step of the path holds a value that is not a mapping.
+YAML::Node WithValueAt(const YAML::Node& doc, const std::string& dotted_path,
+                       const YAML::Node& value);
 
 }  // namespace cropsim

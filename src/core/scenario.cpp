@@ -116,7 +116,7 @@ void ReadRobot(YamlMap& m, RobotConfig* r) {
   m.Read("urdf", &r->urdf);
   m.Read("base_link", &r->base_link);
   m.Read("tip_link", &r->tip_link);
-  m.ReadVector("base_xy_m", &r->base_xy_m, 2);
+  m.ReadVector("base_xy_m", &r->base_xy_m, 2, -100, 100);  // [m] within a greenhouse
   m.Read("base_yaw_rad", &r->base_yaw_rad, -7, 7);
   m.ReadVector("start_q", &r->start_q);
   m.Finish();
@@ -161,6 +161,7 @@ Scenario DefaultScenario() {
 Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
   Scenario s = DefaultScenario();
   s.source = source_name;
+  RefuseDuplicateKeys(doc, source_name);
   YamlMap root(doc, source_name);
   root.Read("seed", &s.seed);
   if (auto m = root.Child("crop")) ReadCrop(*m, &s.crop);
@@ -169,10 +170,9 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
   if (auto m = root.Child("planner")) {
     // The planner's own parameters are checked by the planning library (trial pipeline);
     // here only the name, which selects them.
-    s.planner = YAML::Clone(root.Raw("planner"));
-    if (s.planner.IsNull()) s.planner = YAML::Node(YAML::NodeType::Map);
     m->ReadEnum("name", &s.planner_name, {"heuristic", "navfn", "straight"});
-    s.planner["name"] = s.planner_name;
+    // The user's nodes are shared, not cloned, so the planner's errors keep their lines.
+    s.planner = WithValueAt(root.Raw("planner"), "name", YAML::Node(s.planner_name));
   }
   if (auto m = root.Child("stem_estimate")) {
     m->ReadEnum("mode", &s.stem_estimate.mode, {"oracle", "injected"});
@@ -215,6 +215,10 @@ Scenario LoadScenarioFile(const std::string& file) {
   } catch (const YAML::Exception& e) {
     throw InputError(file + ": not valid YAML: " + e.what());
   }
+  RefuseEmptyDocument(doc, file,
+                      "expected a scenario (a mapping of keys); to use the defaults, give no "
+                      "scenario file");
+  RefuseDuplicateKeys(doc, file);
   return LoadScenario(doc, file);
 }
 

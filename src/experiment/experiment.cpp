@@ -14,7 +14,7 @@ namespace cropsim::experiment {
 
 int Experiment::num_cells() const {
   int n = 1;
-  for (const auto& f : factors) n *= static_cast<int>(f.levels.size());
+  for (const auto& f : factors) n *= static_cast<int>(f.levels.size());  // bounded by Parse
   return n;
 }
 
@@ -31,6 +31,7 @@ bool ValidPathSyntax(const std::string& p) {
 Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::path& dir) {
   Experiment e;
   e.source = source;
+  e.scenario_source = source;
   m.Read("name", &e.name);
   m.Read("seed", &e.seed);
   m.Read("trials_per_cell", &e.trials_per_cell, 1, 1000000);
@@ -41,7 +42,7 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
   if (inline_scenario) {
     YAML::Node s = m.Raw("scenario");
     if (!s.IsMap()) m.Fail("scenario", "must be a mapping (a scenario document)");
-    e.base_scenario = YAML::Clone(s);
+    e.base_scenario = s;  // shared, not cloned: messages keep the file's line numbers
   } else if (file_scenario) {
     std::string f;
     m.Read("scenario_file", &f);
@@ -55,6 +56,8 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
     }
     if (!e.base_scenario.IsMap() && !e.base_scenario.IsNull())
       m.Fail("scenario_file", "'" + path.string() + "' must hold a mapping");
+    RefuseDuplicateKeys(e.base_scenario, path.string());
+    e.scenario_source = path.string();
   }
   if (!e.base_scenario || e.base_scenario.IsNull())
     e.base_scenario = YAML::Node(YAML::NodeType::Map);
@@ -69,6 +72,11 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
     if (!ValidPathSyntax(f.path))
       fm.Fail("path", "'" + f.path + "' is not a dotted scenario path like 'planner.name'");
     if (seen.count(f.path)) fm.Fail("path", "factor '" + f.path + "' is given twice");
+    if (f.path == "seed" || f.path.rfind("seed.", 0) == 0)
+      fm.Fail("path",
+              "'seed' cannot be a factor: every trial's seed is derived from the experiment's "
+              "seed and the trial index (repetitions are the trials of a cell; use "
+              "trials_per_cell, or change the experiment's seed)");
     seen.insert(f.path);
     f.label = f.path;
     fm.Read("label", &f.label);
@@ -82,6 +90,16 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
     e.factors.push_back(std::move(f));
   }
   if (e.factors.empty()) m.Fail("factors", "is an empty list; an experiment needs a factor");
+  // Trial indices are ints: the crossed cells times the repetitions must fit.
+  long long total = e.trials_per_cell;
+  std::string product = std::to_string(e.trials_per_cell) + " trials per cell";
+  for (const auto& f : e.factors) {
+    total *= static_cast<long long>(f.levels.size());
+    product += " x " + std::to_string(f.levels.size()) + " levels";
+    if (total > kMaxTrials)
+      m.Fail("trials_per_cell", product + " gives more than " + std::to_string(kMaxTrials) +
+                                    " trials, the most an experiment can hold; split it");
+  }
   m.Finish();
   if (e.name.empty()) e.name = std::filesystem::path(source).stem().string();
 
@@ -213,7 +231,7 @@ nlohmann::json CellFactors(const Experiment& e, int cell) {
   return f;
 }
 
-TrialSpec MakeTrial(const Experiment& e, int index) {
+TrialSpec MakeTrial(const Experiment& e, int index, bool keep_lines) {
   CROPSIM_CHECK(index >= 0 && index < e.num_trials(),
                 "trial index " << index << " outside [0, " << e.num_trials() << ")");
   TrialSpec t;
@@ -222,8 +240,20 @@ TrialSpec MakeTrial(const Experiment& e, int index) {
   t.repetition = index % e.trials_per_cell;
   t.seed = DeriveSeed(e.seed, "trial", static_cast<uint64_t>(index));
   t.factors = CellFactors(e, t.cell);
-  t.scenario = YAML::Clone(e.base_scenario);
   int rest = t.cell;
+  if (keep_lines) {
+    // Copy-on-write along the factor paths: the rest is shared with the base scenario, so a
+    // message about one of its keys names its line in the file.
+    t.scenario = e.base_scenario;
+    for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
+      const int n = static_cast<int>(e.factors[i].levels.size());
+      t.scenario = WithValueAt(t.scenario, e.factors[i].path, e.factors[i].levels[rest % n]);
+      rest /= n;
+    }
+    t.scenario = WithValueAt(t.scenario, "seed", YAML::Node(t.seed));
+    return t;
+  }
+  t.scenario = YAML::Clone(e.base_scenario);
   for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
     const int n = static_cast<int>(e.factors[i].levels.size());
     SetPath(t.scenario, e.factors[i].path, e.factors[i].levels[rest % n]);

@@ -18,9 +18,13 @@ struct Factor {
   std::vector<YAML::Node> levels;  // at least one
 };
 
+/// The most trials an experiment may hold (trial indices are ints).
+inline constexpr long long kMaxTrials = 2147483647;
+
 struct Experiment {
   std::string name;
-  std::string source;  // file it came from, or "<built-in NAME>"
+  std::string source;           // file it came from, or "<built-in NAME>"
+  std::string scenario_source;  // file of the base scenario (scenario_file), else `source`
   uint64_t seed = 1;
   int trials_per_cell = 10;     // repetitions of each cell, each with its own seed
   YAML::Node base_scenario;     // a scenario document (mapping)
@@ -53,7 +57,11 @@ struct TrialSpec {
   YAML::Node scenario;     // the base scenario with the cell's levels and "seed" applied
 };
 
-TrialSpec MakeTrial(const Experiment& e, int index);
+/// Trial `index` of the experiment. Its scenario is a deep copy of the base (safe to use on any
+/// thread); with keep_lines it shares the base's nodes instead, so messages about them name
+/// their lines, but it must then stay on the thread that owns the experiment (yaml-cpp nodes
+/// that share memory are not thread-safe): for validation and single trials.
+TrialSpec MakeTrial(const Experiment& e, int index, bool keep_lines = false);
 /// The factor levels of cell `cell` as {path: level}.
 nlohmann::json CellFactors(const Experiment& e, int cell);
 

@@ -104,9 +104,9 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
   // Every cell's scenario is checked before anything is written: a bad factor path or level
   // fails now, not after an hour of trials.
   for (int c = 0; c < e.num_cells(); ++c) {
-    const TrialSpec t = MakeTrial(e, c * e.trials_per_cell);
+    const TrialSpec t = MakeTrial(e, c * e.trials_per_cell, /*keep_lines=*/true);
     try {
-      validate(t.scenario, e.source);
+      validate(t.scenario, e.scenario_source);
     } catch (const InputError& ex) {
       throw InputError(e.source + ": cell " + std::to_string(c) + " " + t.factors.dump() + ": " +
                        ex.what());
@@ -264,7 +264,7 @@ TrialSpec TrialFromResults(const std::string& results_dir, int index, Experiment
     throw InputError("--index " + std::to_string(index) + " is outside [0, " +
                      std::to_string(e.num_trials()) + ") for experiment '" + e.name + "' in " +
                      results_dir);
-  TrialSpec t = MakeTrial(e, index);
+  TrialSpec t = MakeTrial(e, index, /*keep_lines=*/true);
   if (experiment) *experiment = std::move(e);
   return t;
 }

@@ -32,10 +32,9 @@ json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); 
 /// The scenario's `planner` mapping in the planning library's layout (`name` is its `planner`).
 YAML::Node PlannerNode(const Scenario& s) {
   YAML::Node out(YAML::NodeType::Map);
-  if (s.planner.IsMap())
+  if (s.planner.IsMap())  // the user's key nodes, so that messages name their lines
     for (const auto& kv : s.planner)
-      out[kv.first.as<std::string>() == "name" ? "planner" : kv.first.as<std::string>()] =
-          kv.second;
+      if (kv.first.as<std::string>() != "name") out[kv.first] = kv.second;
   out["planner"] = s.planner_name;
   // The executor interpolates the joint trajectory to the physics rate; 120 Hz samples keep
   // the planner's IK (half its cost) accurate: same outcomes as 240 Hz on the lab seeds.

@@ -66,5 +66,41 @@ TEST(YamlMap, MissingFileAndBadSyntaxNameTheFile) {
             std::string::npos);
 }
 
+TEST(YamlMap, ADuplicateKeyAnywhereIsRefusedWithBothLines) {
+  const std::string why = InputErrorOf(
+      [] { YamlMap::LoadString("crop:\n  plants: 2\n  row_x_m: 1\n  plants: 3\n", "d.yaml"); });
+  EXPECT_NE(why.find("d.yaml: key 'plants' is given twice (lines 2 and 4)"), std::string::npos)
+      << why;
+  EXPECT_EQ(InputErrorOf([] { YamlMap::LoadString("a: 1\nb: {a: 2}\n", "ok.yaml"); }), "");
+}
+
+TEST(YamlMap, AnEmptyDocumentSaysSo) {
+  EXPECT_NE(InputErrorOf([] { YamlMap::LoadString("", "e.yaml"); }).find("the file is empty"),
+            std::string::npos);
+}
+
+TEST(YamlMap, ListElementsOutOfRangeNameTheElementAndTheRange) {
+  auto m = YamlMap::LoadString("xy: [1e308, 0]\n", "v.yaml");
+  std::vector<double> v;
+  const std::string why = InputErrorOf([&] { m.ReadVector("xy", &v, 2, -100, 100); });
+  EXPECT_NE(why.find("key 'xy' (line 1): element 0 = 1e+308 is out of range; expected [-100, 100]"),
+            std::string::npos)
+      << why;
+}
+
+TEST(WithValueAt, ChangesOnlyTheCopyAndKeepsTheLinesOfTheRest) {
+  const YAML::Node doc = YAML::Load("a: 1\nb:\n  c: 2\n  d: 3\n");
+  const YAML::Node out = WithValueAt(doc, "b.c", YAML::Node(9));
+  EXPECT_EQ(out["b"]["c"].as<int>(), 9);
+  EXPECT_EQ(doc["b"]["c"].as<int>(), 2);
+  EXPECT_EQ(out["b"]["d"].Mark().line + 1, 4);  // shared with doc: its line survives
+  EXPECT_EQ(out["a"].as<int>(), 1);
+  const YAML::Node deeper = WithValueAt(doc, "e.f", YAML::Node(1));
+  EXPECT_EQ(deeper["e"]["f"].as<int>(), 1);
+  EXPECT_FALSE(doc["e"]);
+  EXPECT_NE(InputErrorOf([&] { WithValueAt(doc, "a.x", YAML::Node(1)); }).find("holds a value"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace cropsim

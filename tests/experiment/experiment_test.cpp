@@ -4,8 +4,13 @@
 
 #include "tests/common/input_error.h"
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 #include <set>
 
+#include "core/config.h"
 #include "core/error.h"
 
 namespace cropsim::experiment {
@@ -109,6 +114,78 @@ TEST(SetPath, CreatesIntermediateMappingsAndRefusesToOverwriteAValue) {
   SetPath(doc, "b.c.d", YAML::Node(2.5));
   EXPECT_DOUBLE_EQ(doc["b"]["c"]["d"].as<double>(), 2.5);
   EXPECT_THROW(SetPath(doc, "a.x", YAML::Node(1)), InputError);
+}
+
+TEST(Experiment, BothWaysOfMakingATrialGiveTheSameScenario) {
+  const Experiment e = LoadExperimentString(kExperiment, "t.yaml");
+  for (int k : {0, 13, 23}) {
+    const TrialSpec copy = MakeTrial(e, k), shared = MakeTrial(e, k, true);
+    EXPECT_EQ(YamlToJson(copy.scenario), YamlToJson(shared.scenario)) << k;
+  }
+  EXPECT_FALSE(e.base_scenario["planner"]);  // sharing changed nothing in the base either
+}
+
+TEST(Experiment, ASecondFactorsKeyIsRefusedNotDropped) {
+  const std::string why = cropsim::testing::InputErrorOf([] {
+    LoadExperimentString(
+        "name: d\nfactors:\n  - {path: planner.name, levels: [heuristic]}\n"
+        "factors:\n  - {path: stem_estimate.error_m, levels: [0, 0.01]}\n",
+        "d.yaml");
+  });
+  EXPECT_NE(why.find("d.yaml: key 'factors' is given twice (lines 2 and 4)"), std::string::npos)
+      << why;
+}
+
+TEST(Experiment, SeedIsRefusedAsAFactor) {
+  const std::string why = cropsim::testing::InputErrorOf([] {
+    LoadExperimentString("name: s\nfactors:\n  - {path: seed, levels: [1, 2]}\n", "s.yaml");
+  });
+  EXPECT_NE(why.find("'seed' cannot be a factor"), std::string::npos) << why;
+  EXPECT_NE(why.find("line 3"), std::string::npos) << why;
+}
+
+TEST(Experiment, MoreTrialsThanAnIntHoldsIsRefused) {
+  std::string levels;
+  for (int i = 0; i < 2500; ++i) levels += (i ? ", " : "") + std::to_string(i * 1e-4);
+  const std::string why = cropsim::testing::InputErrorOf([&] {
+    LoadExperimentString(
+        "name: big\ntrials_per_cell: 1000000\nfactors:\n"
+        "  - {path: stem_estimate.error_m, levels: [" +
+            levels + "]}\n",
+        "big.yaml");
+  });
+  EXPECT_NE(why.find("1000000 trials per cell x 2500 levels"), std::string::npos) << why;
+  // The largest that fits is accepted and counted exactly.
+  const Experiment e = LoadExperimentString(
+      "name: ok\ntrials_per_cell: 1000000\nfactors:\n  - {path: planner.name, levels: [a, b]}\n",
+      "ok.yaml");
+  EXPECT_EQ(e.num_trials(), 2000000);
+}
+
+TEST(Experiment, AnEmptyFileSaysItIsEmpty) {
+  const std::string why =
+      cropsim::testing::InputErrorOf([] { LoadExperimentString("\n# nothing\n", "e.yaml"); });
+  EXPECT_NE(why.find("e.yaml: the file is empty"), std::string::npos) << why;
+}
+
+TEST(Experiment, AScenarioFilesKeysAreBlamedOnThatFileWithTheirLine) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("cropsim-exp-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "base.yaml") << "seed: 3\ncrop:\n  plants: 4\n";
+  std::ofstream(dir / "exp.yaml")
+      << "name: x\nscenario_file: base.yaml\nfactors:\n  - {path: planner.name, levels: [a]}\n";
+  const Experiment e = LoadExperimentFile((dir / "exp.yaml").string());
+  EXPECT_EQ(e.scenario_source, (dir / "base.yaml").string());
+  const TrialSpec t = MakeTrial(e, 0, /*keep_lines=*/true);
+  YamlMap root(t.scenario, e.scenario_source);
+  auto crop = root.Child("crop");
+  const std::string why = cropsim::testing::InputErrorOf([&] {
+    int plants = 0;
+    crop->Read("plants", &plants, 10, 20);
+  });
+  EXPECT_NE(why.find("base.yaml: key 'crop.plants' (line 3)"), std::string::npos) << why;
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
