@@ -394,6 +394,8 @@ const char* IkStatusName(IkStatus status) {
       return "max iterations";
     case IkStatus::kSelfCollision:
       return "self-collision";
+    case IkStatus::kUnreachable:
+      return "unreachable";
   }
   return "?";
 }
@@ -417,9 +419,20 @@ IkResult SolvePoseIk(const RobotModel& model, const Eigen::Isometry3d& X_BT_targ
   Workspace ws(model);
   Rng rng(options.seed);
   IkResult best;
+  // The clamped seed stands until an attempt does better (for a target so far that every cost
+  // overflows, it is the answer).
+  best.q = q_seed;
+  ClampToLimits(model, &best.q);
+  ForwardKinematics(model, best.q, &ws.data);
+  best.position_error_m = (X_BT_target.translation() - ws.data.X_BT.translation()).stableNorm();
+  best.orientation_error_rad = RotationError(X_BT_target.linear(), ws.data.X_BT.linear()).norm();
   double best_cost = std::numeric_limits<double>::infinity();
+  const double reach = ReachBound(model);
+  const double distance_m = X_BT_target.translation().stableNorm();  // no overflow at 1e200
+  // Beyond 1000 reaches the residual is the distance itself: no attempt can tell more.
+  const int restarts = distance_m > 1000 * reach ? -1 : options.max_restarts;
   Eigen::VectorXd q = q_seed;
-  for (int attempt = 0; attempt <= options.max_restarts; ++attempt) {
+  for (int attempt = 0; attempt <= restarts; ++attempt) {
     if (attempt > 0) DrawConfiguration(model, &rng, &q);
     Attempt a = Descend(model, X_BT_target, options, &ws, &q);
     IkStatus status = a.status;
@@ -453,8 +466,21 @@ IkResult SolvePoseIk(const RobotModel& model, const Eigen::Isometry3d& X_BT_targ
   if (best.status != IkStatus::kConverged && best.status != IkStatus::kSelfCollision) {
     ForwardKinematics(model, best.q, &ws.data);
     best.min_self_distance_m = SelfCollisionDistance(model, ws.data);
+    if (distance_m > reach) {
+      best.status = IkStatus::kUnreachable;
+      best.beyond_reach_m = distance_m - reach;
+    }
   }
   return best;
+}
+
+double ReachBound(const RobotModel& model) {
+  double r = model.X_NT.translation().norm();
+  for (const JointModel& j : model.joints) {
+    r += j.X_PJ.translation().norm();
+    if (j.type == JointType::kPrismatic) r += std::max(std::abs(j.lower), std::abs(j.upper));
+  }
+  return r;
 }
 
 double SecondaryCost(const RobotModel& model, const IkOptions& options, const Eigen::VectorXd& q,

@@ -76,6 +76,7 @@ enum class IkStatus {
   kSingular,       // stalled at a singular configuration (σ_min < singular_threshold)
   kMaxIterations,  // out of iterations (or stalled with no joint at a limit, J not singular)
   kSelfCollision,  // reached the target only in self-collision
+  kUnreachable,    // the target is farther from the base than the chain can reach (ReachBound)
 };
 const char* IkStatusName(IkStatus status);
 
@@ -87,12 +88,20 @@ struct IkResult {
   int iterations = 0;              // over all attempts
   int attempts = 0;                // 1 + restarts used
   double min_self_distance_m = 0;  // at q (+∞ without collision pairs)
+  double beyond_reach_m = 0;       // kUnreachable: target distance from B minus ReachBound [m]
   bool converged() const { return status == IkStatus::kConverged; }
 };
 
+/// An upper bound on the distance from the base origin any TCP position can have [m]: the sum
+/// of the chain's fixed offsets plus each prismatic joint's largest travel (triangle
+/// inequality). A target beyond it is kUnreachable whatever the solver does.
+double ReachBound(const RobotModel& model);
+
 /// Solves for X_BT_target from q_seed, then from random in-limit seeds (RandomConfiguration
 /// with Rng(options.seed)). Throws InputError for a non-finite target or seed, a seed of the
-/// wrong size or invalid options. Expected failures are statuses, not exceptions.
+/// wrong size or invalid options. Expected failures are statuses, not exceptions; a target
+/// beyond ReachBound is kUnreachable with the distance in beyond_reach_m, and q the best
+/// configuration found (the seed, clamped, for targets too far to try).
 IkResult SolvePoseIk(const RobotModel& model, const Eigen::Isometry3d& X_BT_target,
                      const Eigen::VectorXd& q_seed, const IkOptions& options = {});
 

@@ -54,7 +54,11 @@ void Run(const IkArgs& a) {
 
   std::cout << "robot '" << model.name << "' (" << model.dof() << " DOF), chain " << model.base_link
             << " -> " << model.tip_link << "\n";
-  std::cout << "status: " << planning::IkStatusName(r.status) << "\n";
+  std::cout << "status: " << planning::IkStatusName(r.status);
+  if (r.status == planning::IkStatus::kUnreachable)
+    std::cout << " (the target is " << r.beyond_reach_m << " m beyond the chain's reach of "
+              << planning::ReachBound(model) << " m from " << model.base_link << ")";
+  std::cout << "\n";
   std::cout << std::setprecision(6) << "q:";
   for (int i = 0; i < r.q.size(); ++i) std::cout << " " << r.q[i];
   std::cout << "\n";

@@ -52,6 +52,27 @@ TEST(IkCli, WrongSizeSeedExitsWithCode2) {
       << r.output;
 }
 
+TEST(IkCli, AWrongNumberOfPoseValuesExitsWithCode2) {
+  for (const char* pose : {"--pose 1 2 3", "--pose 1 2 3 4 5 6 7"}) {
+    const CliRun r = Cropsim(std::string("ik ") + pose);
+    EXPECT_EQ(r.exit_code, 2) << pose << ": " << r.output;
+    EXPECT_NE(r.output.find("--pose"), std::string::npos) << r.output;
+  }
+  EXPECT_EQ(Cropsim("ik --help").exit_code, 0);
+}
+
+TEST(IkCli, AFarTargetIsUnreachableWithTheDistanceNotAnInternalError) {
+  const CliRun far = Cropsim("ik --pose 3 0 1 0 0 0");
+  EXPECT_EQ(far.exit_code, 0) << far.output;
+  EXPECT_NE(far.output.find("status: unreachable (the target is 0.577"), std::string::npos)
+      << far.output;
+  const CliRun absurd = Cropsim("ik --pose 1e200 0 0 0 0 0");
+  EXPECT_EQ(absurd.exit_code, 0) << absurd.output;
+  EXPECT_NE(absurd.output.find("status: unreachable (the target is 1e+200 m beyond"),
+            std::string::npos)
+      << absurd.output;
+}
+
 }  // namespace
 
 namespace {

@@ -146,15 +146,18 @@ TEST(PoseIk, SolutionStaysWithinJointLimitsFromAnOutOfLimitSeed) {
   EXPECT_TRUE(model.WithinLimits(r.q, 0));
 }
 
-TEST(PoseIk, UnreachableTargetIsASingularStatusWithTheResidualNotAnException) {
+TEST(PoseIk, UnreachableTargetIsAnUnreachableStatusWithTheDistanceNotAnException) {
   const RobotModel model = BuiltInArm();
   const Eigen::Isometry3d X_BT_d = PoseFromW((Vector6d() << 4.0, 0, 1.0, 0, 0, 0).finished());
   IkOptions options;
   options.max_restarts = 3;
   const IkResult r = SolvePoseIk(model, X_BT_d, model.MidConfiguration(), options);
   EXPECT_FALSE(r.converged());
-  // It stalls at the stretched arm, a singular configuration, with no joint at a limit.
-  EXPECT_EQ(r.status, IkStatus::kSingular) << IkStatusName(r.status);
+  // It stalls at the stretched arm (a singular configuration), but the target is beyond any
+  // reach: that, with how far, is what the status says.
+  EXPECT_EQ(r.status, IkStatus::kUnreachable) << IkStatusName(r.status);
+  EXPECT_NEAR(r.beyond_reach_m, std::hypot(4.0, 1.0) - ReachBound(model), 1e-12);
+  EXPECT_GT(r.beyond_reach_m, 0);
   EXPECT_EQ(r.attempts, 4);
   EXPECT_TRUE(model.WithinLimits(r.q));
   const Residual res = ResidualOf(model, X_BT_d, r.q);
@@ -162,6 +165,32 @@ TEST(PoseIk, UnreachableTargetIsASingularStatusWithTheResidualNotAnException) {
   // The best is the arm stretched towards the target: shoulder at x = 0.14 m, shoulder to TCP
   // 0.35 + 0.30 + 0.20 + 0.13 = 0.98 m, so 4 − 0.14 − 0.98 = 2.88 m short.
   EXPECT_NEAR(res.position_m, 2.88, 1e-3);
+  // The bound is conservative: the true shortfall is at least the distance beyond it.
+  EXPECT_LE(r.beyond_reach_m, res.position_m);
+}
+
+TEST(PoseIk, AnAbsurdlyFarTargetIsUnreachableWithTheClampedSeed) {
+  const RobotModel model = BuiltInArm();
+  const Eigen::Isometry3d X_BT_d = PoseFromW((Vector6d() << 1e200, 0, 0, 0, 0, 0).finished());
+  const IkResult r = SolvePoseIk(model, X_BT_d, model.MidConfiguration());
+  EXPECT_EQ(r.status, IkStatus::kUnreachable);
+  ASSERT_EQ(r.q.size(), model.dof());
+  EXPECT_EQ(r.q, model.MidConfiguration());
+  EXPECT_NEAR(r.beyond_reach_m / 1e200, 1.0, 1e-12);
+  EXPECT_TRUE(std::isfinite(r.position_error_m));
+}
+
+TEST(PoseIk, ReachBoundCoversEveryConfiguration) {
+  const RobotModel model = BuiltInArm();
+  RobotData data(model);
+  Rng rng(3);
+  double farthest = 0;
+  for (int k = 0; k < 2000; ++k) {
+    ForwardKinematics(model, RandomConfiguration(model, &rng), &data);
+    farthest = std::max(farthest, data.X_BT.translation().norm());
+  }
+  EXPECT_LE(farthest, ReachBound(model));
+  EXPECT_GT(farthest, 0.6 * ReachBound(model));  // and it is not absurdly loose
 }
 
 TEST(PoseIk, TargetBeyondTheLiftIsReportedAsJointLimits) {
