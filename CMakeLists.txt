@@ -30,6 +30,7 @@ find_package(orocos_kdl REQUIRED)
 find_package(Bullet REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Threads REQUIRED)
+find_package(assimp REQUIRED)
 
 # Git revision and host go into every result header.
 execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}

@@ -1,4 +1,5 @@
 // `cropsim robot`: prints the chain and the TCP pose at zero and at a given configuration.
+#include <array>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -31,13 +32,12 @@ void Run(const RobotArgs& a) {
   for (const auto& w : model.warnings) std::cerr << "warning: " << w << "\n";
   std::cout << "robot '" << model.name << "' from " << model.source << ": " << model.dof()
             << " DOF, chain " << model.base_link << " -> " << model.tip_link << "\n";
-  std::cout << std::left << std::setw(4) << "#" << std::setw(18) << "joint" << std::setw(12)
-            << "type" << std::setw(26) << "axis" << std::setw(24) << "limits"
-            << "v_max\n";
+  // Columns as wide as their longest entry, so long joint names do not push the rest out.
+  std::vector<std::array<std::string, 6>> rows;
   for (int i = 0; i < model.dof(); ++i) {
     const auto& j = model.joints[i];
     const bool lin = j.type == JointType::kPrismatic;
-    std::ostringstream axis, lim;
+    std::ostringstream axis, lim, vel;
     axis << std::fixed << std::setprecision(2) << "(" << j.axis_J.x() << ", " << j.axis_J.y()
          << ", " << j.axis_J.z() << ")";
     if (j.type == JointType::kContinuous) {
@@ -48,10 +48,22 @@ void Run(const RobotArgs& a) {
       lim << std::fixed << std::setprecision(1) << "[" << j.lower * 180 / std::numbers::pi << ", "
           << j.upper * 180 / std::numbers::pi << "] deg";
     }
-    std::cout << std::setw(4) << i + 1 << std::setw(18) << j.name << std::setw(12)
-              << JointTypeName(j.type) << std::setw(26) << axis.str() << std::setw(24) << lim.str()
-              << std::setprecision(2) << j.velocity_max << (lin ? " m/s" : " rad/s") << "\n";
+    vel << std::fixed << std::setprecision(2) << j.velocity_max << (lin ? " m/s" : " rad/s");
+    rows.push_back(
+        {std::to_string(i + 1), j.name, JointTypeName(j.type), axis.str(), lim.str(), vel.str()});
   }
+  const std::array<std::string, 6> head = {"#", "joint", "type", "axis", "limits", "v_max"};
+  std::array<size_t, 6> width{};
+  for (size_t c = 0; c < 6; ++c) width[c] = head[c].size();
+  for (const auto& r : rows)
+    for (size_t c = 0; c < 6; ++c) width[c] = std::max(width[c], r[c].size());
+  auto print = [&](const std::array<std::string, 6>& r) {
+    std::cout << std::left;
+    for (size_t c = 0; c < 5; ++c) std::cout << std::setw(static_cast<int>(width[c] + 2)) << r[c];
+    std::cout << r[5] << "\n";
+  };
+  print(head);
+  for (const auto& r : rows) print(r);
   std::cout << std::right << model.capsules.size() << " collision capsules, "
             << model.collision_pairs.size() << " self-collision pairs\n";
   RobotData data(model);

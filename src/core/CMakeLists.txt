@@ -15,6 +15,7 @@ add_library(cropsim_core
   scene.cpp
   process.cpp
   robot_model.cpp
+  urdf_loader.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_urdf.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
 )
@@ -22,6 +23,6 @@ add_library(cropsim::core ALIAS cropsim_core)
 target_include_directories(cropsim_core PUBLIC ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
 target_link_libraries(cropsim_core
   PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
-  PRIVATE urdfdom::urdfdom_model)
+  PRIVATE urdfdom::urdfdom_model assimp::assimp)
 target_compile_definitions(cropsim_core PUBLIC
   CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

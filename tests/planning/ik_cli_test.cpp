@@ -4,7 +4,10 @@
 #include <sys/wait.h>
 #include <array>
 #include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -50,6 +53,37 @@ TEST(IkCli, WrongSizeSeedExitsWithCode2) {
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("--seed-q has 3 values; the chain has 9 joints"), std::string::npos)
       << r.output;
+}
+
+TEST(RobotCli, TheJointTableKeepsItsColumnsWithLongJointNames) {
+  const std::string urdf = ::testing::TempDir() + "/cropsim_long_names.urdf";
+  {
+    std::ofstream out(urdf);
+    out << "<robot name='r'><link name='a'/><link name='b'/><link name='c'/>"
+           "<joint name='a_joint_name_much_longer_than_the_column' type='revolute'><parent "
+           "link='a'/><child link='b'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' "
+           "velocity='1' effort='1'/></joint><joint name='j2' type='prismatic'><parent "
+           "link='b'/><child link='c'/><origin xyz='0.3 0 0'/><axis xyz='1 0 0'/><limit "
+           "lower='0' upper='0.5' velocity='0.2' effort='1'/></joint></robot>";
+  }
+  const CliRun r = Cropsim("robot --urdf " + urdf + " --base a --tip c");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::istringstream lines(r.output);
+  std::string line;
+  std::vector<std::string> table;
+  while (std::getline(lines, line))
+    if (line.rfind("#  ", 0) == 0 || line.rfind("1  ", 0) == 0 || line.rfind("2  ", 0) == 0)
+      table.push_back(line);
+  ASSERT_EQ(table.size(), 3u) << r.output;
+  // Every column starts where its header does.
+  for (const char* column : {"type", "axis", "limits", "v_max"}) {
+    const size_t at = table[0].find(column);
+    ASSERT_NE(at, std::string::npos);
+    for (size_t k = 1; k < 3; ++k) {
+      EXPECT_NE(table[k][at], ' ') << column << " in: " << table[k];
+      EXPECT_EQ(table[k][at - 1], ' ') << column << " in: " << table[k];
+    }
+  }
 }
 
 TEST(IkCli, AWrongNumberOfPoseValuesExitsWithCode2) {
