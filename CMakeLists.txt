@@ -9,6 +9,7 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
@@ -16,7 +17,9 @@ endif()
 # No -march=native: Eigen alignment must match the prebuilt PCL/Bullet libraries.
 add_compile_options(-Wall -Wextra)
 if(CROPSIM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # UBSan findings are fatal, so a test run under the sanitizers fails on them.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -49,6 +52,31 @@ add_subdirectory(src/trial)
 add_subdirectory(src/experiment)
 add_subdirectory(bench)
 add_subdirectory(src/cli)
+
+# Installing: the cropsim program with its plot scripts (<prefix>/share/cropsim/plot, found
+# beside the binary), and the Bullet-free libraries for a researcher's own C++ code:
+# find_package(cropsim) gives cropsim::core (geometry, scenario, robot model) and
+# cropsim::planning (planners, time scaling, IK). Only public headers are installed.
+install(TARGETS cropsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY tools/plot/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cropsim/plot
+        FILES_MATCHING PATTERN "*.py")
+install(TARGETS cropsim_core cropsim_planning EXPORT cropsimTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY src/core/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cropsim/core
+        FILES_MATCHING PATTERN "*.h")
+install(DIRECTORY planning/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cropsim/planning
+        FILES_MATCHING PATTERN "*.h" PATTERN "*_internal.h" EXCLUDE)
+install(EXPORT cropsimTargets NAMESPACE cropsim::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cropsim)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/cropsimConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/cropsimConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cropsim)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/cropsimConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/cropsimConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/cropsimConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cropsim)
 
 if(CROPSIM_BUILD_TESTS)
   enable_testing()

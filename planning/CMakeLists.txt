@@ -1,6 +1,8 @@
 # planning: workspace planners, 6-D completion, time scaling, redundant IK. Core only: no Bullet, no PCL.
 add_library(cropsim_planning
-  ik.cpp
+  ik_costs.cpp
+  pose_ik.cpp
+  trajectory_ik.cpp
   planar_path.cpp
   navigation_function.cpp
   scene.cpp
@@ -11,3 +13,4 @@ add_library(cropsim_planning
 )
 add_library(cropsim::planning ALIAS cropsim_planning)
 target_link_libraries(cropsim_planning PUBLIC cropsim::core)
+set_target_properties(cropsim_planning PROPERTIES EXPORT_NAME planning)

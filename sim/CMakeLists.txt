@@ -51,6 +51,7 @@ add_library(cropsim_sim
   plant_joint.cpp
   plant_tree_solver.cpp
   execution.cpp
+  options.cpp
   snapshot.cpp
 )
 add_library(cropsim::sim ALIAS cropsim_sim)

@@ -190,6 +190,8 @@ ExecutionResult ExecuteHarvest(World& world, const RobotModel& robot,
                                const JointTrajectory& approach, const FruitRef& target,
                                const ExecutionOptions& o) {
   (void)robot;
+  std::string why;
+  if (!o.IsValid(&why)) throw InputError("execution options: " + why);
   ExecutionResult r;
   const double t0 = world.time_s();
   auto finish = [&](double sq, int n) {

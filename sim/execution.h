@@ -39,6 +39,8 @@ struct ExecutionOptions {
   double grasp_hold_s = 0.2;      // gripper closing and cutting
   double arrive_s = 0.1;          // servo settling at the end of the approach
   int record_every = 0;           // keep every k-th executed configuration (0: none)
+  /// False with the first bad field and its value in *why.
+  bool IsValid(std::string* why) const;
 };
 
 struct ExecutionResult {

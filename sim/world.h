@@ -42,6 +42,8 @@ struct WorldOptions {
   double sleep_linear_m_s = 0.02;     // a plant island at rest below these speeds for 2 s
   double sleep_angular_rad_s = 0.05;  // sleeps (Bullet's deactivation) until touched
   bool allow_sleeping = true;         // resting plant parts sleep until touched (Bullet islands)
+  /// False with the first bad field and its value in *why (e.g. rate_hz 0 would divide by 0).
+  bool IsValid(std::string* why) const;
 };
 
 /// Categories of arm contacts (parameters.md harvest outcome).

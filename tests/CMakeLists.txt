@@ -16,3 +16,16 @@ add_subdirectory(core)
 add_subdirectory(planning)
 add_subdirectory(sim)
 add_subdirectory(experiment)
+
+# The module walls of architecture.md, checked on every test run.
+add_test(NAME Walls.IncludesStayInsideTheirModules
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/walls/include_walls_test.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME Walls.TheCheckRefusesACrossing
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/walls/include_walls_selftest.sh
+                 ${CMAKE_CURRENT_SOURCE_DIR}/walls/include_walls_test.sh)
+
+# cmake --install gives a working cropsim and an importable cropsim:: package.
+add_test(NAME Install.BinaryAndPackageWork
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(Install.BinaryAndPackageWork PROPERTIES TIMEOUT 300)

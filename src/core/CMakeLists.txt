@@ -20,9 +20,14 @@ add_library(cropsim_core
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
 )
 add_library(cropsim::core ALIAS cropsim_core)
-target_include_directories(cropsim_core PUBLIC ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
+target_include_directories(cropsim_core PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/cropsim>)
 target_link_libraries(cropsim_core
   PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
   PRIVATE urdfdom::urdfdom_model assimp::assimp)
+# The source path is for the build tree (tests, the fallback of DataFile); an installed cropsim
+# finds its files beside its binary and does not hand the path to consumers.
 target_compile_definitions(cropsim_core PUBLIC
-  CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  $<BUILD_INTERFACE:CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}">)
+set_target_properties(cropsim_core PROPERTIES EXPORT_NAME core)

@@ -72,19 +72,27 @@ YAML::Node WithValueAtImpl(const YAML::Node& doc, const std::string& full_path, 
                            const YAML::Node& value) {
   const size_t dot = full_path.find('.', begin);
   const std::string key = full_path.substr(begin, dot == std::string::npos ? dot : dot - begin);
+  auto replacement = [&](const YAML::Node& child) {
+    if (dot == std::string::npos) return value;
+    if (child && !child.IsNull() && !child.IsMap())
+      throw InputError("factor path '" + full_path + "': '" + full_path.substr(0, dot) +
+                       "' holds a value, not a mapping");
+    return WithValueAtImpl(child, full_path, dot + 1, value);
+  };
+  // Keys keep their order (digests depend on it); the changed one is replaced in place.
   YAML::Node copy(YAML::NodeType::Map);
-  if (doc.IsMap())
-    for (const auto& kv : doc)
-      if (!(kv.first.IsScalar() && kv.first.Scalar() == key)) copy[kv.first] = kv.second;
-  if (dot == std::string::npos) {
-    copy[key] = value;
-    return copy;
+  bool found = false;
+  if (doc.IsMap()) {
+    for (const auto& kv : doc) {
+      if (kv.first.IsScalar() && kv.first.Scalar() == key) {
+        copy[kv.first] = replacement(kv.second);
+        found = true;
+      } else {
+        copy[kv.first] = kv.second;
+      }
+    }
   }
-  const YAML::Node child = doc.IsMap() ? doc[key] : YAML::Node();
-  if (child && !child.IsNull() && !child.IsMap())
-    throw InputError("factor path '" + full_path + "': '" + full_path.substr(0, dot) +
-                     "' holds a value, not a mapping");
-  copy[key] = WithValueAtImpl(child ? child : YAML::Node(), full_path, dot + 1, value);
+  if (!found) copy[key] = replacement(YAML::Node());
   return copy;
 }
 }  // namespace

@@ -97,10 +97,25 @@ bool IsRetried(const nlohmann::json& record) {
 
 }  // namespace
 
+bool SweepOptions::IsValid(std::string* why) const {
+  std::string w;
+  if (out_dir.empty())
+    w = "out_dir is empty; expected a folder";
+  else if (threads < 0)
+    w = "threads = " + std::to_string(threads) + "; expected >= 0 (0: all cores)";
+  else if (shard.count < 1 || shard.index < 0 || shard.index >= shard.count)
+    w = "shard = " + std::to_string(shard.index) + "/" + std::to_string(shard.count) +
+        "; expected i/N with 0 <= i < N";
+  else if (!(progress_interval_s > 0) || !std::isfinite(progress_interval_s))
+    w = "progress_interval_s = " + std::to_string(progress_interval_s) + "; expected > 0 s";
+  if (why) *why = w;
+  return w.empty();
+}
+
 SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
                       const WorkerFactory& make_worker, const ScenarioValidator& validate) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (options.out_dir.empty()) throw InputError("sweep: --out is required");
+  if (std::string why; !options.IsValid(&why)) throw InputError("sweep options: " + why);
   // Every cell's scenario is checked before anything is written: a bad factor path or level
   // fails now, not after an hour of trials.
   for (int c = 0; c < e.num_cells(); ++c) {

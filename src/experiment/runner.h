@@ -46,6 +46,8 @@ struct SweepOptions {
   Shard shard;
   bool progress = true;             // progress on stderr (a bar on a terminal, lines otherwise)
   double progress_interval_s = 10;  // between plain lines when not a terminal [s]
+  /// False with the first bad field and its value in *why.
+  bool IsValid(std::string* why) const;
 };
 
 struct SweepSummary {

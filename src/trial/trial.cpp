@@ -332,6 +332,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   wo.max_speed_m_s = s.physics.max_speed_m_s;
   wo.max_kinetic_energy_J = s.physics.max_kinetic_energy_J;
   wo.implicit_springs = s.physics.implicit_springs;
+  if (std::string why; !wo.IsValid(&why)) throw InputError(s.source + ": physics: " + why);
   sim::World world(scene, *robot, q0, wo);
   timings["build"] = Since(t);
   t = Clock::now();

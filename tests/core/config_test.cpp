@@ -95,6 +95,9 @@ TEST(WithValueAt, ChangesOnlyTheCopyAndKeepsTheLinesOfTheRest) {
   EXPECT_EQ(doc["b"]["c"].as<int>(), 2);
   EXPECT_EQ(out["b"]["d"].Mark().line + 1, 4);  // shared with doc: its line survives
   EXPECT_EQ(out["a"].as<int>(), 1);
+  YAML::Emitter emitted;
+  emitted << out;
+  EXPECT_EQ(std::string(emitted.c_str()), "a: 1\nb:\n  c: 9\n  d: 3");  // key order kept
   const YAML::Node deeper = WithValueAt(doc, "e.f", YAML::Node(1));
   EXPECT_EQ(deeper["e"]["f"].as<int>(), 1);
   EXPECT_FALSE(doc["e"]);

@@ -347,6 +347,21 @@ TEST_F(RunnerTest, AThrowingTrialIsAnInternalErrorRetriedOnResume) {
   EXPECT_EQ(Records("a"), Records("whole"));
 }
 
+TEST(SweepOptions, NamesTheBadField) {
+  SweepOptions o;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why, "out_dir is empty; expected a folder");
+  o.out_dir = "x";
+  EXPECT_TRUE(o.IsValid(&why)) << why;
+  o.shard = {3, 2};
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why, "shard = 3/2; expected i/N with 0 <= i < N");
+  o.shard = {};
+  o.progress_interval_s = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+}
+
 TEST(ParseShard, AcceptsIOverNAndRejectsMalformedSpecs) {
   EXPECT_EQ(ParseShard("1/4").index, 1);
   EXPECT_EQ(ParseShard("1/4").count, 4);

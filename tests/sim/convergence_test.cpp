@@ -142,8 +142,11 @@ TEST(PlantSolverConvergence, StemLateralStiffnessMatchesIndependentChainStatics)
         "chain statics\n",
         preset.c_str(), static_cast<unsigned long>(seed), exact.stem_stiffness_N_m,
         sweeps.stem_stiffness_N_m, chain);
-    // The probe's contact reaches the stem through Bullet's 8 sweeps: a little soft.
-    EXPECT_NEAR(exact.stem_stiffness_N_m / chain, 1.0, 0.12) << preset << " seed " << seed;
+    // The probe's contact reaches the stem through Bullet's 8 sweeps: a little soft, within
+    // the README's 10 % (lab seed 1 is the worst, 9.8 %). A bare stem (no fruit) converges
+    // under 20 sweeps of Bullet's own solver too: that figure is held to the same 10 %.
+    EXPECT_NEAR(exact.stem_stiffness_N_m / chain, 1.0, 0.10) << preset << " seed " << seed;
+    EXPECT_NEAR(sweeps.stem_stiffness_N_m / chain, 1.0, 0.10) << preset << " seed " << seed;
   }
 }
 
@@ -157,8 +160,9 @@ TEST(PlantSolverConvergence, SettledFruitsAndLeavesMatchManySweepsOfSequentialIm
     const double leaf_mm = 1e3 * MaxDistance(exact.leaves, ref.leaves);
     std::printf("%s seed %lu: fruits within %.2f mm, leaf tips within %.2f mm of 200 sweeps\n",
                 preset.c_str(), static_cast<unsigned long>(seed), fruit_mm, leaf_mm);
-    EXPECT_LT(fruit_mm, 1.0) << preset << " seed " << seed;
-    EXPECT_LT(leaf_mm, 1.0) << preset << " seed " << seed;
+    // The README's "within 0.4 mm" (largest: 0.30 mm, lab seed 2).
+    EXPECT_LT(fruit_mm, 0.4) << preset << " seed " << seed;
+    EXPECT_LT(leaf_mm, 0.4) << preset << " seed " << seed;
   }
 }
 

@@ -1,0 +1,80 @@
+#pragma once
+// Private to planning/: what the pose IK (pose_ik.cpp), the trajectory IK (trajectory_ik.cpp)
+// and their costs (ik_costs.cpp) share. Not installed, not for other modules.
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "planning/ik.h"
+
+namespace cropsim::planning::internal {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Jacobian = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+
+struct Workspace {
+  explicit Workspace(const RobotModel& model)
+      : data(model),
+        trial(model),
+        J_free(6, model.dof()),
+        J_a(6, model.dof()),
+        J_b(6, model.dof()),
+        dq(model.dof()),
+        q_trial(model.dof()),
+        gradient(model.dof()),
+        projected(model.dof()),
+        free(model.dof()) {
+    const size_t caps = model.capsules.size();
+    a_B.resize(caps);
+    b_B.resize(caps);
+    center_B.resize(caps);
+    half_length_m.resize(caps);
+    for (size_t c = 0; c < caps; ++c)
+      half_length_m[c] = 0.5 * (model.capsules[c].b_F - model.capsules[c].a_F).norm();
+  }
+  RobotData data;   // at the current iterate
+  RobotData trial;  // at the trial step
+  Jacobian J_free;  // J with the columns of blocked joints zeroed
+  Jacobian J_a, J_b;
+  Eigen::VectorXd dq, q_trial, gradient, projected;
+  Eigen::Array<bool, Eigen::Dynamic, 1> free;
+  std::vector<SelfDistance> distances;  // pairs closer than the cost margin
+  // Each capsule's axis end points and mid-point in B, and its half axis length [m].
+  std::vector<Eigen::Vector3d> a_B, b_B, center_B;
+  std::vector<double> half_length_m;
+};
+
+inline Vector6d TaskError(const Eigen::Isometry3d& X_BT_d, const Eigen::Isometry3d& X_BT) {
+  Vector6d e;
+  e.head<3>() = X_BT_d.translation() - X_BT.translation();
+  e.tail<3>() = RotationError(X_BT_d.linear(), X_BT.linear());
+  return e;
+}
+
+inline void ClampToLimits(const RobotModel& model, Eigen::VectorXd* q) {
+  for (int i = 0; i < model.dof(); ++i)
+    (*q)[i] = std::clamp((*q)[i], model.joints[i].lower, model.joints[i].upper);
+}
+
+inline bool WithinTolerance(const Vector6d& e, const IkOptions& o) {
+  return e.head<3>().norm() <= o.tolerance_position_m &&
+         e.tail<3>().norm() <= o.tolerance_orientation_rad;
+}
+
+double SmallestSingularValue(const Jacobian& J);
+// The surface distances of the capsule pairs closer than cutoff_m into ws->distances, after
+// ForwardKinematics into ws->data; returns the smallest distance over all pairs (if exact_min,
+// else only over the pairs closer than the cutoff). See ik_costs.cpp.
+double CloseSelfDistances(const RobotModel& model, double cutoff_m, bool exact_min, Workspace* ws);
+// H and ∂H/∂q after ForwardKinematics into ws->data; *min_distance_m (may be null) receives
+// the smallest capsule distance when the self-collision term is evaluated.
+double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::VectorXd& q,
+                   Workspace* ws, Eigen::VectorXd* gradient, double* min_distance_m = nullptr);
+void RequireFinite(const Eigen::VectorXd& q, const char* what);
+void RequireSize(const RobotModel& model, const Eigen::VectorXd& q, const char* what);
+void RequireValid(const IkOptions& o);
+
+}  // namespace cropsim::planning::internal

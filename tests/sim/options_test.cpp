@@ -1,0 +1,33 @@
+// The simulator's option checks name the bad field and its value.
+#include <gtest/gtest.h>
+
+#include "sim/execution.h"
+#include "sim/world.h"
+
+namespace cropsim::sim {
+namespace {
+
+TEST(WorldOptions, DefaultsAreValidAndAZeroRateIsNot) {
+  std::string why;
+  EXPECT_TRUE(WorldOptions{}.IsValid(&why)) << why;
+  WorldOptions o;
+  o.rate_hz = 0;  // would divide by zero in the step
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why, "rate_hz = 0; expected (0, 100000] Hz");
+  o = WorldOptions{};
+  o.motor_kp = 1.5;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why, "motor_kp = 1.5; expected (0, 1]");
+}
+
+TEST(ExecutionOptions, DefaultsAreValidAndANegativeThresholdIsNot) {
+  std::string why;
+  EXPECT_TRUE(ExecutionOptions{}.IsValid(&why)) << why;
+  ExecutionOptions o;
+  o.stem_force_N = -1;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why, "stem_force_N = -1; expected > 0 N");
+}
+
+}  // namespace
+}  // namespace cropsim::sim

@@ -1,0 +1,36 @@
+#!/bin/sh
+# The walls of architecture.md, as the build enforces them: a module may only include what its
+# row in the layout table allows. Fails naming every file and include that crosses a wall.
+#   planning/, perception/: no Bullet (bt*.h, LinearMath/, BulletCollision/, ...) and no sim/
+#   planning/: no PCL, OpenCV or OctoMap either
+#   src/core/: nothing of planning/, sim/, perception/, datasets/, src/trial/, src/experiment/
+#   src/experiment/: no sim/, planning/ or Bullet (it runs trials through the TrialWorker seam)
+#   Bullet-typed sim headers (plant_joint.h, plant_tree_solver.h) only inside sim/
+set -u
+root=${1:?usage: include_walls_test.sh SOURCE_DIR}
+cd "$root" || exit 2
+status=0
+bullet='#include *[<"](bt[A-Z][A-Za-z]*\.h|LinearMath/|BulletCollision/|BulletDynamics/|btBulletDynamicsCommon\.h)'
+check() {  # check FOLDER PATTERN WHY
+  hits=$(grep -rnE "$2" "$1" --include='*.h' --include='*.hpp' --include='*.cpp' 2>/dev/null)
+  if [ -n "$hits" ]; then
+    echo "wall crossed ($3):"
+    echo "$hits" | sed 's/^/  /'
+    status=1
+  fi
+}
+check planning "$bullet" "planning must run on a real robot: no Bullet"
+check perception "$bullet" "perception must run on a real sensor: no Bullet"
+check planning '#include *"sim/' "planning must not include sim/"
+check perception '#include *"sim/' "perception must not include sim/"
+check planning '#include *[<"](pcl/|opencv2/|octomap/)' "planning: no PCL, OpenCV or OctoMap"
+check src/core '#include *"(planning|sim|perception|datasets|trial|experiment)/' \
+  "the core is below every module"
+check src/experiment '#include *"(sim|planning)/' "the experiment runner must not reach sim/ or planning/"
+check src/experiment "$bullet" "the experiment runner: no Bullet"
+for dir in planning perception src datasets bench; do
+  check "$dir" '#include *"sim/(plant_joint|plant_tree_solver)\.h"' \
+    "Bullet-typed sim headers are private to sim/"
+done
+[ $status -eq 0 ] && echo "include walls hold"
+exit $status
