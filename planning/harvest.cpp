@@ -357,7 +357,7 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
       stop = o.str();
       break;
     }
-    const double T_next = T * ratio * config.joint_speed_margin;
+    const double T_next = T * (ratio * config.joint_speed_margin);  // as before: same records
     if (too_long(T_next)) {
       o << "the next round would need T = " << T_next
         << " s, above max_duration_s = " << config.max_duration_s
