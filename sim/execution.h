@@ -41,6 +41,8 @@ struct ExecutionOptions {
   int record_every = 0;           // keep every k-th executed configuration (0: none)
   /// Called after every physics step of the motion (e.g. video frames); only reads.
   std::function<void(const World&)> on_step;
+  /// False with the first bad field and its value in *why.
+  bool IsValid(std::string* why) const;
 };
 
 struct ExecutionResult {

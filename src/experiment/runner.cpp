@@ -97,16 +97,31 @@ bool IsRetried(const nlohmann::json& record) {
 
 }  // namespace
 
+bool SweepOptions::IsValid(std::string* why) const {
+  std::string w;
+  if (out_dir.empty())
+    w = "out_dir is empty; expected a folder";
+  else if (threads < 0)
+    w = "threads = " + std::to_string(threads) + "; expected >= 0 (0: all cores)";
+  else if (shard.count < 1 || shard.index < 0 || shard.index >= shard.count)
+    w = "shard = " + std::to_string(shard.index) + "/" + std::to_string(shard.count) +
+        "; expected i/N with 0 <= i < N";
+  else if (!(progress_interval_s > 0) || !std::isfinite(progress_interval_s))
+    w = "progress_interval_s = " + std::to_string(progress_interval_s) + "; expected > 0 s";
+  if (why) *why = w;
+  return w.empty();
+}
+
 SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
                       const WorkerFactory& make_worker, const ScenarioValidator& validate) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (options.out_dir.empty()) throw InputError("sweep: --out is required");
+  if (std::string why; !options.IsValid(&why)) throw InputError("sweep options: " + why);
   // Every cell's scenario is checked before anything is written: a bad factor path or level
   // fails now, not after an hour of trials.
   for (int c = 0; c < e.num_cells(); ++c) {
-    const TrialSpec t = MakeTrial(e, c * e.trials_per_cell);
+    const TrialSpec t = MakeTrial(e, c * e.trials_per_cell, /*keep_lines=*/true);
     try {
-      validate(t.scenario, e.source);
+      validate(t.scenario, e.scenario_source);
     } catch (const InputError& ex) {
       throw InputError(e.source + ": cell " + std::to_string(c) + " " + t.factors.dump() + ": " +
                        ex.what());
@@ -264,7 +279,7 @@ TrialSpec TrialFromResults(const std::string& results_dir, int index, Experiment
     throw InputError("--index " + std::to_string(index) + " is outside [0, " +
                      std::to_string(e.num_trials()) + ") for experiment '" + e.name + "' in " +
                      results_dir);
-  TrialSpec t = MakeTrial(e, index);
+  TrialSpec t = MakeTrial(e, index, /*keep_lines=*/true);
   if (experiment) *experiment = std::move(e);
   return t;
 }

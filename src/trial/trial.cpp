@@ -36,10 +36,9 @@ double Since(Clock::time_point t0) {
 /// The scenario's `planner` mapping in the planning library's layout (`name` is its `planner`).
 YAML::Node PlannerNode(const Scenario& s) {
   YAML::Node out(YAML::NodeType::Map);
-  if (s.planner.IsMap())
+  if (s.planner.IsMap())  // the user's key nodes, so that messages name their lines
     for (const auto& kv : s.planner)
-      out[kv.first.as<std::string>() == "name" ? "planner" : kv.first.as<std::string>()] =
-          kv.second;
+      if (kv.first.as<std::string>() != "name") out[kv.first] = kv.second;
   out["planner"] = s.planner_name;
   // The executor interpolates the joint trajectory to the physics rate; 120 Hz samples keep
   // the planner's IK (half its cost) accurate: same outcomes as 240 Hz on the lab seeds.
@@ -336,7 +335,9 @@ bool StageSettle(TrialRun& r) {
   r.p_W_view = r.scene.X_WB.translation();
 
   t = Clock::now();
-  r.world = std::make_unique<sim::World>(r.scene, *r.robot, r.q0, sim::WorldOptionsFrom(s.physics));
+  const sim::WorldOptions wo = sim::WorldOptionsFrom(s.physics);
+  if (std::string why; !wo.IsValid(&why)) throw InputError(s.source + ": physics: " + why);
+  r.world = std::make_unique<sim::World>(r.scene, *r.robot, r.q0, wo);
   r.Time("build", t);
   t = Clock::now();
   // The planner must see the plant as it hangs, not as it was generated: settle_s is the

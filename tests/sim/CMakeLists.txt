@@ -2,6 +2,6 @@
 # pipeline end to end (library and the cropsim binary).
 cropsim_test(sim_tests
   SOURCES world_test.cpp trial_test.cpp convergence_test.cpp depth_camera_test.cpp
-          estimate_test.cpp
+          estimate_test.cpp options_test.cpp
   LIBS cropsim::sim cropsim::trial cropsim::planning cropsim::experiment cropsim::core)
 add_dependencies(sim_tests cropsim)
