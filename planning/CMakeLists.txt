@@ -8,6 +8,7 @@ add_library(cropsim_planning
   tcp_path.cpp
   paper_scenes.cpp
   harvest.cpp
+  gripper.cpp
 )
 add_library(cropsim::planning ALIAS cropsim_planning)
 target_link_libraries(cropsim_planning PUBLIC cropsim::core)

@@ -71,6 +71,10 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
   c.planner = PlannerKindFromName(name);
   if (auto h = map.Child("heuristic")) {
     h->Read("entry_radius_m", &c.heuristic.entry_radius_m, 1e-4, 10);
+    std::string entry = c.heuristic_entry_from_gripper ? "gripper" : "fixed";
+    h->ReadEnum("entry_radius", &entry, {"fixed", "gripper"});
+    c.heuristic_entry_from_gripper = entry == "gripper";
+    h->Read("entry_margin_m", &c.heuristic_entry_margin_m, 0, 1);
     h->Read("s_a", &c.heuristic.s_a, 0, 1);
     h->Read("s_e", &c.heuristic.s_e, 0, 1);
     h->Read("length_scale_m", &c.heuristic.length_scale_m, 1e-3, 100);
@@ -91,6 +95,11 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
     n->Read("obstacle_margin_m", &c.navfn.obstacle_margin_m, 0, 1);
     n->Read("include_other_obstacles", &c.navfn.include_other_obstacles);
     n->Read("resample_spacing_m", &c.navfn.resample_spacing_m, 1e-5, 1);
+    std::string footprint = c.navfn_gripper_footprint ? "gripper" : "tcp";
+    n->ReadEnum("footprint", &footprint, {"tcp", "gripper"});
+    c.navfn_gripper_footprint = footprint == "gripper";
+    n->Read("approach_extra_m", &c.navfn.approach_extra_m, 0, 1);
+    n->Read("jaw_margin_m", &c.navfn.jaw_margin_m, 0, 1);
     n->Finish();
   }
   if (auto l = map.Child("limits")) {
@@ -119,6 +128,7 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
     k->Read("seed", &o.seed);
     k->Finish();
   }
+  map.Read("gripper_check", &c.gripper_check);
   map.Read("sample_rate_hz", &c.sample_rate_hz, 1, 1e5);
   map.Read("max_time_scaling_rounds", &c.max_time_scaling_rounds, 1, 100);
   map.Read("joint_speed_margin", &c.joint_speed_margin, 1, 2);
@@ -132,14 +142,32 @@ PlannerConfig LoadPlannerConfig(YamlMap& map) {
   return c;
 }
 
-std::unique_ptr<WorkspacePlanner> MakePlanner(const PlannerConfig& config) {
+std::unique_ptr<WorkspacePlanner> MakePlanner(const PlannerConfig& config,
+                                              const GripperGeometry* gripper) {
+  const bool needs =
+      (config.planner == PlannerKind::kHeuristic && config.heuristic_entry_from_gripper) ||
+      (config.planner == PlannerKind::kNavigationFunction && config.navfn_gripper_footprint);
+  if (needs && (!gripper || gripper->empty()))
+    throw InputError(std::string("planner ") + PlannerKindName(config.planner) +
+                     ": heuristic.entry_radius = gripper and navfn.footprint = gripper need the "
+                     "gripper's collision shapes (links fixed to the TCP's last moving frame); " +
+                     (gripper ? "the robot has none there" : "none were given"));
   switch (config.planner) {
     case PlannerKind::kStraight:
       return MakeStraightLinePlanner();
-    case PlannerKind::kHeuristic:
-      return MakeHeuristicPlanner(config.heuristic);
-    case PlannerKind::kNavigationFunction:
-      return MakeNavigationFunctionPlanner(config.navfn);
+    case PlannerKind::kHeuristic: {
+      EntryRadiusFromGripper entry;
+      entry.enabled = config.heuristic_entry_from_gripper;
+      entry.margin_m = config.heuristic_entry_margin_m;
+      if (entry.enabled) entry.finger_tip_m = gripper->finger_tip_m;
+      return MakeHeuristicPlanner(config.heuristic, entry);
+    }
+    case PlannerKind::kNavigationFunction: {
+      NavfnPlannerParams p = config.navfn;
+      p.tool_reach_m = config.navfn_gripper_footprint ? gripper->reach_m : 0.0;
+      p.jaw_half_opening_m = config.navfn_gripper_footprint ? 0.5 * gripper->jaw_opening_m : 0.0;
+      return MakeNavigationFunctionPlanner(p);
+    }
   }
   CROPSIM_CHECK(false, "unknown planner kind");
 }
@@ -185,6 +213,29 @@ void ComputePathMetrics(const TcpPath& path, const PlanningScene& scene, double 
           std::min(m->min_obstacle_clearance_m, (p - f.p_BC).norm() - f.radius_m);
   }
   m->min_stem_clearance_before_grasp_m = m->min_stem_distance_before_grasp_m - scene.stem.radius_m;
+}
+
+double MinGripperStemClearance(const GripperGeometry& gripper, const TcpPath& path,
+                               const PlanningScene& scene, int n, double* at_s) {
+  double best = std::numeric_limits<double>::infinity();
+  if (at_s) *at_s = 0;
+  if (gripper.empty()) return best;
+  for (int i = 0; i < n; ++i) {
+    const double s = n > 1 ? static_cast<double>(i) / (n - 1) : 1.0;
+    Vector6d w;
+    path.Evaluate(s, &w);
+    const Eigen::Isometry3d X_BT = PoseFromW(w);
+    auto check = [&](const CylinderObstacle& c) {
+      const double d = GripperCylinderDistance(gripper, X_BT, c);
+      if (d < best) {
+        best = d;
+        if (at_s) *at_s = s;
+      }
+    };
+    check(scene.stem);
+    for (const auto& c : scene.other_stems) check(c);
+  }
+  return best;
 }
 
 double GraspZoneRadius(const PlanningScene& scene, const PlannerConfig& config) {
@@ -261,7 +312,8 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   PlanResult res;
   // A scene the planner cannot work in is an outcome (it may come from perception).
   why = ValidatePlanningScene(scene);
-  const auto planner = MakePlanner(config);
+  const GripperGeometry gripper = GripperFromRobot(model);
+  const auto planner = MakePlanner(config, &gripper);
   const PlanarProblem problem = MakePlanarProblem(scene);
   if (why.empty()) why = planner->Validate(problem);
   if (!why.empty()) {
@@ -328,7 +380,15 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   res.trajectory = std::move(ik.trajectory);
 
   PlanMetrics& m = res.metrics;
-  ComputePathMetrics(res.tcp_path, scene, GraspZoneRadius(scene, config), &m);
+  // The grasp zone of the r_e actually used (it may come from the fruit and the gripper).
+  const double r_g = (scene.fruit.p_BC.head<2>() - scene.StemCenter().head<2>()).norm();
+  m.entry_radius_m = res.planar.entry_radius_m;
+  ComputePathMetrics(
+      res.tcp_path, scene,
+      m.entry_radius_m > 0 ? std::max(0.0, m.entry_radius_m - r_g) : GraspZoneRadius(scene, config),
+      &m);
+  m.min_gripper_stem_clearance_m =
+      MinGripperStemClearance(gripper, res.tcp_path, scene, 201, &m.min_gripper_stem_clearance_s);
   m.duration_s = res.timing.duration_s;
   m.max_joint_speed_ratio = ratio;
   m.max_joint_speed_index = worst;
@@ -350,6 +410,7 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   f.ik_residual_ok = ik.max_position_error_m <= config.max_position_error_m &&
                      ik.max_orientation_error_rad <= config.max_orientation_error_rad;
   f.joint_speeds_ok = ratio <= 1 + 1e-9;
+  f.gripper_clear_of_stems = !(m.min_gripper_stem_clearance_m < 0);
   std::ostringstream out;
   if (!f.within_joint_limits)
     out << "joint limits violated";
@@ -362,6 +423,9 @@ PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
   else if (!f.joint_speeds_ok)
     out << "joint " << model.joints[static_cast<size_t>(worst)].name << " at " << ratio
         << " x its speed limit after " << m.time_scaling_rounds << " time-scaling rounds";
+  else if (config.gripper_check && !f.gripper_clear_of_stems)
+    out << "the gripper overlaps a stem by " << -m.min_gripper_stem_clearance_m
+        << " m at s = " << m.min_gripper_stem_clearance_s << " (gripper_check)";
   f.reason = out.str();
   f.feasible = f.reason.empty();
   m.total_time_s = SecondsSince(t_begin);

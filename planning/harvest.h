@@ -9,6 +9,7 @@
 #include "core/config.h"
 #include "core/robot_model.h"
 #include "core/trajectory.h"
+#include "planning/gripper.h"
 #include "planning/ik.h"
 #include "planning/planner.h"
 #include "planning/scene.h"
@@ -17,10 +18,20 @@
 namespace cropsim::planning {
 
 /// Plain configuration of the planning stage; LoadPlannerConfig reads it from YAML.
+///
+/// The gripper-aware choices read the end effector from the robot model (GripperFromRobot);
+/// they are off here, so that PlannerConfig{} is the paper's planners (Figures 4-6), and on
+/// by default in trials (src/trial).
 struct PlannerConfig {
   PlannerKind planner = PlannerKind::kHeuristic;
   HeuristicParams heuristic;
-  NavfnPlannerParams navfn;
+  NavfnPlannerParams navfn;                   // its tool_reach_m is set from the gripper, not read
+  bool heuristic_entry_from_gripper = false;  // heuristic.entry_radius: fixed | gripper
+  double heuristic_entry_margin_m = 0.01;     // heuristic.entry_margin_m (EntryRadiusFromGripper)
+  bool navfn_gripper_footprint = false;       // navfn.footprint: tcp | gripper
+  /// gripper_check: a planned path on which the gripper's boxes overlap a stem of the scene
+  /// (the planner's estimate) is infeasible; otherwise that is only reported.
+  bool gripper_check = false;
   SpeedLimits limits;
   double sample_rate_hz = 1000;      // joint trajectory rate [Hz]
   int max_time_scaling_rounds = 6;   // T ← T · (worst joint-speed ratio) at most this often
@@ -35,9 +46,11 @@ struct PlannerConfig {
 };
 
 /// Reads the keys of `map` over the defaults — planner: straight|heuristic|navfn,
-/// heuristic: {entry_radius_m, s_a, s_e, length_scale_m}, navfn: {kappa, goal_tolerance_m,
-/// max_step_m, clearance_step_fraction, stall_step_m, max_iterations, stem_margin_m,
-/// obstacle_margin_m, include_other_obstacles, resample_spacing_m}, limits:
+/// heuristic: {entry_radius_m, entry_radius: fixed|gripper, entry_margin_m, s_a, s_e,
+/// length_scale_m}, navfn: {kappa, goal_tolerance_m, max_step_m, clearance_step_fraction,
+/// stall_step_m, max_iterations, stem_margin_m, obstacle_margin_m, include_other_obstacles,
+/// resample_spacing_m, footprint: tcp|gripper, approach_extra_m, jaw_margin_m}, gripper_check,
+/// limits:
 /// {tcp_speed_max_m_s, tcp_angular_speed_max_rad_s, min_duration_s}, ik: {damping_max,
 /// singular_threshold, gain_position, gain_orientation, null_space_gain, weight_joint_limits,
 /// weight_self_collision, self_collision_margin_m, weight_obstacles, obstacle_margin_m,
@@ -52,6 +65,9 @@ struct Feasibility {
   bool self_collision_free = false;
   bool ik_residual_ok = false;
   bool joint_speeds_ok = false;
+  /// The gripper's boxes keep off every stem of the scene along the TCP path (always
+  /// computed; it fails `feasible` only with PlannerConfig::gripper_check).
+  bool gripper_clear_of_stems = true;
   std::string reason;  // empty when feasible; else the first failed check with its values
 };
 
@@ -75,9 +91,14 @@ struct PlanMetrics {
   double max_position_error_m = 0;   // IK residual
   double max_orientation_error_rad = 0;
   double min_self_distance_m = 0;
-  double planning_time_s = 0;   // workspace planner alone [s]
-  double total_time_s = 0;      // everything in PlanHarvest [s]
-  int time_scaling_rounds = 0;  // IK runs used
+  /// Smallest signed distance of the gripper's boxes from any stem of the scene along the
+  /// TCP path, at 201 values of s (+inf: no gripper shapes) [m].
+  double min_gripper_stem_clearance_m = 0;
+  double min_gripper_stem_clearance_s = 0;  // where [-]
+  double entry_radius_m = 0;                // heuristic: the r_e used [m]
+  double planning_time_s = 0;               // workspace planner alone [s]
+  double total_time_s = 0;                  // everything in PlanHarvest [s]
+  int time_scaling_rounds = 0;              // IK runs used
 };
 
 struct PlanResult {
@@ -100,7 +121,15 @@ double GraspZoneRadius(const PlanningScene& scene, const PlannerConfig& config);
 /// Top-view area covered by the arm's capsules along a joint trajectory [m²].
 double ArmSweptArea(const RobotModel& model, const JointTrajectory& trajectory, double cell_m);
 
-std::unique_ptr<WorkspacePlanner> MakePlanner(const PlannerConfig& config);
+/// The planner of `config`; the gripper-aware choices take their sizes from `gripper`, which
+/// must then be given and non-empty (else InputError).
+std::unique_ptr<WorkspacePlanner> MakePlanner(const PlannerConfig& config,
+                                              const GripperGeometry* gripper = nullptr);
+
+/// Smallest signed distance between the gripper and the scene's stems along the path, and
+/// the s where it occurs, from n samples (+inf if the gripper or the stems are empty).
+double MinGripperStemClearance(const GripperGeometry& gripper, const TcpPath& path,
+                               const PlanningScene& scene, int n, double* at_s);
 
 /// The TCP reference of a timed 6-D path, for TrackTcpReference.
 TcpReference MakeTcpReference(const TcpPath& path, const TimeScaling& timing);

@@ -46,6 +46,7 @@ PlanarProblem MakePlanarProblem(const PlanningScene& scene) {
   const double z = scene.fruit.p_BC.z();
   p.start = scene.w_start.head<2>();
   p.goal = scene.fruit.p_BC.head<2>();
+  p.goal_radius_m = scene.fruit.radius_m;
   p.stem = {scene.StemCenter().head<2>(), scene.stem.radius_m};
   for (const auto& s : scene.other_stems)
     p.obstacles.push_back({s.AxisPointAtHeight(z).head<2>(), s.radius_m});
@@ -120,25 +121,77 @@ class StraightLinePlanner final : public WorkspacePlanner {
 
 class HeuristicPlanner final : public WorkspacePlanner {
  public:
-  explicit HeuristicPlanner(const HeuristicParams& p) : params_(p) {}
+  HeuristicPlanner(const HeuristicParams& p, const EntryRadiusFromGripper& entry)
+      : params_(p), entry_(entry) {}
   PlannerKind kind() const override { return PlannerKind::kHeuristic; }
   std::string Validate(const PlanarProblem& problem) const override {
     const std::string why = CheckProblem(problem, "heuristic");
     if (!why.empty()) return why;
-    return ValidateHeuristicInput(problem.start, problem.goal, problem.stem.center, params_);
+    return ValidateHeuristicInput(problem.start, problem.goal, problem.stem.center,
+                                  Effective(problem));
   }
   PlanarPlan Plan(const PlanarProblem& problem) const override {
     ThrowIfInvalid(*this, problem);
+    const HeuristicParams params = Effective(problem);
     PlanarPlan plan;
     plan.path =
-        PlanarPath(MakeHeuristicCurve(problem.start, problem.goal, problem.stem.center, params_));
-    plan.blend_end_s = params_.s_e;
+        PlanarPath(MakeHeuristicCurve(problem.start, problem.goal, problem.stem.center, params));
+    plan.blend_end_s = params.s_e;
+    plan.entry_radius_m = params.entry_radius_m;
     return plan;
   }
 
  private:
+  // The paper's parameters, with r_e from the fruit and the gripper when that is enabled.
+  HeuristicParams Effective(const PlanarProblem& problem) const {
+    HeuristicParams p = params_;
+    if (entry_.enabled)
+      p.entry_radius_m =
+          entry_.EntryRadius((problem.goal - problem.stem.center).norm(), problem.goal_radius_m);
+    return p;
+  }
   HeuristicParams params_;
+  EntryRadiusFromGripper entry_;
 };
+
+// The start of the gripper footprint's final approach, or NaN when the goal is far enough
+// from the stem for the descent to end on it (NavfnPlannerParams).
+Eigen::Vector2d ApproachPoint(const PlanarProblem& p, const NavfnPlannerParams& params) {
+  const Eigen::Vector2d none = Eigen::Vector2d::Constant(std::nan(""));
+  if (params.tool_reach_m <= 0) return none;
+  const double rho =
+      p.stem.radius_m + params.stem_margin_m + params.tool_reach_m + params.approach_extra_m;
+  const Eigen::Vector2d v = p.goal - p.stem.center;
+  const double r_g = v.norm();
+  if (r_g >= rho || r_g <= 0) return none;
+  // The heading: radial (towards the stem) turned towards start → goal, by at most the angle
+  // that keeps the stem in the fruit's shadow, |y_T| = r_g sin θ ≤ shadow, and ahead of it.
+  const Eigen::Vector2d radial = -v / r_g;
+  const double shadow =
+      std::min(p.goal_radius_m, params.jaw_half_opening_m) - p.stem.radius_m - params.jaw_margin_m;
+  const double theta_max =
+      shadow > 0 ? std::asin(std::min(1.0, shadow / r_g)) : 0.0;  // < π/2 unless shadow ≥ r_g
+  const Eigen::Vector2d pref = p.goal - p.start;
+  double psi = std::atan2(radial.x() * pref.y() - radial.y() * pref.x(), radial.dot(pref));
+  psi = std::clamp(psi, -std::min(theta_max, 1.5), std::min(theta_max, 1.5));
+  const Eigen::Vector2d h(std::cos(psi) * radial.x() - std::sin(psi) * radial.y(),
+                          std::sin(psi) * radial.x() + std::cos(psi) * radial.y());
+  // A = goal − t h on the circle of radius rho: |v − t h|² = rho², the positive root.
+  const double vh = v.dot(h);
+  const double t = vh + std::sqrt(vh * vh - r_g * r_g + rho * rho);
+  return p.goal - t * h;
+}
+
+// n ≥ 4 knots every ~spacing of arc length along the polyline `pts` (2 × K).
+std::vector<Eigen::Vector2d> Knots(const Eigen::MatrixXd& pts, double spacing) {
+  double length = 0;
+  for (Eigen::Index i = 1; i < pts.cols(); ++i) length += (pts.col(i) - pts.col(i - 1)).norm();
+  const int n = std::clamp(static_cast<int>(std::ceil(length / spacing)) + 1, 4, 2000);
+  const Eigen::MatrixXd r = ResampleByArcLength(pts, n);
+  std::vector<Eigen::Vector2d> knots(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) knots[static_cast<size_t>(i)] = r.col(i);
+  return knots;
+}
 
 class NavigationFunctionPlanner final : public WorkspacePlanner {
  public:
@@ -152,17 +205,22 @@ class NavigationFunctionPlanner final : public WorkspacePlanner {
       return "navfn planner: resample_spacing_m = " + std::to_string(params_.resample_spacing_m) +
              "; expected > 0";
     if (!std::isfinite(params_.stem_margin_m) || params_.stem_margin_m < 0 ||
-        !std::isfinite(params_.obstacle_margin_m) || params_.obstacle_margin_m < 0)
+        !std::isfinite(params_.obstacle_margin_m) || params_.obstacle_margin_m < 0 ||
+        !std::isfinite(params_.tool_reach_m) || params_.tool_reach_m < 0 ||
+        !std::isfinite(params_.approach_extra_m) || params_.approach_extra_m < 0)
       return "navfn planner: stem_margin_m = " + std::to_string(params_.stem_margin_m) +
              ", obstacle_margin_m = " + std::to_string(params_.obstacle_margin_m) +
+             ", tool_reach_m = " + std::to_string(params_.tool_reach_m) +
+             ", approach_extra_m = " + std::to_string(params_.approach_extra_m) +
              "; expected finite values >= 0";
     const SphereWorld world = MakePlanarSphereWorld(problem, params_);
     why = ValidateSphereWorld(world);
     if (!why.empty()) return why;
     if (SphereWorldClearance(world, problem.start) <= 0)
       return "navfn planner: the start " + P2(problem.start) +
-             " is not in free space (inside the stem obstacle of radius stem + stem_margin_m, "
-             "another obstacle, or outside the bounds)";
+             " is not in free space (inside the stem obstacle of radius stem + stem_margin_m" +
+             (params_.tool_reach_m > 0 ? " + tool_reach_m (the gripper footprint)" : "") +
+             ", another obstacle, or outside the bounds)";
     return "";
   }
   PlanarPlan Plan(const PlanarProblem& problem) const override {
@@ -182,17 +240,21 @@ class NavigationFunctionPlanner final : public WorkspacePlanner {
       plan.message = out.str();
       return plan;
     }
-    // End exactly on the goal, then knots every resample_spacing_m of arc length.
+    // End exactly on the descent's goal, then knots every resample_spacing_m of arc length.
     Eigen::MatrixXd pts = d.points;
     pts.conservativeResize(Eigen::NoChange, pts.cols() + 1);
-    pts.col(pts.cols() - 1) = problem.goal;
-    double length = 0;
-    for (Eigen::Index i = 1; i < pts.cols(); ++i) length += (pts.col(i) - pts.col(i - 1)).norm();
-    const int n =
-        std::clamp(static_cast<int>(std::ceil(length / params_.resample_spacing_m)) + 1, 4, 2000);
-    const Eigen::MatrixXd r = ResampleByArcLength(pts, n);
-    std::vector<Eigen::Vector2d> knots(static_cast<size_t>(n));
-    for (int i = 0; i < n; ++i) knots[static_cast<size_t>(i)] = r.col(i);
+    pts.col(pts.cols() - 1) = world.goal;
+    std::vector<Eigen::Vector2d> knots = Knots(pts, params_.resample_spacing_m);
+    const Eigen::Vector2d a = ApproachPoint(problem, params_);
+    if (a.allFinite()) {
+      // The radial final approach at the same knot spacing; the blends end at the approach point.
+      const int n1 = static_cast<int>(knots.size());
+      const double l2 = (problem.goal - a).norm();
+      const int n2 = std::max(2, static_cast<int>(std::ceil(l2 / params_.resample_spacing_m)));
+      for (int i = 1; i <= n2; ++i) knots.push_back(a + (problem.goal - a) * (double(i) / n2));
+      plan.blend_end_s = double(n1 - 1) / double(knots.size() - 1);
+      plan.approach_point = a;
+    }
     plan.path = PlanarPath(CubicSplineCurve::Through(std::move(knots)));
     return plan;
   }
@@ -206,11 +268,12 @@ class NavigationFunctionPlanner final : public WorkspacePlanner {
 SphereWorld MakePlanarSphereWorld(const PlanarProblem& problem, const NavfnPlannerParams& params) {
   SphereWorld w;
   w.dim = 2;
-  w.goal = problem.goal;
+  const Eigen::Vector2d approach = ApproachPoint(problem, params);
+  w.goal = approach.allFinite() ? approach : problem.goal;
   w.bound_center = problem.bounds.center;
   w.bound_radius_m = problem.bounds.radius_m;
   w.centers.push_back(problem.stem.center);
-  w.radii_m.push_back(problem.stem.radius_m + params.stem_margin_m);
+  w.radii_m.push_back(problem.stem.radius_m + params.stem_margin_m + params.tool_reach_m);
   if (params.include_other_obstacles) {
     for (const auto& o : problem.obstacles) {
       w.centers.push_back(o.center);
@@ -223,8 +286,9 @@ SphereWorld MakePlanarSphereWorld(const PlanarProblem& problem, const NavfnPlann
 std::unique_ptr<WorkspacePlanner> MakeStraightLinePlanner() {
   return std::make_unique<StraightLinePlanner>();
 }
-std::unique_ptr<WorkspacePlanner> MakeHeuristicPlanner(const HeuristicParams& params) {
-  return std::make_unique<HeuristicPlanner>(params);
+std::unique_ptr<WorkspacePlanner> MakeHeuristicPlanner(const HeuristicParams& params,
+                                                       const EntryRadiusFromGripper& entry) {
+  return std::make_unique<HeuristicPlanner>(params, entry);
 }
 std::unique_ptr<WorkspacePlanner> MakeNavigationFunctionPlanner(const NavfnPlannerParams& params) {
   return std::make_unique<NavigationFunctionPlanner>(params);

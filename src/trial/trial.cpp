@@ -35,8 +35,15 @@ YAML::Node PlannerNode(const Scenario& s) {
   if (s.planner.IsMap())
     for (const auto& kv : s.planner)
       out[kv.first.as<std::string>() == "name" ? "planner" : kv.first.as<std::string>()] =
-          kv.second;
+          YAML::Clone(kv.second);  // a copy: the defaults below must not write into `s`
   out["planner"] = s.planner_name;
+  // Trials plan with the gripper (planning/gripper.h) unless the scenario says otherwise; a
+  // scenario that fixes heuristic.entry_radius_m keeps that r_e.
+  if (!out["heuristic"]) out["heuristic"] = YAML::Node(YAML::NodeType::Map);
+  if (!out["heuristic"]["entry_radius"])
+    out["heuristic"]["entry_radius"] = out["heuristic"]["entry_radius_m"] ? "fixed" : "gripper";
+  if (!out["navfn"]) out["navfn"] = YAML::Node(YAML::NodeType::Map);
+  if (!out["navfn"]["footprint"]) out["navfn"]["footprint"] = "gripper";
   // The executor interpolates the joint trajectory to the physics rate; 120 Hz samples keep
   // the planner's IK (half its cost) accurate: same outcomes as 240 Hz on the lab seeds.
   if (!out["sample_rate_hz"]) out["sample_rate_hz"] = std::min(s.physics.rate_hz, 120.0);
@@ -511,6 +518,8 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   n["heuristic"]["s_a"] = c.heuristic.s_a;
   n["heuristic"]["s_e"] = c.heuristic.s_e;
   n["heuristic"]["length_scale_m"] = c.heuristic.length_scale_m;
+  n["heuristic"]["entry_radius"] = c.heuristic_entry_from_gripper ? "gripper" : "fixed";
+  n["heuristic"]["entry_margin_m"] = c.heuristic_entry_margin_m;
   const auto& d = c.navfn.descent;
   n["navfn"]["kappa"] = d.kappa;
   n["navfn"]["goal_tolerance_m"] = d.goal_tolerance_m;
@@ -522,6 +531,10 @@ std::string EffectiveScenarioYaml(const Scenario& s) {
   n["navfn"]["obstacle_margin_m"] = c.navfn.obstacle_margin_m;
   n["navfn"]["include_other_obstacles"] = c.navfn.include_other_obstacles;
   n["navfn"]["resample_spacing_m"] = c.navfn.resample_spacing_m;
+  n["navfn"]["footprint"] = c.navfn_gripper_footprint ? "gripper" : "tcp";
+  n["navfn"]["approach_extra_m"] = c.navfn.approach_extra_m;
+  n["navfn"]["jaw_margin_m"] = c.navfn.jaw_margin_m;
+  n["gripper_check"] = c.gripper_check;
   n["limits"]["tcp_speed_max_m_s"] = c.limits.tcp_speed_max_m_s;
   n["limits"]["tcp_angular_speed_max_rad_s"] = c.limits.tcp_angular_speed_max_rad_s;
   n["limits"]["min_duration_s"] = c.limits.min_duration_s;

@@ -96,7 +96,8 @@ TEST(TrialEndToEnd, OracleLabFruitsBehindTheStemAreMostlyHarvestedWithoutHitting
   for (int seed = 1; seed <= 20; ++seed) {
     const nlohmann::json r =
         RunRecord(FromYaml("seed: " + std::to_string(seed) +
-                           "\ntarget: {side: behind}\nplanner: {name: heuristic}\n"));
+                           "\ntarget: {side: behind}\nplanner: {name: heuristic, heuristic: "
+                           "{entry_radius: fixed}}\n"));  // the paper's r_e = 0.10 m
     harvested += r["outcome"] == "harvested";
     stem_collisions += r["outcome"] == "stem_collision";
   }

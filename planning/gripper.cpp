@@ -1,0 +1,99 @@
+#include "planning/gripper.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace cropsim::planning {
+namespace {
+
+// Half extents of the box bounding a URDF shape, in the shape frame S.
+Eigen::Vector3d BoundingHalfExtents(const LinkModel::Shape& s) {
+  if (s.type == "box") return 0.5 * s.size;
+  if (s.type == "sphere") return Eigen::Vector3d::Constant(s.size.x());
+  if (s.type == "cylinder") return Eigen::Vector3d(s.size.x(), s.size.x(), 0.5 * s.size.z());
+  // capsule: radius, radius, segment length along z
+  return Eigen::Vector3d(s.size.x(), s.size.x(), 0.5 * s.size.z() + s.size.x());
+}
+
+// Signed distance from point q (in the box frame) to a box of half extents h.
+double BoxSignedDistance(const Eigen::Vector3d& q, const Eigen::Vector3d& h) {
+  const Eigen::Vector3d d = q.cwiseAbs() - h;
+  const double outside = d.cwiseMax(0.0).norm();
+  return outside > 0 ? outside : d.maxCoeff();
+}
+
+}  // namespace
+
+GripperGeometry GripperFromRobot(const RobotModel& model) {
+  GripperGeometry g;
+  const int tool_frame = model.dof();
+  const Eigen::Isometry3d X_TN = model.X_NT.inverse();
+  double palm_front = -std::numeric_limits<double>::infinity();
+  double left_inner = std::numeric_limits<double>::infinity();    // smallest y_min, y > 0 side
+  double right_inner = -std::numeric_limits<double>::infinity();  // largest y_max, y < 0 side
+  double tip_all = -std::numeric_limits<double>::infinity(), tip_fingers = tip_all;
+  for (const LinkModel& link : model.links) {
+    if (link.frame != tool_frame) continue;
+    for (const LinkModel::Shape& s : link.shapes) {
+      GripperBox b;
+      b.link = link.name;
+      b.X_TS = X_TN * link.X_FL * s.X_LS;
+      b.half_extents_m = BoundingHalfExtents(s);
+      Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+      Eigen::Vector3d hi = -lo;
+      for (int c = 0; c < 8; ++c) {
+        const Eigen::Vector3d corner((c & 1 ? 1 : -1) * b.half_extents_m.x(),
+                                     (c & 2 ? 1 : -1) * b.half_extents_m.y(),
+                                     (c & 4 ? 1 : -1) * b.half_extents_m.z());
+        const Eigen::Vector3d p = b.X_TS * corner;
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+        g.reach_m = std::max(g.reach_m, p.norm());  // a box's furthest point is a corner
+      }
+      g.half_width_m = std::max({g.half_width_m, std::abs(lo.y()), std::abs(hi.y())});
+      tip_all = std::max(tip_all, hi.x());
+      b.finger = (lo.y() > 0 || hi.y() < 0) && hi.x() > 0;
+      if (b.finger) {
+        tip_fingers = std::max(tip_fingers, hi.x());
+        if (lo.y() > 0) left_inner = std::min(left_inner, lo.y());
+        if (hi.y() < 0) right_inner = std::max(right_inner, hi.y());
+      } else if (lo.y() <= 0 && hi.y() >= 0 && hi.x() <= 1e-9) {
+        palm_front = std::max(palm_front, hi.x());
+      }
+      g.boxes.push_back(b);
+    }
+  }
+  if (g.boxes.empty()) return g;
+  g.finger_tip_m = std::isfinite(tip_fingers) ? tip_fingers : tip_all;
+  g.jaw_opening_m =
+      std::isfinite(left_inner) && std::isfinite(right_inner) ? left_inner - right_inner : 0.0;
+  g.palm_front_m = std::isfinite(palm_front) ? palm_front : -g.reach_m;
+  return g;
+}
+
+double GripperCylinderDistance(const GripperGeometry& gripper, const Eigen::Isometry3d& X_BT,
+                               const CylinderObstacle& cylinder) {
+  double best = std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d d_B = cylinder.direction.normalized();
+  for (const GripperBox& b : gripper.boxes) {
+    const Eigen::Isometry3d X_SB = (X_BT * b.X_TS).inverse();
+    const Eigen::Vector3d p0 = X_SB * cylinder.p_BA, d = X_SB.linear() * d_B;
+    // The signed distance to a convex box is convex along the line: ternary search on the
+    // window of the line within the box's circumradius of its centre.
+    const double t_c = -p0.dot(d), w = b.half_extents_m.norm() + 1e-3;
+    double lo = t_c - w, hi = t_c + w;
+    for (int it = 0; it < 80; ++it) {
+      const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+      if (BoxSignedDistance(p0 + m1 * d, b.half_extents_m) <
+          BoxSignedDistance(p0 + m2 * d, b.half_extents_m))
+        hi = m2;
+      else
+        lo = m1;
+    }
+    best = std::min(best, BoxSignedDistance(p0 + 0.5 * (lo + hi) * d, b.half_extents_m));
+  }
+  return best - cylinder.radius_m;
+}
+
+}  // namespace cropsim::planning
