@@ -11,6 +11,7 @@
 namespace cropsim::sim {
 
 /// Plants stand in a row along y at x = crop.row_x_m, centred on y = 0; X_WB is the robot base.
+/// A plant of crop.stems_per_plant = 2 adds two PlantSpecs (stems) with the same `root`.
 SceneSpec GenerateGreenhouse(const CropConfig& crop, const Eigen::Isometry3d& X_WB, uint64_t seed);
 
 /// Robot base pose in W from the scenario (base_xy_m, base_yaw_rad; the base stands on the ground).

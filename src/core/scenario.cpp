@@ -90,12 +90,20 @@ void ReadCrop(YamlMap& m, CropConfig* c) {
   ReadRange(m, "fruit_height_m", &c->fruit_height_m, true, 0, 5);
   ReadRange(m, "fruit_length_m", &c->fruit_length_m, true, 0, 0.5);
   ReadRange(m, "fruit_diameter_m", &c->fruit_diameter_m, true, 0, 0.5);
-  ReadRange(m, "fruit_mass_kg", &c->fruit_mass_kg, true, 0, 5);
+  if (m.Has("fruit_mass_kg"))
+    m.Fail("fruit_mass_kg",
+           "is no longer a parameter: the fruit mass follows from its size and "
+           "crop.fruit_bulk_density_kg_m3 (kg/m³ of the ellipsoid, default [400, 600])");
+  ReadRange(m, "fruit_bulk_density_kg_m3", &c->fruit_bulk_density_kg_m3, true, 1, 2000);
   ReadRange(m, "peduncle_length_m", &c->peduncle_length_m, true, 0, 0.3);
   ReadRange(m, "peduncle_diameter_m", &c->peduncle_diameter_m, true, 0, 0.05);
   ReadRange(m, "fruit_offset_m", &c->fruit_offset_m, true, 0, 0.5);
+  m.Read("fruit_gap_m", &c->fruit_gap_m, 0, 0.05);
+  ReadRange(m, "peduncle_drop_deg", &c->peduncle_drop_deg, false, 0, 89);
   ReadPositive(m, "peduncle_break_force_N", &c->peduncle_break_force_N);
   ReadRange(m, "wire_pin_spacing_m", &c->wire_pin_spacing_m, true, 0.05, 5);
+  m.Read("stems_per_plant", &c->stems_per_plant, 1, 2);
+  ReadRange(m, "stem_tilt_deg", &c->stem_tilt_deg, false, 0, 30);
   ReadPositive(m, "stem_density_kg_m3", &c->stem_density_kg_m3);
   ReadPositive(m, "petiole_stiffness_Nm_per_rad", &c->petiole_stiffness_Nm_per_rad);
   m.Read("petiole_damping_ratio", &c->petiole_damping_ratio, 0, 10);
@@ -142,9 +150,18 @@ CropConfig CropPreset(const std::string& preset) {
   if (preset == "lab") return c;
   if (preset != "greenhouse") throw InputError("unknown crop preset '" + preset + "'");
   c.preset = "greenhouse";
+  // A Dutch sweet-pepper row: two stems per plant trained to two wires in a V (the
+  // double-stem V-system of parameters.md), leaning 6-10° from vertical across the row, so
+  // the near stems lean towards the aisle; the row stands further out to leave the arm room.
   c.plants = 5;
+  c.row_x_m = 0.70;
+  c.stems_per_plant = 2;
+  c.stem_tilt_deg = {6, 10};
   c.stem_height_m = {2.0, 3.0};
+  // Dense foliage above the harvest zone, leaves below it stripped (growers remove the old
+  // leaves below the ripening fruits); fruits in clusters of 1-3 at a node.
   c.leaf_density = 1.0;
+  c.leaf_zone_bottom_m = 0.9;
   c.fruits_per_plant = {4, 8};
   c.fruit_cluster_size = {1, 3};
   c.fruit_height_m = {0.6, 1.4};
@@ -267,12 +284,16 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   c["fruit_height_m"] = RangeNode(k.fruit_height_m);
   c["fruit_length_m"] = RangeNode(k.fruit_length_m);
   c["fruit_diameter_m"] = RangeNode(k.fruit_diameter_m);
-  c["fruit_mass_kg"] = RangeNode(k.fruit_mass_kg);
+  c["fruit_bulk_density_kg_m3"] = RangeNode(k.fruit_bulk_density_kg_m3);
   c["peduncle_length_m"] = RangeNode(k.peduncle_length_m);
   c["peduncle_diameter_m"] = RangeNode(k.peduncle_diameter_m);
   c["fruit_offset_m"] = RangeNode(k.fruit_offset_m);
+  c["fruit_gap_m"] = k.fruit_gap_m;
+  c["peduncle_drop_deg"] = RangeNode(k.peduncle_drop_deg);
   c["peduncle_break_force_N"] = k.peduncle_break_force_N;
   c["wire_pin_spacing_m"] = RangeNode(k.wire_pin_spacing_m);
+  c["stems_per_plant"] = k.stems_per_plant;
+  c["stem_tilt_deg"] = RangeNode(k.stem_tilt_deg);
   c["stem_density_kg_m3"] = k.stem_density_kg_m3;
   c["petiole_stiffness_Nm_per_rad"] = k.petiole_stiffness_Nm_per_rad;
   c["petiole_damping_ratio"] = k.petiole_damping_ratio;

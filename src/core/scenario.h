@@ -47,12 +47,25 @@ struct CropConfig {
   Range fruit_height_m{0.8, 1.2};   // fruit centres
   Range fruit_length_m{0.08, 0.12};
   Range fruit_diameter_m{0.07, 0.10};
-  Range fruit_mass_kg{0.15, 0.25};
+  // Fruit mass = bulk density × ellipsoid volume (π/6 · length · diameter²). A pepper is hollow
+  // (the seed cavity), so its density per envelope volume is about half that of its flesh:
+  // the cultivar data of parameters.md (80-120 × 70-100 mm, 150-250 g) give 0.53 g/cm³ at the
+  // mid size (100 × 85 mm, 378 cm³, 200 g), and Ilori, Raji & Kilanko (2020, "Some physical
+  // properties of selected vegetable", bell pepper) measured a bulk density of 0.52 g/cm³
+  // against a true (flesh) density of 1.12 g/cm³. The range keeps 150-250 g fruits in size.
+  Range fruit_bulk_density_kg_m3{400, 600};
   Range peduncle_length_m{0.03, 0.06};
   Range peduncle_diameter_m{0.006, 0.012};
-  Range fruit_offset_m{0.04, 0.08};    // fruit centre from the stem axis
+  Range fruit_offset_m{0.04, 0.08};    // fruit centre from the stem axis (raised where the
+                                       // fruit would touch its stem, lowered where the
+                                       // peduncle cannot reach it)
+  double fruit_gap_m = 0.003;          // generated fruits clear stems and fruits by this
+  Range peduncle_drop_deg{15, 75};     // peduncle below the horizontal, node → fruit top
   double peduncle_break_force_N = 40;  // fruit knocked off above this pull
   Range wire_pin_spacing_m{0.5, 1.0};
+  int stems_per_plant = 1;    // 2: a V-system, two stems from one foot, each on its wire
+  Range stem_tilt_deg{0, 0};  // V-system: each stem leans this far from vertical, the two
+                              // of a plant to opposite sides across the row (±x)
   double stem_density_kg_m3 = 900;
   // Compliance: nominal springs, each randomised by a log-uniform factor in [1/f, f].
   double petiole_stiffness_Nm_per_rad = 0.02;

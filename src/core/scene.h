@@ -49,13 +49,15 @@ struct FruitSpec {
   double break_force_N = 40;  // pull-off force of the peduncle
 };
 
-/// One plant: a stem (a chain of segments from the ground up), trained up a vertical
-/// support wire to which it is pinned at some heights, with its leaves and fruits.
+/// One stem (a chain of segments from the ground up, vertical or leaning), trained up a
+/// support wire to which it is pinned at some heights, with its leaves and fruits. A plant
+/// with two stems (V-system) is two PlantSpecs with the same `root`.
 struct PlantSpec {
   Eigen::Vector2d p_W_base = Eigen::Vector2d::Zero();  // stem foot on the ground (x, y) [m]
-  std::vector<StemSegment> stem;                       // bottom → top
-  std::vector<double> wire_pin_z_m;                    // heights where the stem is tied [m]
-  double stem_stiffness_Nm_per_rad = 10;               // per joint between segments
+  int root = 0;  // the plant this stem grows from: the stems of a V-system share it
+  std::vector<StemSegment> stem;          // bottom → top
+  std::vector<double> wire_pin_z_m;       // heights where the stem is tied [m]
+  double stem_stiffness_Nm_per_rad = 10;  // per joint between segments
   double stem_damping_ratio = 0.3;
   std::vector<LeafSpec> leaves;
   std::vector<FruitSpec> fruits;

@@ -1,6 +1,6 @@
 # sim tests: the Bullet world (compliance, tracking, collisions, divergence) and the trial
 # pipeline end to end (library and the cropsim binary).
 cropsim_test(sim_tests
-  SOURCES world_test.cpp trial_test.cpp convergence_test.cpp
+  SOURCES world_test.cpp trial_test.cpp convergence_test.cpp greenhouse_test.cpp
   LIBS cropsim::sim cropsim::trial cropsim::planning cropsim::core)
 add_dependencies(sim_tests cropsim)
