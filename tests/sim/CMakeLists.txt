@@ -2,5 +2,6 @@
 # pipeline end to end (library and the cropsim binary).
 cropsim_test(sim_tests
   SOURCES world_test.cpp trial_test.cpp convergence_test.cpp greenhouse_test.cpp
+          gripper_trial_test.cpp
   LIBS cropsim::sim cropsim::trial cropsim::planning cropsim::core)
 add_dependencies(sim_tests cropsim)

@@ -23,6 +23,7 @@ struct Statics {
 SceneSpec Plant(const std::string& preset, uint64_t seed, bool bare) {
   Scenario s = DefaultScenario();
   s.crop = CropPreset(preset);
+  s.crop.stem_tilt_deg = {0, 0};  // the chain statics model a vertical stem
   SceneSpec scene = GenerateGreenhouse(s.crop, RobotBasePose(s.robot), seed);
   scene.plants.resize(1);
   if (bare) {  // the stem alone, as the chain statics model it

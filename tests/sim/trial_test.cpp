@@ -81,7 +81,8 @@ TEST(TrialEndToEnd, OracleLabFruitsInFrontOfTheStemAreReachableFromTheReadyPose)
   int harvested = 0;
   for (int seed = 1; seed <= 20; ++seed) {
     const nlohmann::json r = RunRecord(FromYaml(
-        "seed: " + std::to_string(seed) + "\ntarget: {side: front}\nplanner: {name: heuristic}\n"));
+        "seed: " + std::to_string(seed) +
+        "\ntarget: {side: front}\nplanner: {name: heuristic, heuristic: {entry_radius: fixed}}\n"));
     EXPECT_NE(r["outcome"], "unreachable") << "seed " << seed << ": " << r["reason"];
     harvested += r["outcome"] == "harvested";
   }

@@ -223,8 +223,9 @@ TEST(SettleToRest, FruitsHangStillOnceSettledUnlikeAfterAFixedHalfSecond) {
     drift_fixed = std::max(drift_fixed, FruitDriftOverOneSecond(fixed, scene, q));
     drift_rest = std::max(drift_rest, FruitDriftOverOneSecond(rest, scene, q));
   }
-  // Fruits are built at their unloaded pose and still droop after half a second.
-  EXPECT_GT(drift_fixed, 0.003) << "drift after a fixed 0.5 s settle";
+  // Fruits are built at their unloaded pose and still droop after half a second (less since
+  // they hang below their node on the drawn peduncle: 1.7 mm, from 3+ mm before).
+  EXPECT_GT(drift_fixed, 0.001) << "drift after a fixed 0.5 s settle";
   EXPECT_GT(drift_fixed, 3 * drift_rest) << "SettleToRest waits for the droop to end";
   EXPECT_LT(drift_rest, 0.002) << "drift after SettleToRest";
   std::printf("fruit drift over 1 s: %.2f mm after 0.5 s, %.2f mm after SettleToRest\n",
