@@ -48,6 +48,14 @@ endif()
 add_library(cropsim_sim
   greenhouse.cpp
   world.cpp
+  world_plants.cpp
+  world_arm.cpp
+  world_contacts.cpp
+  world_render.cpp
+  depth_camera.cpp
+  camera_rig.cpp
+  frame_io.cpp
+  video.cpp
   plant_joint.cpp
   plant_tree_solver.cpp
   execution.cpp
@@ -56,4 +64,4 @@ add_library(cropsim_sim
 add_library(cropsim::sim ALIAS cropsim_sim)
 target_link_libraries(cropsim_sim
   PUBLIC cropsim::core
-  PRIVATE cropsim_bullet opencv_core opencv_imgproc opencv_imgcodecs)
+  PRIVATE cropsim_bullet opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -12,9 +13,11 @@
 #include "core/random.h"
 #include "planning/harvest.h"
 #include "planning/ik.h"
+#include "sim/camera_rig.h"
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
+#include "sim/video.h"
 #include "sim/world.h"
 
 namespace cropsim::trial {
@@ -325,15 +328,7 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   rec["fruits_knocked_off"] = 0;
 
   t = Clock::now();
-  sim::WorldOptions wo;
-  wo.rate_hz = s.physics.rate_hz;
-  wo.solver_iterations = s.physics.solver_iterations;
-  wo.motor_kp = s.physics.motor_kp;
-  wo.grip_force_N = s.physics.grip_force_N;
-  wo.max_speed_m_s = s.physics.max_speed_m_s;
-  wo.max_kinetic_energy_J = s.physics.max_kinetic_energy_J;
-  wo.implicit_springs = s.physics.implicit_springs;
-  sim::World world(scene, *robot, q0, wo);
+  sim::World world(scene, *robot, q0, sim::WorldOptionsFrom(s.physics));
   timings["build"] = Since(t);
   t = Clock::now();
   // The planner must see the plant as it hangs, not as it was generated: settle_s is the
@@ -451,7 +446,17 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
   eo.stem_impulse_Ns = s.thresholds.stem_impulse_Ns;
   eo.hold_distance_m = s.thresholds.hold_distance_m;
   eo.grasp_hold_s = s.physics.grasp_hold_s;
+  if (!options.snapshot_png.empty()) eo.record_every = 12;  // the arm as simulated, drawn
+  std::unique_ptr<sim::TrialVideo> video;
+  if (!options.video_file.empty()) {
+    video = std::make_unique<sim::TrialVideo>(options.video_file, sim::ObserverCamera(s), 20.0);
+    video->SetOverlay(p.ref, p.stem_estimate,
+                      "cropsim trial: " + s.crop.preset + ", planner " + s.planner_name +
+                          ", fruit " + std::to_string(p.index) + " (" + SideName(p.side) + ")");
+    eo.on_step = [&video](const sim::World& w) { video->OnStep(w); };
+  }
   const sim::ExecutionResult ex = sim::ExecuteHarvest(world, *robot, p.plan.trajectory, p.ref, eo);
+  if (video) video->Finish(world, "outcome " + std::string(sim::OutcomeName(ex.outcome)));
   timings["approach"] = ex.approach_wall_s;
   if (ex.carry_wall_s > 0) timings["carry"] = ex.carry_wall_s;  // only when grasped
   rec["outcome"] = sim::OutcomeName(ex.outcome);
@@ -472,9 +477,11 @@ json RunOne(const Scenario& s, const TrialOptions& options) {
     sim::SnapshotInput in;
     in.scene = &scene;
     in.robot = robot;
-    const auto& traj = p.plan.trajectory;
-    for (int k = 0; k <= 5; ++k)
-      in.arm_configurations.push_back(traj.q[(traj.q.size() - 1) * k / 5]);
+    // The arm as it moved in the simulation (the plan where nothing was executed).
+    const auto& qs = ex.q_executed.empty() ? p.plan.trajectory.q : ex.q_executed;
+    for (int k = 0; k <= 5; ++k) in.arm_configurations.push_back(qs[(qs.size() - 1) * k / 5]);
+    in.world = &world;
+    in.perspective = sim::ObserverCamera(s);
     in.p_W_tcp_path = ex.p_W_tcp;
     in.target = p.ref;
     in.p_W_stem_estimate = p.stem_estimate;
@@ -507,6 +514,11 @@ RobotModel LoadTrialRobot(const Scenario& s) {
 void ValidateScenario(const Scenario& s, const RobotModel& robot) {
   PlannerFromScenario(s);
   StartConfiguration(s, robot);
+  for (const CameraConfig& c : s.cameras) sim::ValidateCamera(c, robot, s.source);
+}
+
+Eigen::VectorXd TrialStartConfiguration(const Scenario& s, const RobotModel& robot) {
+  return StartConfiguration(s, robot);
 }
 
 std::string EffectiveScenarioYaml(const Scenario& s) {
@@ -581,6 +593,7 @@ std::vector<json> RunTrials(const Scenario& scenario, const TrialOptions& option
     one.target.index = std::to_string(index);
     TrialOptions o = options;
     if (!o.snapshot_png.empty()) o.snapshot_png.clear();
+    o.video_file.clear();  // one trial per file
     out.push_back(RunOne(one, o));
   }
   return out;

@@ -22,6 +22,7 @@ namespace cropsim::trial {
 struct TrialOptions {
   bool include_timings = true;        // add the wall-clock `timings_s` object
   std::string snapshot_png;           // non-empty: draw the trial into this PNG
+  std::string video_file;             // non-empty: a video of the motion (.mp4, .avi, dir/)
   const RobotModel* robot = nullptr;  // shared model; null: loaded from the scenario
 };
 
@@ -32,6 +33,10 @@ RobotModel LoadTrialRobot(const Scenario& scenario);
 /// Checks what LoadScenario cannot (it lives in core): the planner's parameters, the start
 /// configuration against the robot. Throws InputError naming the key.
 void ValidateScenario(const Scenario& scenario, const RobotModel& robot);
+
+/// The arm's configuration at the start of a trial (robot.start_q, or the built-in ready pose,
+/// or mid-range for a URDF); throws InputError naming `robot.start_q`.
+Eigen::VectorXd TrialStartConfiguration(const Scenario& scenario, const RobotModel& robot);
 
 /// The full effective scenario as YAML, with the planner's defaults written out too.
 std::string EffectiveScenarioYaml(const Scenario& scenario);
