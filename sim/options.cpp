@@ -57,8 +57,7 @@ bool ExecutionOptions::IsValid(std::string* why) const {
   c.Require(Positive(grasp_position_m), "grasp_position_m", grasp_position_m, "> 0 m");
   c.Require(Positive(grasp_angle_rad) && grasp_angle_rad <= M_PI, "grasp_angle_rad",
             grasp_angle_rad, "(0, pi] rad");
-  c.Require(Positive(stem_force_N), "stem_force_N", stem_force_N, "> 0 N");
-  c.Require(Positive(stem_impulse_Ns), "stem_impulse_Ns", stem_impulse_Ns, "> 0 N s");
+  c.Require(Positive(stem_damage_force_N), "stem_damage_force_N", stem_damage_force_N, "> 0 N");
   c.Require(Positive(jaw_opening_m), "jaw_opening_m", jaw_opening_m, "> 0 m");
   c.Require(Positive(hold_distance_m), "hold_distance_m", hold_distance_m, "> 0 m");
   c.Require(NonNegative(grasp_hold_s), "grasp_hold_s", grasp_hold_s, ">= 0 s");

@@ -24,9 +24,9 @@ TEST(ExecutionOptions, DefaultsAreValidAndANegativeThresholdIsNot) {
   std::string why;
   EXPECT_TRUE(ExecutionOptions{}.IsValid(&why)) << why;
   ExecutionOptions o;
-  o.stem_force_N = -1;
+  o.stem_damage_force_N = -1;
   EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_EQ(why, "stem_force_N = -1; expected > 0 N");
+  EXPECT_EQ(why, "stem_damage_force_N = -1; expected > 0 N");
 }
 
 }  // namespace
