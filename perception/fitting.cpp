@@ -1,6 +1,7 @@
 #include "perception/fitting.h"
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <cmath>
 
 namespace cropsim::perception {
@@ -90,71 +91,95 @@ double Cylinder::DistanceToAxis(const Eigen::Vector3d& p) const {
   return (p - point).cross(direction).norm();
 }
 
+namespace {
+
+/// Range residual of p along its ray o + t·u against the cylinder (c, d, r); see
+/// CylinderResidual::kAlongRay.
+double AlongRayResidual(const FitPoint& fp, const Eigen::Vector3d& c, const Eigen::Vector3d& d,
+                        double r) {
+  const Eigen::Vector3d w = fp.origin - c;
+  const Eigen::Vector3d ud = fp.ray.cross(d), wd = w.cross(d);
+  const double a = ud.squaredNorm();
+  const double t_meas = (fp.p - fp.origin).dot(fp.ray);
+  if (a < 1e-9) return (fp.p - c).cross(d).norm() - r;  // ray along the axis
+  const double b = 2 * ud.dot(wd), cc = wd.squaredNorm() - r * r;
+  const double disc = b * b - 4 * a * cc;
+  if (disc >= 0) {
+    const double t_pred = (-b - std::sqrt(disc)) / (2 * a);
+    if (t_pred <= 0) return (fp.p - c).cross(d).norm() - r;  // sensor inside
+    return t_meas - t_pred;
+  }
+  const double ts = -b / (2 * a);
+  const double dmin = std::sqrt(std::max(0.0, a * ts * ts + b * ts + wd.squaredNorm()));
+  return std::hypot(t_meas - ts, 3 * (dmin - r));
+}
+
+}  // namespace
+
 CylinderFitResult RefineCylinder(const std::vector<FitPoint>& points, const Cylinder& init,
                                  const CylinderFitOptions& options) {
   CylinderFitResult out;
   out.cylinder = init;
   if (points.size() < 6 || !(init.radius_m > 0)) return out;
-  // θ = (x0, y0, a, b, r): axis through (x0, y0, z_ref) along (a, b, 1) / |·|.
+  // θ = (x0, y0, a, b[, r]): axis through (x0, y0, z_ref) along (a, b, 1) / |·|.
   double z_ref = 0;
   for (const auto& fp : points) z_ref += fp.p.z();
   z_ref /= static_cast<double>(points.size());
   Eigen::Vector3d d0 = init.direction.z() < 0 ? Eigen::Vector3d(-init.direction) : init.direction;
   if (d0.z() < 1e-3) d0 = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d c0 = init.point + d0 * ((z_ref - init.point.z()) / d0.z());
-  Eigen::VectorXd theta(5);
-  theta << c0.x(), c0.y(), d0.x() / d0.z(), d0.y() / d0.z(), init.radius_m;
+  Eigen::VectorXd theta(options.fix_radius ? 4 : 5);
+  theta.head<4>() << c0.x(), c0.y(), d0.x() / d0.z(), d0.y() / d0.z();
+  if (!options.fix_radius) theta[4] = init.radius_m;
+  const double r_fixed = init.radius_m;
+  auto radius = [&](const Eigen::VectorXd& t) { return options.fix_radius ? r_fixed : t[4]; };
   auto unpack = [z_ref](const Eigen::VectorXd& t, Eigen::Vector3d* c, Eigen::Vector3d* d) {
     *c = Eigen::Vector3d(t[0], t[1], z_ref);
     *d = Eigen::Vector3d(t[2], t[3], 1.0).normalized();
   };
+  std::vector<double> inv_scale(points.size());
+  for (size_t i = 0; i < points.size(); ++i)
+    inv_scale[i] = 1.0 / std::max(options.scale_m, 2 * points[i].sigma_m);
+  const bool along_ray = options.residual == CylinderResidual::kAlongRay;
   auto residuals = [&](const Eigen::VectorXd& t) {
     Eigen::Vector3d c, d;
     unpack(t, &c, &d);
+    const double r = radius(t);
     Eigen::VectorXd e(points.size());
-    for (size_t i = 0; i < points.size(); ++i) e[i] = (points[i].p - c).cross(d).norm() - t[4];
+    for (size_t i = 0; i < points.size(); ++i) {
+      const double ei =
+          along_ray ? AlongRayResidual(points[i], c, d, r) : (points[i].p - c).cross(d).norm() - r;
+      e[i] = ei * inv_scale[i];
+    }
     return e;
   };
   const double max_slope = std::tan(options.max_tilt_rad);
-  auto project = [max_slope](Eigen::VectorXd& t) {
+  const bool fix_radius = options.fix_radius;
+  auto project = [max_slope, fix_radius](Eigen::VectorXd& t) {
     const double s = std::hypot(t[2], t[3]);
     if (s > max_slope) {
       t[2] *= max_slope / s;
       t[3] *= max_slope / s;
     }
-    t[4] = std::max(t[4], 1e-4);
+    if (!fix_radius) t[4] = std::max(t[4], 1e-4);
   };
-  theta = RobustLm(residuals, theta, options.scale_m, options.iterations, project);
+  theta = RobustLm(residuals, theta, 1.0, options.iterations, project);
   Eigen::Vector3d c, d;
   unpack(theta, &c, &d);
   out.cylinder.point = c;
   out.cylinder.direction = d;
-  out.cylinder.radius_m = theta[4];
+  out.cylinder.radius_m = radius(theta);
   const Eigen::VectorXd e = residuals(theta);
-  double ss = 0, bias = 0, wsum = 0;
+  double ss = 0;
   int n_in = 0;
   for (size_t i = 0; i < points.size(); ++i) {
-    if (std::abs(e[i]) > 2.5 * options.scale_m) continue;
+    if (std::abs(e[i]) > 2.5) continue;
     ++n_in;
-    ss += e[i] * e[i];
-    // Second-order bias of the orthogonal distance under noise along the ray.
-    const Eigen::Vector3d q = points[i].p - c;
-    Eigen::Vector3d radial = q - q.dot(d) * d;
-    const double rn = radial.norm();
-    if (rn < 1e-9) continue;
-    radial /= rn;
-    const Eigen::Vector3d u = points[i].ray - points[i].ray.dot(d) * d;
-    const double t2 = std::max(0.0, u.squaredNorm() - std::pow(u.dot(radial), 2));
-    const double w = 1.0 / (1.0 + std::pow(e[i] / options.scale_m, 2));
-    bias += w * points[i].sigma_m * points[i].sigma_m * t2 / (2 * theta[4]);
-    wsum += w;
+    const double eo = (points[i].p - c).cross(d).norm() - out.cylinder.radius_m;
+    ss += eo * eo;
   }
   out.inliers = n_in;
   out.rms_m = n_in > 0 ? std::sqrt(ss / n_in) : 0;
-  if (options.correct_radius_bias && wsum > 0) {
-    out.radius_bias_m = bias / wsum;
-    out.cylinder.radius_m = std::max(1e-4, theta[4] - out.radius_bias_m);
-  }
   out.ok = n_in >= 6 && std::isfinite(out.cylinder.radius_m);
   return out;
 }

@@ -24,32 +24,44 @@ struct Cylinder {
   double DistanceToAxis(const Eigen::Vector3d& p) const;
 };
 
-/// A point to fit with the noise it carries: its sensor ray (unit) and depth noise σ [m].
+/// A point to fit with the noise it carries: the sensor origin, its unit ray from there and
+/// its depth noise σ [m] (along the ray).
 struct FitPoint {
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   Eigen::Vector3d ray = Eigen::Vector3d::UnitX();
   double sigma_m = 0;
 };
 
+/// What a cylinder fit minimises.
+enum class CylinderResidual {
+  /// Orthogonal distance to the surface, |p − axis| − r: the textbook geometric fit. With
+  /// depth noise along the rays and a short arc (a thin stem seen from one side) it is
+  /// biased: the noise is not isotropic, and the radius trades against the centre's depth.
+  kOrthogonal,
+  /// Range error along the point's own ray: measured range − range of the ray's entry into
+  /// the cylinder (rays that miss: their closest approach). The maximum-likelihood residual
+  /// for noise along the ray; the lateral positions (precise) then pin the radius.
+  kAlongRay,
+};
+
 struct CylinderFitOptions {
-  double scale_m = 0.003;           // robust scale: Cauchy weights w = 1 / (1 + (e/scale)²)
-  int iterations = 15;              // Levenberg–Marquardt iterations at most
-  double max_tilt_rad = 0.35;       // the direction is clamped to this cone about +z
-  bool correct_radius_bias = true;  // subtract the second-order depth-noise bias
+  /// Robust scale: Cauchy weights w = 1 / (1 + (e/s)²), s = max(scale_m, 2 σ) per point.
+  double scale_m = 0.003;
+  int iterations = 15;         // Levenberg–Marquardt iterations at most
+  double max_tilt_rad = 0.35;  // the direction is clamped to this cone about +z
+  CylinderResidual residual = CylinderResidual::kAlongRay;
+  bool fix_radius = false;  // keep init.radius_m
 };
 
 struct CylinderFitResult {
   Cylinder cylinder;
-  double rms_m = 0;  // RMS of the inliers' residuals (|e| < 2.5 scale)
+  double rms_m = 0;  // RMS of the inliers' orthogonal residuals (|e| < 2.5 s) [m]
   int inliers = 0;
-  double radius_bias_m = 0;  // the correction that was subtracted
   bool ok = false;
 };
 
-/// Robust geometric fit (IRLS Levenberg–Marquardt on e = distance to axis − r) from `init`.
-/// With noise σ along the ray, a point's orthogonal distance is biased outward by
-/// σ²·|t|²/(2r), t the ray's part tangent to the circle; the mean bias over the inliers is
-/// subtracted from the radius when correct_radius_bias.
+/// Robust IRLS Levenberg–Marquardt cylinder fit from `init` (axis near vertical).
 CylinderFitResult RefineCylinder(const std::vector<FitPoint>& points, const Cylinder& init,
                                  const CylinderFitOptions& options);
 

@@ -250,6 +250,7 @@ PcdPoints LoadPcdPoints(const std::string& file, const Eigen::Isometry3d& X_WS,
     const auto& n = normals.points[i];
     if (std::isfinite(n.normal_x)) sp.n_W = R * Eigen::Vector3d(n.normal_x, n.normal_y, n.normal_z);
     sp.ray_W = R * ((p_S - origin) / range);
+    sp.origin_W = result.origin_W;
     sp.depth_m = range;
     sp.cls = has_rgb ? static_cast<SurfacePoint::Class>(cls[i]) : SurfacePoint::kUnknown;
     out.push_back(sp);

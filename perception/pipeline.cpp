@@ -204,30 +204,46 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
       if (cls[i] == SurfacePoint::kOther) continue;
       const float zc = z[i];
       if (!std::isfinite(zc)) continue;
-      // Depth edges (silhouettes, mixed pixels): a neighbour within 2 px jumps or is empty.
-      if (!ok(u - 1, v, zc) || !ok(u + 1, v, zc) || !ok(u, v - 1, zc) || !ok(u, v + 1, zc) ||
-          !ok(u - 2, v, zc) || !ok(u + 2, v, zc) || !ok(u, v - 2, zc) || !ok(u, v + 2, zc))
-        continue;
-      // Tangents over ±k px (k = window, else 2), summed over three rows / columns.
-      Eigen::Vector3d tu = Eigen::Vector3d::Zero(), tv = Eigen::Vector3d::Zero();
-      bool have = false;
-      for (int k : {kw, 2}) {
-        bool all = true;
-        for (int d = -1; d <= 1 && all; ++d) {
-          all = ok(u + k, v + d, zc) && ok(u - k, v + d, zc) && ok(u + d, v + k, zc) &&
-                ok(u + d, v - k, zc);
-        }
-        if (!all) continue;
-        tu.setZero();
-        tv.setZero();
-        for (int d = -1; d <= 1; ++d) {
-          tu += P(u + k, v + d) - P(u - k, v + d);
-          tv += P(u + d, v + k) - P(u + d, v - k);
-        }
-        have = true;
-        break;
+      // Depth edges: a pixel with a neighbour (within 2 px) nearer by more than edge_jump_m
+      // lies behind an occluding edge, or is a mixed pixel between two surfaces: dropped. The
+      // foreground side of an edge (the stem's silhouette) is kept.
+      bool behind = false;
+      for (const auto& [du, dv] :
+           {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}, {-2, 0}, {2, 0}, {0, -2}, {0, 2}}) {
+        const int uu = u + du, vv = v + dv;
+        if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+        const float zn = z[static_cast<size_t>(vv) * W + uu];
+        if (std::isfinite(zn) && zn < zc - o.edge_jump_m) behind = true;
       }
-      if (!have) continue;
+      if (behind) continue;
+      // Tangents: central differences over ±k px (k = window, 2, 1), one-sided at an edge,
+      // summed over three rows (columns).
+      auto tangent = [&](int ax, int ay, int bx, int by, Eigen::Vector3d* t) {
+        int used = 0;
+        t->setZero();
+        for (int d = -1; d <= 1; ++d) {
+          const int cu = u + d * bx, cv = v + d * by;  // the row (column) offset
+          if (!ok(cu, cv, zc)) continue;
+          for (int k : {kw, 2, 1}) {
+            const bool plus = ok(cu + k * ax, cv + k * ay, zc);
+            const bool minus = ok(cu - k * ax, cv - k * ay, zc);
+            if (plus && minus) {
+              *t += P(cu + k * ax, cv + k * ay) - P(cu - k * ax, cv - k * ay);
+            } else if (plus) {
+              *t += 2.0 * (P(cu + k * ax, cv + k * ay) - P(cu, cv));
+            } else if (minus) {
+              *t += 2.0 * (P(cu, cv) - P(cu - k * ax, cv - k * ay));
+            } else {
+              continue;
+            }
+            ++used;
+            break;
+          }
+        }
+        return used > 0;
+      };
+      Eigen::Vector3d tu, tv;
+      if (!tangent(1, 0, 0, 1, &tu) || !tangent(0, 1, 1, 0, &tv)) continue;
       Eigen::Vector3d nc = tu.cross(tv);
       const double nn = nc.norm();
       if (nn < 1e-12) continue;
@@ -240,6 +256,7 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
       sp.p_W = frame.X_WC * p_C;
       sp.n_W = R * nc;
       sp.ray_W = R * ray;
+      sp.origin_W = frame.X_WC.translation();
       sp.depth_m = zc;
       sp.cls = static_cast<SurfacePoint::Class>(cls[i]);
       out.push_back(sp);
@@ -297,6 +314,7 @@ FitPoint ToFitPoint(const SurfacePoint& sp, const PipelineOptions& o) {
   FitPoint fp;
   fp.p = sp.p_W;
   fp.ray = sp.ray_W;
+  fp.origin = sp.origin_W;
   fp.sigma_m = o.depth_sigma_per_m2 * sp.depth_m * sp.depth_m;
   return fp;
 }
@@ -456,7 +474,10 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
     }
     centres.emplace_back(centre.x(), centre.y(), 0.5 * (z0 + z1));
   }
-  if (radii.empty()) return false;
+  if (radii.empty()) do {
+      if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
+      return false;
+    } while (0);
   std::nth_element(radii.begin(), radii.begin() + radii.size() / 2, radii.end());
   const double r0 = radii[radii.size() / 2];
   Cylinder init;
@@ -497,19 +518,37 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
   double band = o.stem_radius_max_m;
   for (int pass = 0; pass < 3; ++pass) {
     gather_points(fit.cylinder, band, &idx);
-    if (static_cast<int>(idx.size()) < o.stem_min_inliers) return false;
+    if (static_cast<int>(idx.size()) < o.stem_min_inliers) do {
+        if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
+        return false;
+      } while (0);
     std::vector<FitPoint> fp;
     fp.reserve(idx.size());
     for (int i : idx) fp.push_back(ToFitPoint(w.pts[i], o));
     fo.scale_m = pass == 0 ? o.fit_threshold_m : 0.5 * o.fit_threshold_m;
-    fo.correct_radius_bias = pass == 2;
+    // Orthogonal residuals find the axis robustly; the last pass models the noise along
+    // the rays (unbiased radius).
+    fo.residual = pass < 2 ? CylinderResidual::kOrthogonal : CylinderResidual::kAlongRay;
     fit = RefineCylinder(fp, fit.cylinder, fo);
-    if (!fit.ok) return false;
+    if (!fit.ok) do {
+        if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
+        return false;
+      } while (0);
     band = pass == 0 ? 2 * o.fit_threshold_m : 1.25 * o.fit_threshold_m;
   }
   const double r = fit.cylinder.radius_m;
-  if (r < 0.7 * o.stem_radius_min_m || r > 1.3 * o.stem_radius_max_m) return false;
-  if (fit.inliers < o.stem_min_inliers) return false;
+  if (getenv("PERC_DEBUG"))
+    fprintf(stderr, "run slabs %d..%d r %.4f init r %.4f dir %.3f %.3f inl %d\n",
+            h.chain.front().slab, h.chain.back().slab, r, init.radius_m, fit.cylinder.direction.x(),
+            fit.cylinder.direction.y(), fit.inliers);
+  if (r < 0.7 * o.stem_radius_min_m || r > 1.3 * o.stem_radius_max_m) do {
+      if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
+      return false;
+    } while (0);
+  if (fit.inliers < o.stem_min_inliers) do {
+      if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
+      return false;
+    } while (0);
   // Inliers: their height range, arc seen, used flags.
   Eigen::Vector3d d = fit.cylinder.direction;
   Eigen::Vector3d e1 = d.unitOrthogonal(), e2 = d.cross(e1);
@@ -526,7 +565,10 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
     zmin = std::min(zmin, q.z());
     zmax = std::max(zmax, q.z());
   }
-  if (static_cast<int>(inl.size()) < o.stem_min_inliers) return false;
+  if (static_cast<int>(inl.size()) < o.stem_min_inliers) do {
+      if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
+      return false;
+    } while (0);
   // Axis point at height z of a cylinder.
   auto at_z = [](const Cylinder& c, double z) -> Eigen::Vector3d {
     return c.point + c.direction * ((z - c.point.z()) / c.direction.z());
@@ -562,7 +604,7 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
     if (static_cast<int>(fp.size()) < std::max(12, o.stem_min_inliers / 4)) continue;
     CylinderFitOptions so = fo;
     so.max_tilt_rad = o.stem_max_tilt_rad;
-    so.correct_radius_bias = false;
+    so.fix_radius = true;
     so.scale_m = 0.5 * o.fit_threshold_m;
     Cylinder c0 = fit.cylinder;
     const CylinderFitResult sf = RefineCylinder(fp, c0, so);
@@ -618,11 +660,10 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
         pc.point = slabs[a].centre;
       }
       CylinderFitOptions po = fo;
-      po.correct_radius_bias = false;
+      po.fix_radius = true;
       po.scale_m = 0.5 * o.fit_threshold_m;
       const CylinderFitResult pf = RefineCylinder(fp, pc, po);
       if (pf.ok) pc = pf.cylinder;
-      pc.radius_m = out->radius_m;
       piece.p_W_bottom = at_z(pc, std::max(z0, zmin));
       piece.p_W_top = at_z(pc, std::min(z1, zmax));
       piece.radius_m = out->radius_m;
@@ -666,8 +707,59 @@ std::vector<PerceivedStem> FitStems(const Work& w) {
   std::vector<char> used(w.pts.size(), 0);
   std::vector<PerceivedStem> stems;
   for (const StemHypothesis& h : hyps) {
-    PerceivedStem s;
-    if (!FitStem(w, h, &used, &s)) continue;
+    // A chain that bends (its slab peaks leave a straight line by more than 2 bend offsets
+    // plus a vote cell) is fitted as straight runs, joined as the pieces of one stem.
+    const double tol = 2 * o.bend_offset_m + o.stem_vote_cell_m;
+    std::vector<PerceivedStem> runs;
+    size_t a = 0;
+    const auto& c = h.chain;
+    while (a < c.size()) {
+      size_t b = a + 1;
+      while (b < c.size()) {
+        bool straight = true;
+        for (size_t k = a + 1; k < b && straight; ++k) {
+          const double t = static_cast<double>(c[k].slab - c[a].slab) / (c[b].slab - c[a].slab);
+          straight = (c[a].center + t * (c[b].center - c[a].center) - c[k].center).norm() <= tol;
+        }
+        if (!straight) break;
+        ++b;
+      }
+      // A run must span stem_min_slabs; a short one joins its neighbour.
+      if (static_cast<int>(b - a) < o.stem_min_slabs && b < c.size())
+        b = std::min(c.size(), a + o.stem_min_slabs);
+      StemHypothesis run;
+      run.chain.assign(c.begin() + a, c.begin() + b);
+      run.votes = h.votes;
+      PerceivedStem piece_stem;
+      if (static_cast<int>(run.chain.size()) >=
+              std::min(o.stem_min_slabs, static_cast<int>(c.size())) &&
+          FitStem(w, run, &used, &piece_stem))
+        runs.push_back(piece_stem);
+      a = b;
+    }
+    if (runs.empty()) continue;
+    PerceivedStem s = runs.front();
+    if (runs.size() > 1) {
+      s.pieces.clear();
+      double rsum = 0, ss = 0;
+      int n = 0;
+      for (const PerceivedStem& r : runs) {
+        s.pieces.insert(s.pieces.end(), r.pieces.begin(), r.pieces.end());
+        rsum += r.radius_m * r.inliers;
+        ss += r.rms_m * r.rms_m * r.inliers;
+        n += r.inliers;
+        s.z_min_m = std::min(s.z_min_m, r.z_min_m);
+        s.z_max_m = std::max(s.z_max_m, r.z_max_m);
+        s.arc_fraction = std::max(s.arc_fraction, r.arc_fraction);
+        if (r.status == ObjectStatus::kAmbiguous) s.status = ObjectStatus::kAmbiguous;
+      }
+      s.radius_m = rsum / n;
+      s.rms_m = std::sqrt(ss / n);
+      s.inliers = n;
+      const Eigen::Vector3d bottom = s.pieces.front().p_W_bottom, top = s.pieces.back().p_W_top;
+      s.direction = (top - bottom).normalized();
+      s.p_W_axis = 0.5 * (bottom + top);
+    }
     // A duplicate of a stem already found (overlapping heights, axes within 2 r_max)?
     bool dup = false;
     for (const PerceivedStem& t : stems) {

@@ -43,7 +43,7 @@ struct PipelineOptions {
   /// this is a depth edge (mixed pixels): dropped from the fits.
   double edge_jump_m = 0.012;
   /// Points whose normal is more than this from the view ray are dropped (grazing returns).
-  double max_incidence_rad = 1.30;
+  double max_incidence_rad = 1.48;
   // Stems.
   double stem_radius_min_m = 0.003;
   double stem_radius_max_m = 0.011;
@@ -82,6 +82,7 @@ struct SurfacePoint {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d n_W = Eigen::Vector3d::Zero();  // unit, towards the sensor; zero if unknown
   Eigen::Vector3d ray_W = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();  // the sensor's position
   double depth_m = 0;
   enum Class : uint8_t { kOther, kGreen, kFruit, kUnknown } cls = kOther;
 };

@@ -2,6 +2,6 @@ add_library(cropsim_perception_synthetic STATIC synthetic.cpp)
 target_link_libraries(cropsim_perception_synthetic PUBLIC cropsim::core)
 
 cropsim_test(perception_tests
-  SOURCES pipeline_test.cpp occupancy_test.cpp bad_input_test.cpp
+  SOURCES pipeline_test.cpp occupancy_test.cpp bad_input_test.cpp fitting_test.cpp
   LIBS cropsim::perception cropsim_perception_synthetic opencv_core opencv_imgcodecs)
 add_dependencies(perception_tests cropsim)

@@ -162,7 +162,7 @@ TEST(Pipeline, StemFoundBehindALeaf) {
 TEST(Pipeline, BentStemIsFittedPiecewise) {
   const Eigen::Vector3d a(0, 0, 0.6), knee(0.03 * std::tan(0.0), 0, 0.9);
   const double tilt = 0.17;
-  const Eigen::Vector3d b = knee + Eigen::Vector3d(0, 0.3 * std::tan(tilt), 0.3);
+  const Eigen::Vector3d b = knee + Eigen::Vector3d(0, -0.3 * std::tan(tilt), 0.3);
   const Eigen::Vector3d a0 = knee + Eigen::Vector3d(0, -0.3 * std::tan(tilt), -0.3);
   RenderGeometry g;
   g.primitives.push_back(StemPrimitive(a0, knee, 0.006, 0, 0));
@@ -174,6 +174,8 @@ TEST(Pipeline, BentStemIsFittedPiecewise) {
   const PerceivedScene s = Pipeline().Run({f});
   ASSERT_EQ(s.stems.size(), 1u);
   EXPECT_GE(s.stems[0].pieces.size(), 2u);
+  for (const auto& p : s.stems[0].pieces)
+    std::cout << "piece " << p.p_W_bottom.transpose() << " -> " << p.p_W_top.transpose() << "\n";
   for (double z : {0.8, 1.0}) {
     const Eigen::Vector3d truth = z < 0.9
                                       ? a0 + (knee - a0) * ((z - a0.z()) / (knee.z() - a0.z()))
