@@ -48,6 +48,13 @@ endif()
 add_library(cropsim_sim
   greenhouse.cpp
   world.cpp
+  world_plants.cpp
+  world_arm.cpp
+  world_contacts.cpp
+  world_render.cpp
+  depth_camera.cpp
+  camera_rig.cpp
+  frame_io.cpp
   plant_joint.cpp
   plant_tree_solver.cpp
   execution.cpp

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   cropsim::cli::AddTrialCommand(app);
   cropsim::cli::AddSweepCommands(app);
   cropsim::cli::AddPerceiveCommand(app);
+  cropsim::cli::AddRenderCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
