@@ -55,9 +55,9 @@ struct PipelineOptions {
   int stem_min_inliers = 60;
   double fit_threshold_m = 0.003;  // inlier band around a cylinder or sphere surface
   double bend_offset_m = 0.002;    // slab off the single axis by more: split pieces
-  /// Depth noise σ_z = depth_sigma_per_m2 · z² (stereo: σ_sub / (f·B)); 0.0026 is a D435 at
-  /// 615 px. Only the radius-bias correction uses it.
-  double depth_sigma_per_m2 = 0.0026;    // [1/m]
+  /// Depth noise σ_z = depth_sigma_per_m2 · z² (stereo: σ_sub / (f·B) at the native focal
+  /// length; 0.0036 is a D435: 0.08 px / (447 px · 0.05 m)). Sets the robust scale per point.
+  double depth_sigma_per_m2 = 0.0036;    // [1/m]
   double stem_ambiguous_rms_m = 0.0025;  // a stem fit with a larger RMS is ambiguous
   // Fruits.
   double fruit_radius_min_m = 0.025;

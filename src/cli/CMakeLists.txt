@@ -15,7 +15,8 @@ add_executable(cropsim
   cmd_bench_sweep.cpp
   trial_adapter.cpp
   cmd_perceive.cpp
+  cmd_bench_perception.cpp
   cmd_render.cpp
 )
 target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim::sim cropsim::trial
-  cropsim::experiment cropsim_kdl_peer CLI11::CLI11 cropsim::perception)
+  cropsim::experiment cropsim_kdl_peer CLI11::CLI11 cropsim::perception cropsim_perception_peers)

@@ -17,6 +17,7 @@ void AddBenchTrialCommand(CLI::App& bench);
 void AddSweepCommands(CLI::App& app);
 void AddBenchSweepCommand(CLI::App& bench);
 void AddPerceiveCommand(CLI::App& app);
+void AddBenchPerceptionCommand(CLI::App& bench);
 void AddRenderCommand(CLI::App& app);
 void AddBenchRenderCommand(CLI::App& bench);
 

@@ -1,0 +1,284 @@
+// `cropsim bench perception`: seeded rendered frames of settled lab and greenhouse worlds
+// (noise none and d435, camera 0.35–0.7 m from the target's stem, from the aisle side), our
+// pipeline and two peers (PCL's recipe, CGAL's Efficient RANSAC) on the same points, scored
+// against the render geometry's truth: stem detection and axis error at the fruit's height,
+// radius error, fruit detection and centre error, association, CPU time per frame.
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <iomanip>
+#include <iostream>
+#include <map>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "core/random.h"
+#include "core/scenario.h"
+#include "perception/peers/peers.h"
+#include "perception/pipeline.h"
+#include "sim/camera_rig.h"
+#include "sim/depth_camera.h"
+#include "sim/execution.h"
+#include "sim/greenhouse.h"
+#include "sim/world.h"
+#include "trial/trial.h"
+
+namespace cropsim::cli {
+namespace {
+
+/// This thread's CPU time [s] (the machine may be shared).
+double CpuNow() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+struct BenchPerceptionArgs {
+  int worlds = 4;  // settled worlds per preset
+  int views = 15;  // target views per world (each rendered with both noise models)
+  uint64_t seed = 1;
+  bool peers = true;
+};
+
+/// The truth around one target fruit, from the render geometry.
+struct Truth {
+  int plant = -1;
+  Eigen::Vector3d p_W_fruit = Eigen::Vector3d::Zero();
+  Eigen::Vector3d p_W_axis = Eigen::Vector3d::Zero();  // stem axis at the fruit's height
+  double stem_radius_m = 0;
+};
+
+bool StemAxisAt(const RenderGeometry& g, int plant, double z, Eigen::Vector3d* p, double* r) {
+  double best = 1e300;
+  for (const RenderPrimitive& q : g.primitives) {
+    if (q.label.kind != PartKind::kStem || q.label.plant != plant) continue;
+    const Eigen::Vector3d d = q.X_WP.linear().col(2), c = q.X_WP.translation();
+    if (std::abs(d.z()) < 1e-6) continue;
+    const double t = (z - c.z()) / d.z();
+    const double out = std::max(0.0, std::abs(t) - q.length_m / 2);
+    if (out < best) {
+      best = out;
+      *p = c + t * d;
+      *r = q.radius_m;
+    }
+  }
+  return best < 0.05;
+}
+
+struct Score {
+  int frames = 0, frames_visible = 0;
+  int stems = 0, stems_visible = 0;
+  std::vector<double> axis_mm, radius_mm, fruit_mm, cpu_ms;
+  int fruits = 0, assoc_eval = 0, assoc_ok = 0;
+};
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double i = q * (v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(i)), hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (i - lo) * (v[hi] - v[lo]);
+}
+
+void Tally(const perception::PerceivedScene& s, const Truth& t, bool visible, double cpu_ms,
+           Score* sc) {
+  ++sc->frames;
+  sc->frames_visible += visible;
+  sc->cpu_ms.push_back(cpu_ms);
+  int stem = -1;
+  double best = 0.02;
+  for (size_t i = 0; i < s.stems.size(); ++i) {
+    const double d = (s.stems[i].AxisPointAtHeight(t.p_W_fruit.z()) - t.p_W_axis).head<2>().norm();
+    if (d < best) {
+      best = d;
+      stem = static_cast<int>(i);
+    }
+  }
+  if (stem >= 0) {
+    ++sc->stems;
+    sc->stems_visible += visible;
+    sc->axis_mm.push_back(1000 * best);
+    sc->radius_mm.push_back(
+        1000 * std::abs(s.stems[stem].PieceAtHeight(t.p_W_fruit.z()).radius_m - t.stem_radius_m));
+  }
+  int fruit = -1;
+  double fbest = 0.025;
+  for (size_t i = 0; i < s.fruits.size(); ++i) {
+    const double d = (s.fruits[i].p_W_center - t.p_W_fruit).norm();
+    if (d < fbest) {
+      fbest = d;
+      fruit = static_cast<int>(i);
+    }
+  }
+  if (fruit >= 0) {
+    ++sc->fruits;
+    sc->fruit_mm.push_back(1000 * fbest);
+    if (stem >= 0) {
+      ++sc->assoc_eval;
+      sc->assoc_ok += s.fruits[fruit].stem == stem;
+    }
+  }
+}
+
+void Run(const BenchPerceptionArgs& a) {
+  const perception::Pipeline pipeline;
+  const perception::PipelineOptions& po = pipeline.options();
+  const CameraIntrinsics K;  // 640 × 480, f 615 px
+  sim::DepthCamera clean(K), d435(K, sim::NoiseParams::ForModel(sim::NoiseModel::kD435));
+  // method → preset/noise → score
+  const std::vector<std::string> methods =
+      a.peers ? std::vector<std::string>{"ours", "pcl_recipe", "cgal_ransac"}
+              : std::vector<std::string>{"ours"};
+  std::map<std::string, std::map<std::string, Score>> scores;
+  std::map<std::string, double> ours_fit_ms;
+  int frames = 0;
+  for (const std::string preset : {"lab", "greenhouse"}) {
+    for (int wi = 0; wi < a.worlds; ++wi) {
+      Scenario s = DefaultScenario();
+      s.crop = CropPreset(preset);
+      s.seed = DeriveSeed(a.seed, "bench_perception/" + preset, wi) % 1000000;
+      const RobotModel robot = trial::LoadTrialRobot(s);
+      const Eigen::VectorXd q0 = trial::TrialStartConfiguration(s, robot);
+      const SceneSpec scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
+      sim::World world(scene, robot, q0, sim::WorldOptionsFrom(s.physics));
+      sim::SettleToRestOptions so;
+      so.min_s = s.physics.settle_s;
+      so.max_s = std::max(so.max_s, s.physics.settle_s);
+      if (!sim::SettleToRest(world, q0, so).ok) {
+        std::cerr << "bench perception: " << preset << " world " << wi << " diverged; skipped\n";
+        continue;
+      }
+      const RenderGeometry g = world.ExportRenderGeometry();
+      std::vector<const RenderPrimitive*> fruits;
+      for (const RenderPrimitive& p : g.primitives)
+        if (p.label.kind == PartKind::kFruit) fruits.push_back(&p);
+      if (fruits.empty()) continue;
+      Rng rng(DeriveSeed(s.seed, "bench_perception/views", wi));
+      const Eigen::Vector3d base = scene.X_WB.translation();
+      for (int vi = 0; vi < a.views; ++vi) {
+        const RenderPrimitive& fp = *fruits[rng.UniformInt(fruits.size())];
+        Truth t;
+        t.plant = fp.label.plant;
+        t.p_W_fruit = fp.X_WP.translation();
+        if (!StemAxisAt(g, t.plant, t.p_W_fruit.z(), &t.p_W_axis, &t.stem_radius_m)) continue;
+        // Camera: from the aisle side (towards the robot base), ±40° in azimuth, −10°..+35°
+        // in elevation, 0.35–0.7 m from the stem axis at the fruit's height.
+        Eigen::Vector2d toward = (base - t.p_W_axis).head<2>();
+        const double az = std::atan2(toward.y(), toward.x()) + rng.Uniform(-0.7, 0.7);
+        const double el = rng.Uniform(-0.17, 0.6), dist = rng.Uniform(0.35, 0.7);
+        const Eigen::Vector3d look = 0.5 * (t.p_W_axis + t.p_W_fruit);
+        const Eigen::Vector3d cam =
+            t.p_W_axis + dist * Eigen::Vector3d(std::cos(el) * std::cos(az),
+                                                std::cos(el) * std::sin(az), -std::sin(el));
+        const Eigen::Isometry3d X_WC = sim::LookAtPose(cam, look);
+        // Visibility of the stem near the fruit (±5 cm): labelled pixels over the pixels of
+        // the stem rendered alone.
+        RenderGeometry alone;
+        alone.has_ground = false;
+        for (const RenderPrimitive& p : g.primitives)
+          if (p.label.kind == PartKind::kStem && p.label.plant == t.plant)
+            alone.primitives.push_back(p);
+        const DepthFrame fa = clean.Render(alone, X_WC, nullptr);
+        for (const char* noise : {"none", "d435"}) {
+          Rng nrng(
+              DeriveSeed(s.seed, std::string("bench_perception/noise/") + noise, 100 * wi + vi));
+          const bool noisy = std::string(noise) == "d435";
+          const DepthFrame f = noisy ? d435.Render(g, X_WC, &nrng) : clean.Render(g, X_WC, nullptr);
+          int seen = 0, all = 0;
+          for (size_t k = 0; k < fa.labels.size(); ++k) {
+            if (!std::isfinite(fa.depth_m[k])) continue;
+            const int u = static_cast<int>(k % K.width), v = static_cast<int>(k / K.width);
+            const Eigen::Vector3d p = X_WC * (K.Ray(u, v) * static_cast<double>(fa.depth_m[k]));
+            if (std::abs(p.z() - t.p_W_fruit.z()) > 0.05) continue;
+            ++all;
+            const InstanceLabel l = InstanceLabel::FromCode(f.labels[k]);
+            seen += l.kind == PartKind::kStem && l.plant == t.plant;
+          }
+          const bool visible = all > 0 && 3 * seen >= all;
+          const std::string cell = preset + "/" + noise;
+          double c0 = CpuNow();
+          const perception::PerceivedScene ours = pipeline.Run({f});
+          const double ours_ms = 1e3 * (CpuNow() - c0);
+          Tally(ours, t, visible, ours_ms, &scores["ours"][cell]);
+          ours_fit_ms[cell] += ours.timings.stems_ms + ours.timings.fruits_ms;
+          ++frames;
+          if (!a.peers) continue;
+          const std::vector<perception::SurfacePoint> pts = pipeline.FramePoints(f, nullptr);
+          c0 = CpuNow();
+          const perception::peers::PeerInput in = perception::peers::MakePeerInput(pts, po);
+          const double prep_ms = 1e3 * (CpuNow() - c0);
+          c0 = CpuNow();
+          const perception::PerceivedScene pcl = perception::peers::PclRecipe(in, po, s.seed + vi);
+          Tally(pcl, t, visible, prep_ms + 1e3 * (CpuNow() - c0), &scores["pcl_recipe"][cell]);
+          c0 = CpuNow();
+          const perception::PerceivedScene cgal =
+              perception::peers::CgalEfficientRansac(in, po, s.seed + vi);
+          Tally(cgal, t, visible, prep_ms + 1e3 * (CpuNow() - c0), &scores["cgal_ransac"][cell]);
+        }
+      }
+    }
+  }
+  std::cout
+      << "bench perception: " << frames << " frames (" << 2 * a.worlds
+      << " settled worlds, lab and greenhouse; " << a.views
+      << " views each, noise none and d435; camera 0.35-0.7 m from the stem; 640x480, f 615 px)\n"
+      << "stem found: a fit whose axis at the fruit's height is within 20 mm of the truth; "
+         "fruit found: centre within 25 mm; association over frames with both found.\n"
+      << "visible: at least a third of the stem within +-5 cm of the fruit's height is in view. "
+         "Peers get our colour classes and thinned points (times include thinning, not "
+         "back-projection); ours is timed end to end from the frame. CPU time of this thread.\n\n";
+  std::cout << std::left << std::setw(18) << "preset/noise" << std::setw(13) << "method"
+            << std::right << std::setw(7) << "frames" << std::setw(9) << "stem %" << std::setw(9)
+            << "vis %" << std::setw(9) << "axis med" << std::setw(9) << "axis p95" << std::setw(8)
+            << "r med" << std::setw(9) << "fruit %" << std::setw(9) << "ctr med" << std::setw(9)
+            << "ctr p95" << std::setw(9) << "assoc %" << std::setw(9) << "ms med" << std::setw(9)
+            << "ms p95"
+            << "\n";
+  std::cout << std::fixed;
+  for (const std::string cell : {"lab/none", "lab/d435", "greenhouse/none", "greenhouse/d435"}) {
+    for (const std::string& m : methods) {
+      const Score& sc = scores[m][cell];
+      if (sc.frames == 0) continue;
+      auto pct = [](int a, int b) { return b > 0 ? 100.0 * a / b : NAN; };
+      std::cout << std::left << std::setw(18) << cell << std::setw(13) << m << std::right
+                << std::setw(7) << sc.frames << std::setprecision(1) << std::setw(9)
+                << pct(sc.stems, sc.frames) << std::setw(9)
+                << pct(sc.stems_visible, sc.frames_visible) << std::setw(9)
+                << Quantile(sc.axis_mm, 0.5) << std::setw(9) << Quantile(sc.axis_mm, 0.95)
+                << std::setw(8) << Quantile(sc.radius_mm, 0.5) << std::setw(9)
+                << pct(sc.fruits, sc.frames) << std::setw(9) << Quantile(sc.fruit_mm, 0.5)
+                << std::setw(9) << Quantile(sc.fruit_mm, 0.95) << std::setw(9)
+                << pct(sc.assoc_ok, sc.assoc_eval) << std::setw(9) << Quantile(sc.cpu_ms, 0.5)
+                << std::setw(9) << Quantile(sc.cpu_ms, 0.95) << "\n";
+    }
+  }
+  if (a.peers) {
+    std::vector<double> ours, pcl, cgal;
+    for (const auto& [cell, sc] : scores["ours"])
+      ours.insert(ours.end(), sc.cpu_ms.begin(), sc.cpu_ms.end());
+    for (const auto& [cell, sc] : scores["pcl_recipe"])
+      pcl.insert(pcl.end(), sc.cpu_ms.begin(), sc.cpu_ms.end());
+    for (const auto& [cell, sc] : scores["cgal_ransac"])
+      cgal.insert(cgal.end(), sc.cpu_ms.begin(), sc.cpu_ms.end());
+    std::cout << std::setprecision(1) << "\nmedian CPU ms per frame: ours " << Quantile(ours, 0.5)
+              << " (end to end), PCL recipe " << Quantile(pcl, 0.5) << " ("
+              << Quantile(pcl, 0.5) / Quantile(ours, 0.5) << "x ours), CGAL " << Quantile(cgal, 0.5)
+              << " (" << Quantile(cgal, 0.5) / Quantile(ours, 0.5) << "x ours)\n";
+  }
+}
+
+}  // namespace
+
+void AddBenchPerceptionCommand(CLI::App& bench) {
+  auto a = std::make_shared<BenchPerceptionArgs>();
+  auto* cmd = bench.add_subcommand(
+      "perception", "Stem and fruit fits on rendered frames: ours vs PCL's recipe vs CGAL RANSAC");
+  cmd->add_option("--worlds", a->worlds, "settled worlds per preset")->check(CLI::Range(1, 100));
+  cmd->add_option("--views", a->views, "views per world (x2 noise models)")
+      ->check(CLI::Range(1, 1000));
+  cmd->add_option("--seed", a->seed, "bench seed");
+  cmd->add_flag("!--no-peers", a->peers, "ours only");
+  cmd->callback([a] { Run(*a); });
+}
+
+}  // namespace cropsim::cli
