@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 namespace cropsim::perception {
@@ -155,13 +156,15 @@ CylinderFitResult RefineCylinder(const std::vector<FitPoint>& points, const Cyli
   };
   const double max_slope = std::tan(options.max_tilt_rad);
   const bool fix_radius = options.fix_radius;
-  auto project = [max_slope, fix_radius](Eigen::VectorXd& t) {
+  const double r_lo = options.min_radius_m,
+               r_hi = std::max(options.min_radius_m, options.max_radius_m);
+  auto project = [max_slope, fix_radius, r_lo, r_hi](Eigen::VectorXd& t) {
     const double s = std::hypot(t[2], t[3]);
     if (s > max_slope) {
       t[2] *= max_slope / s;
       t[3] *= max_slope / s;
     }
-    if (!fix_radius) t[4] = std::max(t[4], 1e-4);
+    if (!fix_radius) t[4] = std::clamp(t[4], r_lo, r_hi);
   };
   theta = RobustLm(residuals, theta, 1.0, options.iterations, project);
   Eigen::Vector3d c, d;

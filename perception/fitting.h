@@ -52,6 +52,10 @@ struct CylinderFitOptions {
   double max_tilt_rad = 0.35;  // the direction is clamped to this cone about +z
   CylinderResidual residual = CylinderResidual::kAlongRay;
   bool fix_radius = false;  // keep init.radius_m
+  /// The radius is held within these bounds: on a short arc the fit can otherwise run off
+  /// towards a flat patch (r → ∞).
+  double min_radius_m = 1e-4;
+  double max_radius_m = 1.0;
 };
 
 struct CylinderFitResult {

@@ -104,6 +104,7 @@ bool PipelineOptions::IsValid(std::string* why) const {
   if (min_saturation < 0 || min_saturation > 255)
     return bad("min_saturation", min_saturation, "in [0, 255]");
   if (min_value < 0 || min_value > 255) return bad("min_value", min_value, "in [0, 255]");
+  if (pixel_step < 1 || pixel_step > 8) return bad("pixel_step", pixel_step, "in [1, 8] px");
   if (normal_half_window_px < 1 || normal_half_window_px > 10)
     return bad("normal_half_window_px", normal_half_window_px, "in [1, 10] px");
   if (!(edge_jump_m > 0)) return bad("edge_jump_m", edge_jump_m, "> 0 [m]");
@@ -118,6 +119,7 @@ bool PipelineOptions::IsValid(std::string* why) const {
     return bad("stem_vote_cell_m", stem_vote_cell_m, "in (0, stem_radius_max_m) [m]");
   if (!(stem_slab_m > 0)) return bad("stem_slab_m", stem_slab_m, "> 0 [m]");
   if (stem_min_votes < 1) return bad("stem_min_votes", stem_min_votes, "≥ 1");
+  if (!(stem_peak_ratio >= 1)) return bad("stem_peak_ratio", stem_peak_ratio, "≥ 1");
   if (stem_min_slabs < 1) return bad("stem_min_slabs", stem_min_slabs, "≥ 1");
   if (stem_min_inliers < 6) return bad("stem_min_inliers", stem_min_inliers, "≥ 6");
   if (!(fit_threshold_m > 0)) return bad("fit_threshold_m", fit_threshold_m, "> 0 [m]");
@@ -198,8 +200,9 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
   std::vector<SurfacePoint> out;
   out.reserve(n / 4);
   const int kw = o.normal_half_window_px;
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
+  const int step = o.pixel_step;
+  for (int v = 0; v < H; v += step) {
+    for (int u = 0; u < W; u += step) {
       const size_t i = static_cast<size_t>(v) * W + u;
       if (cls[i] == SurfacePoint::kOther) continue;
       const float zc = z[i];
@@ -389,7 +392,7 @@ std::vector<SlabPeak> VoteAxes(const Work& w) {
         ring += at(s, ix + dx, iy + dy);
         ++ring_cells;
       }
-    if (sum3 / 9.0 < 3.0 * ring / ring_cells) continue;
+    if (sum3 / 9.0 < o.stem_peak_ratio * ring / ring_cells) continue;
     SlabPeak p;
     p.slab = static_cast<int>(s);
     p.center = Eigen::Vector2d(sx / sum3, sy / sum3);
@@ -474,10 +477,7 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
     }
     centres.emplace_back(centre.x(), centre.y(), 0.5 * (z0 + z1));
   }
-  if (radii.empty()) do {
-      if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
-      return false;
-    } while (0);
+  if (radii.empty()) return false;
   std::nth_element(radii.begin(), radii.begin() + radii.size() / 2, radii.end());
   const double r0 = radii[radii.size() / 2];
   Cylinder init;
@@ -513,42 +513,31 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
   std::vector<int> idx;
   CylinderFitOptions fo;
   fo.max_tilt_rad = o.stem_max_tilt_rad;
+  fo.min_radius_m = o.stem_radius_min_m;
+  fo.max_radius_m = o.stem_radius_max_m;
   CylinderFitResult fit;
   fit.cylinder = init;
   double band = o.stem_radius_max_m;
   for (int pass = 0; pass < 3; ++pass) {
     gather_points(fit.cylinder, band, &idx);
-    if (static_cast<int>(idx.size()) < o.stem_min_inliers) do {
-        if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
-        return false;
-      } while (0);
+    if (static_cast<int>(idx.size()) < o.stem_min_inliers) return false;
+    // The axis passes use at most 1500 points, the last at most 4000 (every k-th).
+    const size_t cap = pass < 2 ? 1500 : 4000;
+    const size_t stride = std::max<size_t>(1, (idx.size() + cap - 1) / cap);
     std::vector<FitPoint> fp;
-    fp.reserve(idx.size());
-    for (int i : idx) fp.push_back(ToFitPoint(w.pts[i], o));
+    fp.reserve(idx.size() / stride + 1);
+    for (size_t k = 0; k < idx.size(); k += stride) fp.push_back(ToFitPoint(w.pts[idx[k]], o));
     fo.scale_m = pass == 0 ? o.fit_threshold_m : 0.5 * o.fit_threshold_m;
     // Orthogonal residuals find the axis robustly; the last pass models the noise along
     // the rays (unbiased radius).
     fo.residual = pass < 2 ? CylinderResidual::kOrthogonal : CylinderResidual::kAlongRay;
     fit = RefineCylinder(fp, fit.cylinder, fo);
-    if (!fit.ok) do {
-        if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
-        return false;
-      } while (0);
+    if (!fit.ok) return false;
     band = pass == 0 ? 2 * o.fit_threshold_m : 1.25 * o.fit_threshold_m;
   }
   const double r = fit.cylinder.radius_m;
-  if (getenv("PERC_DEBUG"))
-    fprintf(stderr, "run slabs %d..%d r %.4f init r %.4f dir %.3f %.3f inl %d\n",
-            h.chain.front().slab, h.chain.back().slab, r, init.radius_m, fit.cylinder.direction.x(),
-            fit.cylinder.direction.y(), fit.inliers);
-  if (r < 0.7 * o.stem_radius_min_m || r > 1.3 * o.stem_radius_max_m) do {
-      if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
-      return false;
-    } while (0);
-  if (fit.inliers < o.stem_min_inliers) do {
-      if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
-      return false;
-    } while (0);
+  if (r < 0.7 * o.stem_radius_min_m || r > 1.3 * o.stem_radius_max_m) return false;
+  if (fit.inliers < o.stem_min_inliers) return false;
   // Inliers: their height range, arc seen, used flags.
   Eigen::Vector3d d = fit.cylinder.direction;
   Eigen::Vector3d e1 = d.unitOrthogonal(), e2 = d.cross(e1);
@@ -565,10 +554,7 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
     zmin = std::min(zmin, q.z());
     zmax = std::max(zmax, q.z());
   }
-  if (static_cast<int>(inl.size()) < o.stem_min_inliers) do {
-      if (getenv("PERC_DEBUG")) fprintf(stderr, "FitStem fail %d\n", __LINE__);
-      return false;
-    } while (0);
+  if (static_cast<int>(inl.size()) < o.stem_min_inliers) return false;
   // Axis point at height z of a cylinder.
   auto at_z = [](const Cylinder& c, double z) -> Eigen::Vector3d {
     return c.point + c.direction * ((z - c.point.z()) / c.direction.z());
@@ -685,13 +671,6 @@ std::vector<PerceivedStem> FitStems(const Work& w) {
   const PipelineOptions& o = w.o;
   std::vector<SlabPeak> peaks = VoteAxes(w);
   std::vector<std::vector<SlabPeak>> chains = ChainPeaks(peaks, o);
-  if (getenv("PERC_DEBUG")) {
-    fprintf(stderr, "cands %zu peaks %zu chains %zu\n", w.stem_idx.size(), peaks.size(),
-            chains.size());
-    for (auto& p : peaks)
-      fprintf(stderr, " peak slab %d c %.4f %.4f votes %.0f\n", p.slab, p.center.x(), p.center.y(),
-              p.votes);
-  }
   std::vector<StemHypothesis> hyps;
   for (auto& c : chains) {
     if (static_cast<int>(c.size()) < o.stem_min_slabs) continue;
@@ -819,6 +798,10 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
       Spheroid best;
       double best_cost = 1e300;
       bool have = false;
+      // Hypotheses are scored on at most 300 of the points (every k-th).
+      std::vector<int> score_set;
+      const size_t stride = std::max<size_t>(1, rest.size() / 300);
+      for (size_t k = 0; k < rest.size(); k += stride) score_set.push_back(rest[k]);
       for (int it = 0; it < o.fruit_ransac_iterations; ++it) {
         std::vector<Eigen::Vector3d> s4;
         for (int k = 0; k < 4; ++k) s4.push_back(w.pts[rest[rng.UniformInt(rest.size())]].p_W);
@@ -826,7 +809,7 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
         if (!FitSphereAlgebraic(s4, &sph)) continue;
         if (sph.radius_m < o.fruit_radius_min_m || sph.radius_m > o.fruit_radius_max_m) continue;
         double cost = 0;
-        for (int i : rest) {
+        for (int i : score_set) {
           const SurfacePoint& sp = w.pts[i];
           const Eigen::Vector3d q = sp.p_W - sph.center;
           const double e = q.norm() - sph.radius_m;
@@ -890,7 +873,11 @@ void Associate(const Work& w, const std::vector<PerceivedStem>& stems,
       // Heights beyond what was seen of the stem count against it.
       const double out_of_range =
           std::max({0.0, st.z_min_m - (zf + f.half_length_m), zf - f.half_length_m - st.z_max_m});
-      double score = std::exp(-0.5 * std::pow(gap / 0.04, 2)) * std::exp(-out_of_range / 0.1);
+      // A stem seen over a short height (a peduncle or petiole taken for a stem) counts
+      // for less than one seen over 15 cm or more.
+      const double extent = std::min(1.0, (st.z_max_m - st.z_min_m) / 0.15);
+      double score =
+          std::exp(-0.5 * std::pow(gap / 0.04, 2)) * std::exp(-out_of_range / 0.1) * extent;
       // Peduncle: green points in a 15 mm tube from the fruit top towards the stem axis.
       const Eigen::Vector3d top = f.p_W_center + Eigen::Vector3d(0, 0, f.half_length_m);
       const Eigen::Vector3d target = st.AxisPointAtHeight(top.z() + 0.02);

@@ -37,6 +37,9 @@ struct PipelineOptions {
   int min_saturation = 60;
   int min_value = 25;
   /// Without RGB every point is a stem candidate and fruits are not searched.
+  /// Every pixel_step-th pixel in u and v becomes a point (normals and edges still look at
+  /// the full-resolution neighbours).
+  int pixel_step = 2;
   // Normals from the organised image: tangents over ±normal_half_window_px.
   int normal_half_window_px = 3;
   /// A pixel whose depth differs from a neighbour within normal_half_window_px by more than
@@ -51,7 +54,10 @@ struct PipelineOptions {
   double stem_vote_cell_m = 0.002;  // axis-voting grid
   double stem_slab_m = 0.04;        // height of a voting slab / fitting piece
   int stem_min_votes = 25;          // votes of a slab peak
-  int stem_min_slabs = 2;           // slabs a stem must span
+  /// A peak's mean 3×3 votes must exceed this times the mean of the ring 3–4 cells out (a
+  /// leaf's votes form a plateau, a cylinder's converge).
+  double stem_peak_ratio = 2.0;
+  int stem_min_slabs = 2;  // slabs a stem must span
   int stem_min_inliers = 60;
   double fit_threshold_m = 0.003;  // inlier band around a cylinder or sphere surface
   double bend_offset_m = 0.002;    // slab off the single axis by more: split pieces

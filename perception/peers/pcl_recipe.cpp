@@ -4,6 +4,7 @@
 // threshold and radius limits of our options and the axis constrained near vertical (the
 // tutorial's 5 cm threshold and 0–10 cm radius are for table-top objects); cylinders are
 // extracted one after another. Fruits: SACSegmentation with SACMODEL_SPHERE.
+#include <pcl/console/print.h>
 #include <pcl/features/normal_3d.h>
 #include <pcl/filters/extract_indices.h>
 #include <pcl/point_types.h>
@@ -65,6 +66,7 @@ PerceivedScene PclRecipe(const PeerInput& input, const PipelineOptions& o, uint6
   const auto t0 = Clock::now();
   PerceivedScene scene;
   std::srand(static_cast<unsigned>(seed));  // PCL's SAC draws from std::rand
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // "no model found" is a result
   // Stems.
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
   for (const auto& sp : input.stem_points)

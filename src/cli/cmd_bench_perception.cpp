@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -14,6 +15,7 @@
 #include "core/error.h"
 #include "core/random.h"
 #include "core/scenario.h"
+#include "perception/io.h"
 #include "perception/peers/peers.h"
 #include "perception/pipeline.h"
 #include "sim/camera_rig.h"
@@ -38,6 +40,7 @@ struct BenchPerceptionArgs {
   int views = 15;  // target views per world (each rendered with both noise models)
   uint64_t seed = 1;
   bool peers = true;
+  std::string misses;  // folder for overlays of frames where ours missed the target's stem
 };
 
 /// The truth around one target fruit, from the render geometry.
@@ -80,7 +83,8 @@ double Quantile(std::vector<double> v, double q) {
   return v[lo] + (i - lo) * (v[hi] - v[lo]);
 }
 
-void Tally(const perception::PerceivedScene& s, const Truth& t, bool visible, double cpu_ms,
+/// True if the target's stem was found.
+bool Tally(const perception::PerceivedScene& s, const Truth& t, bool visible, double cpu_ms,
            Score* sc) {
   ++sc->frames;
   sc->frames_visible += visible;
@@ -118,6 +122,7 @@ void Tally(const perception::PerceivedScene& s, const Truth& t, bool visible, do
       sc->assoc_ok += s.fruits[fruit].stem == stem;
     }
   }
+  return stem >= 0;
 }
 
 void Run(const BenchPerceptionArgs& a) {
@@ -130,7 +135,7 @@ void Run(const BenchPerceptionArgs& a) {
       a.peers ? std::vector<std::string>{"ours", "pcl_recipe", "cgal_ransac"}
               : std::vector<std::string>{"ours"};
   std::map<std::string, std::map<std::string, Score>> scores;
-  std::map<std::string, double> ours_fit_ms;
+  std::map<std::string, std::vector<double>> stage_ms;  // ours, wall time per stage
   int frames = 0;
   for (const std::string preset : {"lab", "greenhouse"}) {
     for (int wi = 0; wi < a.worlds; ++wi) {
@@ -199,8 +204,19 @@ void Run(const BenchPerceptionArgs& a) {
           double c0 = CpuNow();
           const perception::PerceivedScene ours = pipeline.Run({f});
           const double ours_ms = 1e3 * (CpuNow() - c0);
-          Tally(ours, t, visible, ours_ms, &scores["ours"][cell]);
-          ours_fit_ms[cell] += ours.timings.stems_ms + ours.timings.fruits_ms;
+          const bool found = Tally(ours, t, visible, ours_ms, &scores["ours"][cell]);
+          if (!found && visible && !a.misses.empty()) {
+            std::filesystem::create_directories(a.misses);
+            perception::WriteOverlayPng(a.misses + "/" + preset + "_" + noise + "_" +
+                                            std::to_string(wi) + "_" + std::to_string(vi) + ".png",
+                                        &f, pipeline.FramePoints(f, nullptr), ours);
+          }
+          stage_ms["cloud"].push_back(ours.timings.cloud_ms);
+          stage_ms["normals"].push_back(ours.timings.normals_ms);
+          stage_ms["segmentation"].push_back(ours.timings.segmentation_ms);
+          stage_ms["stems"].push_back(ours.timings.stems_ms);
+          stage_ms["fruits"].push_back(ours.timings.fruits_ms);
+          stage_ms["association"].push_back(ours.timings.association_ms);
           ++frames;
           if (!a.peers) continue;
           const std::vector<perception::SurfacePoint> pts = pipeline.FramePoints(f, nullptr);
@@ -252,6 +268,10 @@ void Run(const BenchPerceptionArgs& a) {
                 << std::setw(9) << Quantile(sc.cpu_ms, 0.95) << "\n";
     }
   }
+  std::cout << std::setprecision(2) << "\nours, median wall ms per stage:";
+  for (const char* st : {"cloud", "normals", "segmentation", "stems", "fruits", "association"})
+    std::cout << " " << st << " " << Quantile(stage_ms[st], 0.5);
+  std::cout << "\n";
   if (a.peers) {
     std::vector<double> ours, pcl, cgal;
     for (const auto& [cell, sc] : scores["ours"])
@@ -278,6 +298,8 @@ void AddBenchPerceptionCommand(CLI::App& bench) {
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--seed", a->seed, "bench seed");
   cmd->add_flag("!--no-peers", a->peers, "ours only");
+  cmd->add_option("--misses", a->misses,
+                  "write overlays of frames where ours missed a visible stem into this folder");
   cmd->callback([a] { Run(*a); });
 }
 
