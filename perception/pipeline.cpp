@@ -104,6 +104,7 @@ bool PipelineOptions::IsValid(std::string* why) const {
   if (min_saturation < 0 || min_saturation > 255)
     return bad("min_saturation", min_saturation, "in [0, 255]");
   if (min_value < 0 || min_value > 255) return bad("min_value", min_value, "in [0, 255]");
+  if (pixel_step < 1 || pixel_step > 8) return bad("pixel_step", pixel_step, "in [1, 8] px");
   if (normal_half_window_px < 1 || normal_half_window_px > 10)
     return bad("normal_half_window_px", normal_half_window_px, "in [1, 10] px");
   if (!(edge_jump_m > 0)) return bad("edge_jump_m", edge_jump_m, "> 0 [m]");
@@ -118,6 +119,7 @@ bool PipelineOptions::IsValid(std::string* why) const {
     return bad("stem_vote_cell_m", stem_vote_cell_m, "in (0, stem_radius_max_m) [m]");
   if (!(stem_slab_m > 0)) return bad("stem_slab_m", stem_slab_m, "> 0 [m]");
   if (stem_min_votes < 1) return bad("stem_min_votes", stem_min_votes, "≥ 1");
+  if (!(stem_peak_ratio >= 1)) return bad("stem_peak_ratio", stem_peak_ratio, "≥ 1");
   if (stem_min_slabs < 1) return bad("stem_min_slabs", stem_min_slabs, "≥ 1");
   if (stem_min_inliers < 6) return bad("stem_min_inliers", stem_min_inliers, "≥ 6");
   if (!(fit_threshold_m > 0)) return bad("fit_threshold_m", fit_threshold_m, "> 0 [m]");
@@ -198,36 +200,53 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
   std::vector<SurfacePoint> out;
   out.reserve(n / 4);
   const int kw = o.normal_half_window_px;
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
+  const int step = o.pixel_step;
+  for (int v = 0; v < H; v += step) {
+    for (int u = 0; u < W; u += step) {
       const size_t i = static_cast<size_t>(v) * W + u;
       if (cls[i] == SurfacePoint::kOther) continue;
       const float zc = z[i];
       if (!std::isfinite(zc)) continue;
-      // Depth edges (silhouettes, mixed pixels): a neighbour within 2 px jumps or is empty.
-      if (!ok(u - 1, v, zc) || !ok(u + 1, v, zc) || !ok(u, v - 1, zc) || !ok(u, v + 1, zc) ||
-          !ok(u - 2, v, zc) || !ok(u + 2, v, zc) || !ok(u, v - 2, zc) || !ok(u, v + 2, zc))
-        continue;
-      // Tangents over ±k px (k = window, else 2), summed over three rows / columns.
-      Eigen::Vector3d tu = Eigen::Vector3d::Zero(), tv = Eigen::Vector3d::Zero();
-      bool have = false;
-      for (int k : {kw, 2}) {
-        bool all = true;
-        for (int d = -1; d <= 1 && all; ++d) {
-          all = ok(u + k, v + d, zc) && ok(u - k, v + d, zc) && ok(u + d, v + k, zc) &&
-                ok(u + d, v - k, zc);
-        }
-        if (!all) continue;
-        tu.setZero();
-        tv.setZero();
-        for (int d = -1; d <= 1; ++d) {
-          tu += P(u + k, v + d) - P(u - k, v + d);
-          tv += P(u + d, v + k) - P(u + d, v - k);
-        }
-        have = true;
-        break;
+      // Depth edges: a pixel with a neighbour (within 2 px) nearer by more than edge_jump_m
+      // lies behind an occluding edge, or is a mixed pixel between two surfaces: dropped. The
+      // foreground side of an edge (the stem's silhouette) is kept.
+      bool behind = false;
+      for (const auto& [du, dv] :
+           {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}, {-2, 0}, {2, 0}, {0, -2}, {0, 2}}) {
+        const int uu = u + du, vv = v + dv;
+        if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+        const float zn = z[static_cast<size_t>(vv) * W + uu];
+        if (std::isfinite(zn) && zn < zc - o.edge_jump_m) behind = true;
       }
-      if (!have) continue;
+      if (behind) continue;
+      // Tangents: central differences over ±k px (k = window, 2, 1), one-sided at an edge,
+      // summed over three rows (columns).
+      auto tangent = [&](int ax, int ay, int bx, int by, Eigen::Vector3d* t) {
+        int used = 0;
+        t->setZero();
+        for (int d = -1; d <= 1; ++d) {
+          const int cu = u + d * bx, cv = v + d * by;  // the row (column) offset
+          if (!ok(cu, cv, zc)) continue;
+          for (int k : {kw, 2, 1}) {
+            const bool plus = ok(cu + k * ax, cv + k * ay, zc);
+            const bool minus = ok(cu - k * ax, cv - k * ay, zc);
+            if (plus && minus) {
+              *t += P(cu + k * ax, cv + k * ay) - P(cu - k * ax, cv - k * ay);
+            } else if (plus) {
+              *t += 2.0 * (P(cu + k * ax, cv + k * ay) - P(cu, cv));
+            } else if (minus) {
+              *t += 2.0 * (P(cu, cv) - P(cu - k * ax, cv - k * ay));
+            } else {
+              continue;
+            }
+            ++used;
+            break;
+          }
+        }
+        return used > 0;
+      };
+      Eigen::Vector3d tu, tv;
+      if (!tangent(1, 0, 0, 1, &tu) || !tangent(0, 1, 1, 0, &tv)) continue;
       Eigen::Vector3d nc = tu.cross(tv);
       const double nn = nc.norm();
       if (nn < 1e-12) continue;
@@ -240,6 +259,7 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
       sp.p_W = frame.X_WC * p_C;
       sp.n_W = R * nc;
       sp.ray_W = R * ray;
+      sp.origin_W = frame.X_WC.translation();
       sp.depth_m = zc;
       sp.cls = static_cast<SurfacePoint::Class>(cls[i]);
       out.push_back(sp);
@@ -297,6 +317,7 @@ FitPoint ToFitPoint(const SurfacePoint& sp, const PipelineOptions& o) {
   FitPoint fp;
   fp.p = sp.p_W;
   fp.ray = sp.ray_W;
+  fp.origin = sp.origin_W;
   fp.sigma_m = o.depth_sigma_per_m2 * sp.depth_m * sp.depth_m;
   return fp;
 }
@@ -371,7 +392,7 @@ std::vector<SlabPeak> VoteAxes(const Work& w) {
         ring += at(s, ix + dx, iy + dy);
         ++ring_cells;
       }
-    if (sum3 / 9.0 < 3.0 * ring / ring_cells) continue;
+    if (sum3 / 9.0 < o.stem_peak_ratio * ring / ring_cells) continue;
     SlabPeak p;
     p.slab = static_cast<int>(s);
     p.center = Eigen::Vector2d(sx / sum3, sy / sum3);
@@ -492,17 +513,24 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
   std::vector<int> idx;
   CylinderFitOptions fo;
   fo.max_tilt_rad = o.stem_max_tilt_rad;
+  fo.min_radius_m = o.stem_radius_min_m;
+  fo.max_radius_m = o.stem_radius_max_m;
   CylinderFitResult fit;
   fit.cylinder = init;
   double band = o.stem_radius_max_m;
   for (int pass = 0; pass < 3; ++pass) {
     gather_points(fit.cylinder, band, &idx);
     if (static_cast<int>(idx.size()) < o.stem_min_inliers) return false;
+    // The axis passes use at most 1500 points, the last at most 4000 (every k-th).
+    const size_t cap = pass < 2 ? 1500 : 4000;
+    const size_t stride = std::max<size_t>(1, (idx.size() + cap - 1) / cap);
     std::vector<FitPoint> fp;
-    fp.reserve(idx.size());
-    for (int i : idx) fp.push_back(ToFitPoint(w.pts[i], o));
+    fp.reserve(idx.size() / stride + 1);
+    for (size_t k = 0; k < idx.size(); k += stride) fp.push_back(ToFitPoint(w.pts[idx[k]], o));
     fo.scale_m = pass == 0 ? o.fit_threshold_m : 0.5 * o.fit_threshold_m;
-    fo.correct_radius_bias = pass == 2;
+    // Orthogonal residuals find the axis robustly; the last pass models the noise along
+    // the rays (unbiased radius).
+    fo.residual = pass < 2 ? CylinderResidual::kOrthogonal : CylinderResidual::kAlongRay;
     fit = RefineCylinder(fp, fit.cylinder, fo);
     if (!fit.ok) return false;
     band = pass == 0 ? 2 * o.fit_threshold_m : 1.25 * o.fit_threshold_m;
@@ -562,7 +590,7 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
     if (static_cast<int>(fp.size()) < std::max(12, o.stem_min_inliers / 4)) continue;
     CylinderFitOptions so = fo;
     so.max_tilt_rad = o.stem_max_tilt_rad;
-    so.correct_radius_bias = false;
+    so.fix_radius = true;
     so.scale_m = 0.5 * o.fit_threshold_m;
     Cylinder c0 = fit.cylinder;
     const CylinderFitResult sf = RefineCylinder(fp, c0, so);
@@ -618,11 +646,10 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
         pc.point = slabs[a].centre;
       }
       CylinderFitOptions po = fo;
-      po.correct_radius_bias = false;
+      po.fix_radius = true;
       po.scale_m = 0.5 * o.fit_threshold_m;
       const CylinderFitResult pf = RefineCylinder(fp, pc, po);
       if (pf.ok) pc = pf.cylinder;
-      pc.radius_m = out->radius_m;
       piece.p_W_bottom = at_z(pc, std::max(z0, zmin));
       piece.p_W_top = at_z(pc, std::min(z1, zmax));
       piece.radius_m = out->radius_m;
@@ -644,13 +671,6 @@ std::vector<PerceivedStem> FitStems(const Work& w) {
   const PipelineOptions& o = w.o;
   std::vector<SlabPeak> peaks = VoteAxes(w);
   std::vector<std::vector<SlabPeak>> chains = ChainPeaks(peaks, o);
-  if (getenv("PERC_DEBUG")) {
-    fprintf(stderr, "cands %zu peaks %zu chains %zu\n", w.stem_idx.size(), peaks.size(),
-            chains.size());
-    for (auto& p : peaks)
-      fprintf(stderr, " peak slab %d c %.4f %.4f votes %.0f\n", p.slab, p.center.x(), p.center.y(),
-              p.votes);
-  }
   std::vector<StemHypothesis> hyps;
   for (auto& c : chains) {
     if (static_cast<int>(c.size()) < o.stem_min_slabs) continue;
@@ -666,8 +686,59 @@ std::vector<PerceivedStem> FitStems(const Work& w) {
   std::vector<char> used(w.pts.size(), 0);
   std::vector<PerceivedStem> stems;
   for (const StemHypothesis& h : hyps) {
-    PerceivedStem s;
-    if (!FitStem(w, h, &used, &s)) continue;
+    // A chain that bends (its slab peaks leave a straight line by more than 2 bend offsets
+    // plus a vote cell) is fitted as straight runs, joined as the pieces of one stem.
+    const double tol = 2 * o.bend_offset_m + o.stem_vote_cell_m;
+    std::vector<PerceivedStem> runs;
+    size_t a = 0;
+    const auto& c = h.chain;
+    while (a < c.size()) {
+      size_t b = a + 1;
+      while (b < c.size()) {
+        bool straight = true;
+        for (size_t k = a + 1; k < b && straight; ++k) {
+          const double t = static_cast<double>(c[k].slab - c[a].slab) / (c[b].slab - c[a].slab);
+          straight = (c[a].center + t * (c[b].center - c[a].center) - c[k].center).norm() <= tol;
+        }
+        if (!straight) break;
+        ++b;
+      }
+      // A run must span stem_min_slabs; a short one joins its neighbour.
+      if (static_cast<int>(b - a) < o.stem_min_slabs && b < c.size())
+        b = std::min(c.size(), a + o.stem_min_slabs);
+      StemHypothesis run;
+      run.chain.assign(c.begin() + a, c.begin() + b);
+      run.votes = h.votes;
+      PerceivedStem piece_stem;
+      if (static_cast<int>(run.chain.size()) >=
+              std::min(o.stem_min_slabs, static_cast<int>(c.size())) &&
+          FitStem(w, run, &used, &piece_stem))
+        runs.push_back(piece_stem);
+      a = b;
+    }
+    if (runs.empty()) continue;
+    PerceivedStem s = runs.front();
+    if (runs.size() > 1) {
+      s.pieces.clear();
+      double rsum = 0, ss = 0;
+      int n = 0;
+      for (const PerceivedStem& r : runs) {
+        s.pieces.insert(s.pieces.end(), r.pieces.begin(), r.pieces.end());
+        rsum += r.radius_m * r.inliers;
+        ss += r.rms_m * r.rms_m * r.inliers;
+        n += r.inliers;
+        s.z_min_m = std::min(s.z_min_m, r.z_min_m);
+        s.z_max_m = std::max(s.z_max_m, r.z_max_m);
+        s.arc_fraction = std::max(s.arc_fraction, r.arc_fraction);
+        if (r.status == ObjectStatus::kAmbiguous) s.status = ObjectStatus::kAmbiguous;
+      }
+      s.radius_m = rsum / n;
+      s.rms_m = std::sqrt(ss / n);
+      s.inliers = n;
+      const Eigen::Vector3d bottom = s.pieces.front().p_W_bottom, top = s.pieces.back().p_W_top;
+      s.direction = (top - bottom).normalized();
+      s.p_W_axis = 0.5 * (bottom + top);
+    }
     // A duplicate of a stem already found (overlapping heights, axes within 2 r_max)?
     bool dup = false;
     for (const PerceivedStem& t : stems) {
@@ -727,6 +798,10 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
       Spheroid best;
       double best_cost = 1e300;
       bool have = false;
+      // Hypotheses are scored on at most 300 of the points (every k-th).
+      std::vector<int> score_set;
+      const size_t stride = std::max<size_t>(1, rest.size() / 300);
+      for (size_t k = 0; k < rest.size(); k += stride) score_set.push_back(rest[k]);
       for (int it = 0; it < o.fruit_ransac_iterations; ++it) {
         std::vector<Eigen::Vector3d> s4;
         for (int k = 0; k < 4; ++k) s4.push_back(w.pts[rest[rng.UniformInt(rest.size())]].p_W);
@@ -734,7 +809,7 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
         if (!FitSphereAlgebraic(s4, &sph)) continue;
         if (sph.radius_m < o.fruit_radius_min_m || sph.radius_m > o.fruit_radius_max_m) continue;
         double cost = 0;
-        for (int i : rest) {
+        for (int i : score_set) {
           const SurfacePoint& sp = w.pts[i];
           const Eigen::Vector3d q = sp.p_W - sph.center;
           const double e = q.norm() - sph.radius_m;
@@ -798,7 +873,11 @@ void Associate(const Work& w, const std::vector<PerceivedStem>& stems,
       // Heights beyond what was seen of the stem count against it.
       const double out_of_range =
           std::max({0.0, st.z_min_m - (zf + f.half_length_m), zf - f.half_length_m - st.z_max_m});
-      double score = std::exp(-0.5 * std::pow(gap / 0.04, 2)) * std::exp(-out_of_range / 0.1);
+      // A stem seen over a short height (a peduncle or petiole taken for a stem) counts
+      // for less than one seen over 15 cm or more.
+      const double extent = std::min(1.0, (st.z_max_m - st.z_min_m) / 0.15);
+      double score =
+          std::exp(-0.5 * std::pow(gap / 0.04, 2)) * std::exp(-out_of_range / 0.1) * extent;
       // Peduncle: green points in a 15 mm tube from the fruit top towards the stem axis.
       const Eigen::Vector3d top = f.p_W_center + Eigen::Vector3d(0, 0, f.half_length_m);
       const Eigen::Vector3d target = st.AxisPointAtHeight(top.z() + 0.02);

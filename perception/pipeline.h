@@ -37,13 +37,16 @@ struct PipelineOptions {
   int min_saturation = 60;
   int min_value = 25;
   /// Without RGB every point is a stem candidate and fruits are not searched.
+  /// Every pixel_step-th pixel in u and v becomes a point (normals and edges still look at
+  /// the full-resolution neighbours).
+  int pixel_step = 2;
   // Normals from the organised image: tangents over ±normal_half_window_px.
   int normal_half_window_px = 3;
   /// A pixel whose depth differs from a neighbour within normal_half_window_px by more than
   /// this is a depth edge (mixed pixels): dropped from the fits.
   double edge_jump_m = 0.012;
   /// Points whose normal is more than this from the view ray are dropped (grazing returns).
-  double max_incidence_rad = 1.30;
+  double max_incidence_rad = 1.48;
   // Stems.
   double stem_radius_min_m = 0.003;
   double stem_radius_max_m = 0.011;
@@ -51,13 +54,16 @@ struct PipelineOptions {
   double stem_vote_cell_m = 0.002;  // axis-voting grid
   double stem_slab_m = 0.04;        // height of a voting slab / fitting piece
   int stem_min_votes = 25;          // votes of a slab peak
-  int stem_min_slabs = 2;           // slabs a stem must span
+  /// A peak's mean 3×3 votes must exceed this times the mean of the ring 3–4 cells out (a
+  /// leaf's votes form a plateau, a cylinder's converge).
+  double stem_peak_ratio = 2.0;
+  int stem_min_slabs = 2;  // slabs a stem must span
   int stem_min_inliers = 60;
   double fit_threshold_m = 0.003;  // inlier band around a cylinder or sphere surface
   double bend_offset_m = 0.002;    // slab off the single axis by more: split pieces
-  /// Depth noise σ_z = depth_sigma_per_m2 · z² (stereo: σ_sub / (f·B)); 0.0026 is a D435 at
-  /// 615 px. Only the radius-bias correction uses it.
-  double depth_sigma_per_m2 = 0.0026;    // [1/m]
+  /// Depth noise σ_z = depth_sigma_per_m2 · z² (stereo: σ_sub / (f·B) at the native focal
+  /// length; 0.0036 is a D435: 0.08 px / (447 px · 0.05 m)). Sets the robust scale per point.
+  double depth_sigma_per_m2 = 0.0036;    // [1/m]
   double stem_ambiguous_rms_m = 0.0025;  // a stem fit with a larger RMS is ambiguous
   // Fruits.
   double fruit_radius_min_m = 0.025;
@@ -82,6 +88,7 @@ struct SurfacePoint {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d n_W = Eigen::Vector3d::Zero();  // unit, towards the sensor; zero if unknown
   Eigen::Vector3d ray_W = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();  // the sensor's position
   double depth_m = 0;
   enum Class : uint8_t { kOther, kGreen, kFruit, kUnknown } cls = kOther;
 };

@@ -16,8 +16,9 @@ void AddTrialCommand(CLI::App& app);
 void AddBenchTrialCommand(CLI::App& bench);
 void AddSweepCommands(CLI::App& app);
 void AddBenchSweepCommand(CLI::App& bench);
+void AddPerceiveCommand(CLI::App& app);
+void AddBenchPerceptionCommand(CLI::App& bench);
 void AddRenderCommand(CLI::App& app);
 void AddBenchRenderCommand(CLI::App& bench);
-void AddPerceiveCommand(CLI::App& app);
 
 }  // namespace cropsim::cli

@@ -18,13 +18,12 @@ int main(int argc, char** argv) {
   cropsim::cli::AddBenchCommand(app);
   cropsim::cli::AddTrialCommand(app);
   cropsim::cli::AddSweepCommands(app);
-  cropsim::cli::AddRenderCommand(app);
   cropsim::cli::AddPerceiveCommand(app);
+  cropsim::cli::AddRenderCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    // --help and --version exit 0; a wrong command line is bad input: code 2, as documented.
-    return app.exit(e) == 0 ? 0 : 2;
+    return app.exit(e);
   } catch (const cropsim::InputError& e) {
     std::cerr << "cropsim: error: " << e.what() << "\n";
     return 2;
