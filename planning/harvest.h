@@ -41,7 +41,8 @@ struct PlannerConfig {
   // speeds that do not fall with the pace (e.g. null-space motion) are not cured by waiting.
   double max_duration_s = 120;          // longest trajectory T [s]
   int max_trajectory_samples = 400000;  // longest trajectory, in samples (T · sample_rate_hz)
-  double time_scaling_min_gain = 0.9;   // a round must bring the ratio below this share [-]
+  double time_scaling_min_gain = 0.99;  // a round must bring the ratio below this share [-]
+                                        // (0.9 stopped a lab trial at 1.094 → 1.0005)
   // Feasibility: the IK residual along the trajectory.
   double max_position_error_m = 0.005;      // [m]
   double max_orientation_error_rad = 0.05;  // [rad]

@@ -23,7 +23,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; a wrong command line is bad input: code 2, as documented.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const cropsim::InputError& e) {
     std::cerr << "cropsim: error: " << e.what() << "\n";
     return 2;
