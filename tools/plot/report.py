@@ -139,7 +139,7 @@ def main(d):
                 if row["converged"] == "1":
                     fits[row["group"]] = (float(row["b0"]), float(row["b1_per_m"]))
     errs = [as_float(r["stem_error_m"]) for r in rows]
-    errs = [e for e in errs if e is not None]
+    errs = [e for e in errs if e is not None and e >= 0]  # -1: no estimate was scored
     if errs:
         emax = max(errs)
         width = max(0.0025, math.ceil(emax * 1000 / 12) / 1000.0) if emax > 0 else 0.0025
@@ -149,7 +149,7 @@ def main(d):
             bins = [[0, 0] for _ in range(nb)]
             for r in rows:
                 e = as_float(r["stem_error_m"])
-                if e is None or (cp and r[cp] != cv):
+                if e is None or e < 0 or (cp and r[cp] != cv):
                     continue
                 b = min(int(e / width), nb - 1)
                 bins[b][1] += 1
