@@ -65,7 +65,7 @@ PerceivedScene PclRecipe(const PeerInput& input, const PipelineOptions& o, uint6
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   PerceivedScene scene;
-  std::srand(static_cast<unsigned>(seed));  // PCL's SAC draws from std::rand
+  std::srand(static_cast<unsigned>(seed));                  // PCL's SAC draws from std::rand
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // "no model found" is a result
   // Stems.
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);

@@ -29,10 +29,9 @@ experiment::Experiment BenchExperiment(const std::string& preset, const std::str
                                        int trials, uint64_t seed) {
   // Injected: stem errors spread over the main job's range; perceived: the eye-in-hand D435
   // and the default viewing poses. All three planners.
-  const std::string estimate =
-      mode == "perceived"
-          ? "  stem_estimate: {mode: perceived}\n  camera: {noise: d435}\n"
-          : "  stem_estimate: {mode: injected, direction: random}\n";
+  const std::string estimate = mode == "perceived"
+                                   ? "  stem_estimate: {mode: perceived}\n  camera: {noise: d435}\n"
+                                   : "  stem_estimate: {mode: injected, direction: random}\n";
   const std::string second = mode == "perceived"
                                  ? "  - {path: target.side, levels: [front, behind]}\n"
                                  : "  - {path: stem_estimate.error_m, levels: [0.005, 0.03]}\n";
@@ -53,9 +52,9 @@ void Run(const BenchSweepArgs& a) {
   std::cout << "cropsim bench sweep: planners heuristic/navfn/straight; injected stem error 5 and "
                "30 mm; perceived: D435 eye-in-hand, default views, fruits front and behind; "
             << std::thread::hardware_concurrency() << " hardware threads\n";
-  std::cout << std::left << std::setw(12) << "preset" << std::setw(11) << "estimate"
-            << std::setw(9) << "threads" << std::setw(8)
-            << "trials" << std::setw(10) << "wall [s]" << std::setw(15) << "trials/min"
+  std::cout << std::left << std::setw(12) << "preset" << std::setw(11) << "estimate" << std::setw(9)
+            << "threads" << std::setw(8) << "trials" << std::setw(10) << "wall [s]" << std::setw(15)
+            << "trials/min"
             << "speed-up vs 1 thread\n";
   const std::vector<std::pair<std::string, std::string>> rows = {
       {"lab", "injected"}, {"greenhouse", "injected"}, {"lab", "perceived"}};
@@ -77,10 +76,9 @@ void Run(const BenchSweepArgs& a) {
       const double rate = 60.0 * s.run / s.wall_s;
       if (base_rate == 0) base_rate = rate;
       std::cout << std::left << std::setw(12) << preset << std::setw(11) << mode << std::setw(9)
-                << threads << std::setw(8)
-                << s.run << std::setw(10) << std::fixed << std::setprecision(2) << s.wall_s
-                << std::setw(15) << std::setprecision(1) << rate << std::setprecision(2)
-                << rate / base_rate << "x\n";
+                << threads << std::setw(8) << s.run << std::setw(10) << std::fixed
+                << std::setprecision(2) << s.wall_s << std::setw(15) << std::setprecision(1) << rate
+                << std::setprecision(2) << rate / base_rate << "x\n";
     }
   }
   fs::remove_all(tmp);

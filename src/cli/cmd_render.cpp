@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
-#include <ctime>
 #include <cmath>
+#include <ctime>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -211,7 +211,8 @@ void Bench(const BenchArgs& a) {
   const double rays = static_cast<double>(K.width) * K.height;
   const double ours_ms = median(render_ms);
   std::cout << std::fixed << "render: greenhouse seed " << a.seed << ", observer camera " << K.width
-            << "x" << K.height << ", " << g.primitives.size() << " primitives, one thread's CPU time\n"
+            << "x" << K.height << ", " << g.primitives.size()
+            << " primitives, one thread's CPU time\n"
             << std::setprecision(2) << "  ours  export geometry   " << std::setw(9)
             << median(export_ms) << " ms  (median of " << a.repeats << ")\n"
             << "  ours  depth+RGB+labels  " << std::setw(9) << ours_ms << " ms   "

@@ -139,10 +139,9 @@ std::optional<Eigen::Vector3d> ReadVec(const json& j, const char* key) {
 
 const std::vector<std::string>& TrialOutcomeNames() {
   static const std::vector<std::string> names = {
-      "harvested",         "stem_damage",      "grasp_missed",
-      "cut_missed",        "unreachable",        "planner_failed",   "fruit_knocked_off",
-      "stem_not_detected", "fruit_not_detected", "view_unreachable", "simulation_diverged",
-      "internal_error",
+      "harvested",          "stem_damage",      "grasp_missed",        "cut_missed",
+      "unreachable",        "planner_failed",   "fruit_knocked_off",   "stem_not_detected",
+      "fruit_not_detected", "view_unreachable", "simulation_diverged", "internal_error",
   };
   return names;
 }

@@ -37,8 +37,7 @@ double Since(Clock::time_point t0) {
 YAML::Node PlannerNode(const Scenario& s) {
   YAML::Node out(YAML::NodeType::Map);
   if (s.planner.IsMap())  // the user's key nodes, so that messages name their lines
-    for (const auto& kv : s.planner)
-    {
+    for (const auto& kv : s.planner) {
       const std::string key = kv.first.as<std::string>();
       if (key == "name") continue;
       // The maps that get trial defaults below are fresh copies (their children are the
@@ -591,8 +590,7 @@ bool StageExecute(TrialRun& r) {
   const Planned& p = *r.chosen;
   std::unique_ptr<sim::TrialVideo> video;
   if (!r.options.video_file.empty()) {
-    video =
-        std::make_unique<sim::TrialVideo>(r.options.video_file, sim::ObserverCamera(s), 20.0);
+    video = std::make_unique<sim::TrialVideo>(r.options.video_file, sim::ObserverCamera(s), 20.0);
     video->SetOverlay(r.target_truth, r.rec.stem_estimate_m,
                       "cropsim trial: " + s.crop.preset + ", planner " + s.planner_name +
                           ", fruit " + std::to_string(p.index) + " (" + SideName(p.side) + ")");
