@@ -11,9 +11,24 @@ namespace {
 /// Robust Levenberg–Marquardt on residuals e_i(θ) with Cauchy weights of scale s (IRLS): each
 /// step solves (JᵀWJ + λ·diag) δ = −JᵀWe with a forward-difference Jacobian; a step is kept
 /// if the Cauchy cost Σ log(1 + (e/s)²) falls. `project` may clamp θ after a step.
-template <typename ResidualFn, typename ProjectFn>
-Eigen::VectorXd RobustLm(const ResidualFn& residuals, Eigen::VectorXd theta, double scale,
-                         int iterations, const ProjectFn& project) {
+/// Forward-difference Jacobian of `residuals` at theta (e = residuals(theta)).
+template <typename ResidualFn>
+auto NumericJacobian(const ResidualFn& residuals) {
+  return [&residuals](const Eigen::VectorXd& theta, const Eigen::VectorXd& e, Eigen::MatrixXd* J) {
+    for (int j = 0; j < theta.size(); ++j) {
+      Eigen::VectorXd t = theta;
+      const double h = 1e-6 * std::max(1.0, std::abs(theta[j]));
+      t[j] += h;
+      J->col(j) = (residuals(t) - e) / h;
+    }
+  };
+}
+
+/// `jacobian(theta, e, &J)` fills the n × k Jacobian of the residuals at theta.
+template <typename ResidualFn, typename JacobianFn, typename ProjectFn>
+Eigen::VectorXd RobustLm(const ResidualFn& residuals, const JacobianFn& jacobian,
+                         Eigen::VectorXd theta, double scale, int iterations,
+                         const ProjectFn& project) {
   const int k = static_cast<int>(theta.size());
   Eigen::VectorXd e = residuals(theta);
   auto cost = [&](const Eigen::VectorXd& r) {
@@ -24,12 +39,7 @@ Eigen::VectorXd RobustLm(const ResidualFn& residuals, Eigen::VectorXd theta, dou
   const int n = static_cast<int>(e.size());
   Eigen::MatrixXd J(n, k);
   for (int it = 0; it < iterations; ++it) {
-    for (int j = 0; j < k; ++j) {
-      Eigen::VectorXd t = theta;
-      const double h = 1e-6 * std::max(1.0, std::abs(theta[j]));
-      t[j] += h;
-      J.col(j) = (residuals(t) - e) / h;
-    }
+    jacobian(theta, e, &J);
     const Eigen::ArrayXd w = 1.0 / (1.0 + (e.array() / scale).square());
     const Eigen::MatrixXd JtW = J.transpose() * w.matrix().asDiagonal();
     const Eigen::MatrixXd H = JtW * J;
@@ -44,6 +54,9 @@ Eigen::VectorXd RobustLm(const ResidualFn& residuals, Eigen::VectorXd theta, dou
       const double c1 = cost(et);
       if (std::isfinite(c1) && c1 < c0) {
         const double gain = c0 - c1;
+        // Converged when the cost stops falling or the step is below 0.1 µm (0.1 µrad).
+        const double step = (t - theta).cwiseAbs().maxCoeff();
+        if (step < 1e-7) it = iterations;
         theta = t;
         e = et;
         c0 = c1;
@@ -93,6 +106,20 @@ double Cylinder::DistanceToAxis(const Eigen::Vector3d& p) const {
 }
 
 namespace {
+
+/// Range t* > 0 at which the ray o + t·u enters the cylinder (c, d, r); 0 if it misses, runs
+/// along the axis or starts inside.
+double AlongRayEntry(const FitPoint& fp, const Eigen::Vector3d& c, const Eigen::Vector3d& d,
+                     double r) {
+  const Eigen::Vector3d w = fp.origin - c;
+  const Eigen::Vector3d ud = fp.ray.cross(d), wd = w.cross(d);
+  const double a = ud.squaredNorm();
+  if (a < 1e-9) return 0;
+  const double b = 2 * ud.dot(wd), cc = wd.squaredNorm() - r * r;
+  const double disc = b * b - 4 * a * cc;
+  if (disc < 0) return 0;
+  return std::max(0.0, (-b - std::sqrt(disc)) / (2 * a));
+}
 
 /// Range residual of p along its ray o + t·u against the cylinder (c, d, r); see
 /// CylinderResidual::kAlongRay.
@@ -166,7 +193,62 @@ CylinderFitResult RefineCylinder(const std::vector<FitPoint>& points, const Cyli
     }
     if (!fix_radius) t[4] = std::clamp(t[4], r_lo, r_hi);
   };
-  theta = RobustLm(residuals, theta, 1.0, options.iterations, project);
+  // Orthogonal residuals have a closed-form Jacobian: with q = p − c, s = q·d and
+  // D² = |q|² − s², ∂D/∂x0 = (s·d_x − q_x)/D, ∂D/∂a = −s (q_x − s·d_x) / (|v| D) (v = (a, b, 1)),
+  // likewise for y0, b; ∂e/∂r = −1.
+  // Along the ray, the entry t* solves F = |m|² − (m·d)² − r² = 0 with m = o + t*·u − c, so
+  // ∂e/∂θ = (∂F/∂θ) / (∂F/∂t) (implicit differentiation; e = t_meas − t*): the same
+  // expressions with q = m, over m·u − (m·d)(u·d), and −r for the radius. Rays that miss (or
+  // degenerate geometry) take forward differences of their own residual.
+  auto jacobian = [&](const Eigen::VectorXd& t, const Eigen::VectorXd& e, Eigen::MatrixXd* J) {
+    Eigen::Vector3d c, d;
+    unpack(t, &c, &d);
+    const double vn = std::sqrt(t[2] * t[2] + t[3] * t[3] + 1.0);
+    const double r = radius(t);
+    for (size_t i = 0; i < points.size(); ++i) {
+      auto row = J->row(static_cast<Eigen::Index>(i));
+      if (along_ray) {
+        const FitPoint& fp = points[i];
+        const double t_star = AlongRayEntry(fp, c, d, r);
+        double den = 0;
+        Eigen::Vector3d m = Eigen::Vector3d::Zero();
+        if (t_star > 0) {
+          m = fp.origin + t_star * fp.ray - c;
+          den = m.dot(fp.ray) - m.dot(d) * fp.ray.dot(d);
+        }
+        if (!(t_star > 0) || std::abs(den) < 1e-9) {
+          for (int j = 0; j < t.size(); ++j) {
+            Eigen::VectorXd tj = t;
+            const double h = 1e-6 * std::max(1.0, std::abs(t[j]));
+            tj[j] += h;
+            Eigen::Vector3d cj, dj;
+            unpack(tj, &cj, &dj);
+            row[j] = (AlongRayResidual(fp, cj, dj, radius(tj)) * inv_scale[i] - e[i]) / h;
+          }
+          continue;
+        }
+        const double sd = m.dot(d);
+        const double gx = sd * d.x() - m.x(), gy = sd * d.y() - m.y();
+        const double k = inv_scale[i] / den;
+        row[0] = gx * k;
+        row[1] = gy * k;
+        row[2] = gx * sd / vn * k;
+        row[3] = gy * sd / vn * k;
+        if (!fix_radius) row[4] = -r * k;
+        continue;
+      }
+      const Eigen::Vector3d q = points[i].p - c;
+      const double sd = q.dot(d);
+      const double D = std::sqrt(std::max(1e-18, q.squaredNorm() - sd * sd));
+      const double gx = sd * d.x() - q.x(), gy = sd * d.y() - q.y();  // ∂D/∂(x0, y0) · D
+      row[0] = gx / D * inv_scale[i];
+      row[1] = gy / D * inv_scale[i];
+      row[2] = gx * sd / (vn * D) * inv_scale[i];
+      row[3] = gy * sd / (vn * D) * inv_scale[i];
+      if (!fix_radius) row[4] = -inv_scale[i];
+    }
+  };
+  theta = RobustLm(residuals, jacobian, theta, 1.0, options.iterations, project);
   Eigen::Vector3d c, d;
   unpack(theta, &c, &d);
   out.cylinder.point = c;
@@ -243,7 +325,7 @@ SpheroidFitResult RefineSpheroid(const std::vector<Eigen::Vector3d>& points, con
   auto project = [](Eigen::VectorXd& t) {
     for (int j = 3; j < t.size(); ++j) t[j] = std::max(t[j], 1e-3);
   };
-  theta = RobustLm(residuals, theta, scale_m, iterations, project);
+  theta = RobustLm(residuals, NumericJacobian(residuals), theta, scale_m, iterations, project);
   out.spheroid = make(theta);
   const Eigen::VectorXd e = residuals(theta);
   double ss = 0;

@@ -68,10 +68,10 @@ struct PerceivedFruit {
   ObjectStatus status = ObjectStatus::kFound;
 };
 
-/// Wall-clock time per stage [ms].
+/// CPU time of the calling thread per stage [ms] (not inflated by a shared machine's load).
 struct StageTimings {
-  double cloud_ms = 0;         // back-projection, range filter, colour classes
-  double normals_ms = 0;       // normals of candidate pixels
+  double cloud_ms = 0;         // colour classes (HSV) of the sampled pixels
+  double normals_ms = 0;       // range filter, depth edges, back-projection, normals
   double segmentation_ms = 0;  // stem-axis voting and fruit clustering
   double stems_ms = 0;         // cylinder fits
   double fruits_ms = 0;        // spheroid fits

@@ -1,8 +1,8 @@
 #include "perception/pipeline.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
+#include <ctime>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -16,10 +16,16 @@
 namespace cropsim::perception {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+/// The calling thread's CPU time [ms]: stage timings that a shared machine's load does not
+/// inflate (the bench times the peers the same way).
+struct Clock {
+  static double now() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+  }
+};
+double MsSince(double t0) { return Clock::now() - t0; }
 
 /// Packs a voxel index (each in ±2^20) into one key.
 int64_t VoxelKey(const Eigen::Vector3d& p, double cell) {
@@ -172,40 +178,55 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
   const PipelineOptions& o = options_;
   auto t0 = Clock::now();
   const int W = frame.width(), H = frame.height();
-  const size_t n = static_cast<size_t>(W) * H;
-  // Colour classes from HSV.
-  std::vector<uint8_t> cls(n, frame.rgb.empty() ? SurfacePoint::kUnknown : SurfacePoint::kOther);
-  if (!frame.rgb.empty()) cls = ColourClasses(frame.rgb.data(), static_cast<int>(n), o);
-  // Range filter: depth outside [min, max] counts as no return.
-  std::vector<float> z(n);
-  for (size_t i = 0; i < n; ++i) {
-    const float d = frame.depth_m[i];
-    z[i] = (std::isfinite(d) && d >= o.min_range_m && d <= o.max_range_m)
-               ? d
-               : std::numeric_limits<float>::quiet_NaN();
+  const int step = o.pixel_step;
+  // Only every step-th pixel becomes a point: colour classes (OpenCV HSV) of those pixels
+  // alone, on a subsampled copy of the image; everything else is never converted.
+  const int Ws = (W + step - 1) / step, Hs = (H + step - 1) / step;
+  const size_t ns = static_cast<size_t>(Ws) * Hs;
+  std::vector<uint8_t> cls(ns, frame.rgb.empty() ? SurfacePoint::kUnknown : SurfacePoint::kOther);
+  if (!frame.rgb.empty()) {
+    std::vector<uint8_t> sub(3 * ns);
+    for (int vs = 0; vs < Hs; ++vs)
+      for (int us = 0; us < Ws; ++us) {
+        const uint8_t* src = &frame.rgb[3 * (static_cast<size_t>(vs * step) * W + us * step)];
+        uint8_t* dst = &sub[3 * (static_cast<size_t>(vs) * Ws + us)];
+        dst[0] = src[0];
+        dst[1] = src[1];
+        dst[2] = src[2];
+      }
+    cls = ColourClasses(sub.data(), static_cast<int>(ns), o);
   }
+  size_t candidates = 0;
+  for (uint8_t c : cls) candidates += c != SurfacePoint::kOther;
   if (timings) timings->cloud_ms += MsSince(t0);
   t0 = Clock::now();
+  // Range filter: depth outside [min, max] counts as no return (read in place).
+  const float z_lo = static_cast<float>(o.min_range_m), z_hi = static_cast<float>(o.max_range_m);
+  const float* depth = frame.depth_m.data();
+  auto zat = [&](size_t i) {
+    const float d = depth[i];
+    return (d >= z_lo && d <= z_hi) ? d : std::numeric_limits<float>::quiet_NaN();
+  };
   const CameraIntrinsics& K = frame.intrinsics;
   auto P = [&](int u, int v) -> Eigen::Vector3d {
-    return K.Ray(u, v) * static_cast<double>(z[static_cast<size_t>(v) * W + u]);
+    return K.Ray(u, v) * static_cast<double>(zat(static_cast<size_t>(v) * W + u));
   };
   auto ok = [&](int u, int v, float zc) {
     if (u < 0 || v < 0 || u >= W || v >= H) return false;
-    const float zz = z[static_cast<size_t>(v) * W + u];
+    const float zz = zat(static_cast<size_t>(v) * W + u);
     return std::isfinite(zz) && std::abs(zz - zc) <= o.edge_jump_m;
   };
   const Eigen::Matrix3d R = frame.X_WC.linear();
   const double cos_max_inc = std::cos(o.max_incidence_rad);
   std::vector<SurfacePoint> out;
-  out.reserve(n / 4);
+  out.reserve(candidates);
   const int kw = o.normal_half_window_px;
-  const int step = o.pixel_step;
   for (int v = 0; v < H; v += step) {
     for (int u = 0; u < W; u += step) {
       const size_t i = static_cast<size_t>(v) * W + u;
-      if (cls[i] == SurfacePoint::kOther) continue;
-      const float zc = z[i];
+      const uint8_t ci = cls[static_cast<size_t>(v / step) * Ws + u / step];
+      if (ci == SurfacePoint::kOther) continue;
+      const float zc = zat(i);
       if (!std::isfinite(zc)) continue;
       // Depth edges: a pixel with a neighbour (within 2 px) nearer by more than edge_jump_m
       // lies behind an occluding edge, or is a mixed pixel between two surfaces: dropped. The
@@ -215,7 +236,7 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
            {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}, {-2, 0}, {2, 0}, {0, -2}, {0, 2}}) {
         const int uu = u + du, vv = v + dv;
         if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-        const float zn = z[static_cast<size_t>(vv) * W + uu];
+        const float zn = zat(static_cast<size_t>(vv) * W + uu);
         if (std::isfinite(zn) && zn < zc - o.edge_jump_m) behind = true;
       }
       if (behind) continue;
@@ -261,7 +282,7 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
       sp.ray_W = R * ray;
       sp.origin_W = frame.X_WC.translation();
       sp.depth_m = zc;
-      sp.cls = static_cast<SurfacePoint::Class>(cls[i]);
+      sp.cls = static_cast<SurfacePoint::Class>(ci);
       out.push_back(sp);
     }
   }
@@ -287,7 +308,10 @@ PerceivedScene Pipeline::Run(const std::vector<DepthFrame>& frames) const {
       return scene;
     }
     std::vector<SurfacePoint> fp = FramePoints(frames[f], &timings);
-    pts.insert(pts.end(), fp.begin(), fp.end());
+    if (pts.empty())
+      pts = std::move(fp);
+    else
+      pts.insert(pts.end(), fp.begin(), fp.end());
   }
   scene = RunPoints(pts);
   scene.frames = static_cast<int>(frames.size());
@@ -359,10 +383,21 @@ std::vector<SlabPeak> VoteAxes(const Work& w) {
   };
   std::vector<SlabPeak> candidates;
   for (const auto& [k, v] : votes) {
-    (void)v;
+    // A peak's centre holds the most votes of its 3×3, so 9 v bounds the 3×3 sum: most
+    // cells (one or two votes) are rejected without a lookup.
+    if (9.0 * v < o.stem_min_votes) continue;
     const int64_t s = static_cast<int64_t>(k >> 48) - 32768;
     const int64_t ix = static_cast<int64_t>((k >> 24) & 0xFFFFFF) - (1 << 23);
     const int64_t iy = static_cast<int64_t>(k & 0xFFFFFF) - (1 << 23);
+    // Local maximum? (the centre cell against its neighbours; ties go to the lower index)
+    bool is_max = true;
+    for (int dx = -1; dx <= 1 && is_max; ++dx)
+      for (int dy = -1; dy <= 1 && is_max; ++dy) {
+        if (!dx && !dy) continue;
+        const float a = at(s, ix + dx, iy + dy);
+        if (a > v || (a == v && (dx < 0 || (dx == 0 && dy < 0)))) is_max = false;
+      }
+    if (!is_max) continue;
     double sum3 = 0, sx = 0, sy = 0;
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy) {
@@ -372,16 +407,6 @@ std::vector<SlabPeak> VoteAxes(const Work& w) {
         sy += a * (iy + dy + 0.5) * cell;
       }
     if (sum3 < o.stem_min_votes) continue;
-    // Local maximum of the 3×3 sums? (cheap test on the centre cell against its neighbours)
-    bool is_max = true;
-    for (int dx = -1; dx <= 1 && is_max; ++dx)
-      for (int dy = -1; dy <= 1 && is_max; ++dy) {
-        if (!dx && !dy) continue;
-        if (at(s, ix + dx, iy + dy) > v ||
-            (at(s, ix + dx, iy + dy) == v && (dx < 0 || (dx == 0 && dy < 0))))
-          is_max = false;
-      }
-    if (!is_max) continue;
     // Peakedness: the ring 3–4 cells out must hold clearly fewer votes (a leaf's votes
     // form a plateau, a cylinder's converge).
     double ring = 0;
@@ -456,14 +481,42 @@ struct StemHypothesis {
 bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, PerceivedStem* out) {
   const PipelineOptions& o = w.o;
   const double gather = o.stem_radius_max_m + 2 * o.fit_threshold_m;
+  const double z_lo = h.chain.front().slab * o.stem_slab_m - 0.5 * o.stem_slab_m;
+  const double z_hi = (h.chain.back().slab + 1) * o.stem_slab_m + 0.5 * o.stem_slab_m;
+  // The candidates this hypothesis can use: unused, within its height range and near the
+  // chain's peaks in the plane (the tilt allowance over a slab and a half, plus a radius) —
+  // gathered once, so the passes below do not scan the whole frame.
+  std::vector<int> local;
+  {
+    const double reach = o.stem_radius_max_m + 3 * o.fit_threshold_m +
+                         1.5 * o.stem_slab_m * std::tan(o.stem_max_tilt_rad);
+    const double reach2 = reach * reach;
+    const int s0 = h.chain.front().slab;
+    for (int i : w.stem_idx) {
+      if ((*used)[i]) continue;
+      const Eigen::Vector3d& q = w.pts[i].p_W;
+      if (q.z() < z_lo || q.z() > z_hi) continue;
+      // The chain's peak nearest in height (slabs ascend along the chain).
+      const int sq = static_cast<int>(std::floor(q.z() / o.stem_slab_m));
+      const SlabPeak* best = &h.chain.front();
+      int best_gap = std::abs(sq - s0);
+      for (const SlabPeak& p : h.chain)
+        if (std::abs(sq - p.slab) < best_gap) {
+          best_gap = std::abs(sq - p.slab);
+          best = &p;
+        }
+      if ((q.head<2>() - best->center).squaredNorm() > reach2 * (1 + best_gap) * (1 + best_gap))
+        continue;
+      local.push_back(i);
+    }
+  }
   // Initial axis: per slab, an algebraic circle through the candidates near the peak.
   std::vector<Eigen::Vector3d> centres;
   std::vector<double> radii;
   for (const SlabPeak& p : h.chain) {
     const double z0 = p.slab * o.stem_slab_m, z1 = z0 + o.stem_slab_m;
     std::vector<Eigen::Vector2d> xy;
-    for (int i : w.stem_idx) {
-      if ((*used)[i]) continue;
+    for (int i : local) {
       const Eigen::Vector3d& q = w.pts[i].p_W;
       if (q.z() < z0 || q.z() >= z1) continue;
       if ((q.head<2>() - p.center).norm() > gather) continue;
@@ -498,14 +551,10 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
     init.direction = Eigen::Vector3d(a, b, 1).normalized();
     init.radius_m = std::clamp(r0, o.stem_radius_min_m, o.stem_radius_max_m);
   }
-  const double z_lo = h.chain.front().slab * o.stem_slab_m - 0.5 * o.stem_slab_m;
-  const double z_hi = (h.chain.back().slab + 1) * o.stem_slab_m + 0.5 * o.stem_slab_m;
   auto gather_points = [&](const Cylinder& cyl, double band, std::vector<int>* idx) {
     idx->clear();
-    for (int i : w.stem_idx) {
-      if ((*used)[i]) continue;
+    for (int i : local) {
       const Eigen::Vector3d& q = w.pts[i].p_W;
-      if (q.z() < z_lo || q.z() > z_hi) continue;
       if (std::abs(cyl.DistanceToAxis(q) - cyl.radius_m) > band) continue;
       idx->push_back(i);
     }
@@ -521,8 +570,8 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
   for (int pass = 0; pass < 3; ++pass) {
     gather_points(fit.cylinder, band, &idx);
     if (static_cast<int>(idx.size()) < o.stem_min_inliers) return false;
-    // The axis passes use at most 1500 points, the last at most 4000 (every k-th).
-    const size_t cap = pass < 2 ? 1500 : 4000;
+    // The axis passes use at most 800 points, the last at most 2500 (every k-th).
+    const size_t cap = pass < 2 ? 800 : 2500;
     const size_t stride = std::max<size_t>(1, (idx.size() + cap - 1) / cap);
     std::vector<FitPoint> fp;
     fp.reserve(idx.size() / stride + 1);
@@ -580,14 +629,19 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
   bool bent = false;
   for (int s = s0; s <= s1; ++s) {
     const double z0 = s * o.stem_slab_m, z1 = z0 + o.stem_slab_m;
-    std::vector<FitPoint> fp;
+    std::vector<int> in_slab;
     for (int i : idx) {
       const Eigen::Vector3d& q = w.pts[i].p_W;
       if (q.z() >= z0 && q.z() < z1 &&
           std::abs(fit.cylinder.DistanceToAxis(q) - r) < 2 * o.fit_threshold_m)
-        fp.push_back(ToFitPoint(w.pts[i], o));
+        in_slab.push_back(i);
     }
-    if (static_cast<int>(fp.size()) < std::max(12, o.stem_min_inliers / 4)) continue;
+    if (static_cast<int>(in_slab.size()) < std::max(12, o.stem_min_inliers / 4)) continue;
+    // The slab's axis shift needs no more than 200 points (every k-th).
+    const size_t stride = std::max<size_t>(1, (in_slab.size() + 199) / 200);
+    std::vector<FitPoint> fp;
+    for (size_t k = 0; k < in_slab.size(); k += stride)
+      fp.push_back(ToFitPoint(w.pts[in_slab[k]], o));
     CylinderFitOptions so = fo;
     so.max_tilt_rad = o.stem_max_tilt_rad;
     so.fix_radius = true;
@@ -598,7 +652,7 @@ bool FitStem(const Work& w, const StemHypothesis& h, std::vector<char>* used, Pe
     // Shift of this slab's axis at its mid-height, measured horizontally.
     const double zm = 0.5 * (z0 + z1);
     const Eigen::Vector3d a_s = at_z(sf.cylinder, zm), a_g = at_z(fit.cylinder, zm);
-    slabs.push_back({z0, z1, a_s, static_cast<int>(fp.size())});
+    slabs.push_back({z0, z1, a_s, static_cast<int>(in_slab.size())});
     if ((a_s - a_g).head<2>().norm() > o.bend_offset_m &&
         std::abs(sf.cylinder.radius_m - r) < 0.004)
       bent = true;
@@ -802,24 +856,40 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
       std::vector<int> score_set;
       const size_t stride = std::max<size_t>(1, rest.size() / 300);
       for (size_t k = 0; k < rest.size(); k += stride) score_set.push_back(rest[k]);
-      for (int it = 0; it < o.fruit_ransac_iterations; ++it) {
+      // Adaptive stop: enough samples for a 99.9 % chance of one all-inlier sample at the
+      // best hypothesis' inlier share (at least 20, at most fruit_ransac_iterations).
+      int needed = o.fruit_ransac_iterations;
+      for (int it = 0; it < std::min(needed, o.fruit_ransac_iterations); ++it) {
         std::vector<Eigen::Vector3d> s4;
         for (int k = 0; k < 4; ++k) s4.push_back(w.pts[rest[rng.UniformInt(rest.size())]].p_W);
         Spheroid sph;
         if (!FitSphereAlgebraic(s4, &sph)) continue;
         if (sph.radius_m < o.fruit_radius_min_m || sph.radius_m > o.fruit_radius_max_m) continue;
         double cost = 0;
+        int n_in = 0;
         for (int i : score_set) {
           const SurfacePoint& sp = w.pts[i];
           const Eigen::Vector3d q = sp.p_W - sph.center;
-          const double e = q.norm() - sph.radius_m;
-          const bool facing = sp.n_W.dot(q) > 0.5 * q.norm();
-          cost += (std::abs(e) < t && facing) ? e * e : t * t;
+          const double qn = q.norm();
+          const double e = qn - sph.radius_m;
+          if (std::abs(e) < t && sp.n_W.dot(q) > 0.5 * qn) {
+            cost += e * e;
+            ++n_in;
+          } else {
+            cost += t * t;
+          }
         }
         if (cost < best_cost) {
           best_cost = cost;
           best = sph;
           have = true;
+          const double share = static_cast<double>(n_in) / score_set.size();
+          const double p4 = share * share * share * share;
+          needed =
+              p4 >= 1 ? 20
+              : p4 <= 1e-6
+                  ? o.fruit_ransac_iterations
+                  : std::max(20, static_cast<int>(std::ceil(std::log(1e-3) / std::log(1 - p4))));
         }
       }
       if (!have) break;
@@ -827,9 +897,27 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
       for (int i : rest)
         if (std::abs(best.Residual(w.pts[i].p_W)) < 2 * t) inl.push_back(w.pts[i].p_W);
       if (static_cast<int>(inl.size()) < o.fruit_min_inliers) break;
-      SpheroidFitResult sf = RefineSpheroid(inl, best, t, false);
+      // The refinements run on at most 400 of the inliers (every k-th); their inlier count
+      // and RMS are then taken over all of them.
+      std::vector<Eigen::Vector3d> sub;
+      const size_t sub_stride = std::max<size_t>(1, (inl.size() + 399) / 400);
+      for (size_t k = 0; k < inl.size(); k += sub_stride) sub.push_back(inl[k]);
+      auto over_all = [&](SpheroidFitResult r) {
+        if (!r.ok || sub_stride == 1) return r;
+        double ss = 0;
+        r.inliers = 0;
+        for (const Eigen::Vector3d& q : inl) {
+          const double e = r.spheroid.Residual(q);
+          if (std::abs(e) > 2.5 * t) continue;
+          ++r.inliers;
+          ss += e * e;
+        }
+        r.rms_m = r.inliers > 0 ? std::sqrt(ss / r.inliers) : 0;
+        return r;
+      };
+      SpheroidFitResult sf = over_all(RefineSpheroid(sub, best, t, false));
       if (!sf.ok) break;
-      SpheroidFitResult ef = RefineSpheroid(inl, sf.spheroid, t, true);
+      SpheroidFitResult ef = over_all(RefineSpheroid(sub, sf.spheroid, t, true));
       const bool use_spheroid = ef.ok && ef.spheroid.half_length_m > 0.8 * ef.spheroid.radius_m &&
                                 ef.spheroid.half_length_m < 1.6 * ef.spheroid.radius_m &&
                                 ef.spheroid.radius_m >= o.fruit_radius_min_m &&

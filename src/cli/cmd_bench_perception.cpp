@@ -188,7 +188,10 @@ void Run(const BenchPerceptionArgs& a) {
           Rng nrng(
               DeriveSeed(s.seed, std::string("bench_perception/noise/") + noise, 100 * wi + vi));
           const bool noisy = std::string(noise) == "d435";
-          const DepthFrame f = noisy ? d435.Render(g, X_WC, &nrng) : clean.Render(g, X_WC, nullptr);
+          std::vector<DepthFrame> frame_list;  // built before the clock starts (no copy timed)
+          frame_list.push_back(noisy ? d435.Render(g, X_WC, &nrng)
+                                     : clean.Render(g, X_WC, nullptr));
+          const DepthFrame& f = frame_list[0];
           int seen = 0, all = 0;
           for (size_t k = 0; k < fa.labels.size(); ++k) {
             if (!std::isfinite(fa.depth_m[k])) continue;
@@ -202,7 +205,7 @@ void Run(const BenchPerceptionArgs& a) {
           const bool visible = all > 0 && 3 * seen >= all;
           const std::string cell = preset + "/" + noise;
           double c0 = CpuNow();
-          const perception::PerceivedScene ours = pipeline.Run({f});
+          const perception::PerceivedScene ours = pipeline.Run(frame_list);
           const double ours_ms = 1e3 * (CpuNow() - c0);
           const bool found = Tally(ours, t, visible, ours_ms, &scores["ours"][cell]);
           if (!found && visible && !a.misses.empty()) {
@@ -268,7 +271,7 @@ void Run(const BenchPerceptionArgs& a) {
                 << std::setw(9) << Quantile(sc.cpu_ms, 0.95) << "\n";
     }
   }
-  std::cout << std::setprecision(2) << "\nours, median wall ms per stage:";
+  std::cout << std::setprecision(2) << "\nours, median CPU ms per stage:";
   for (const char* st : {"cloud", "normals", "segmentation", "stems", "fruits", "association"})
     std::cout << " " << st << " " << Quantile(stage_ms[st], 0.5);
   std::cout << "\n";
