@@ -83,9 +83,15 @@ double Quantile(std::vector<double> v, double q) {
   return v[lo] + (i - lo) * (v[hi] - v[lo]);
 }
 
-/// True if the target's stem was found.
-bool Tally(const perception::PerceivedScene& s, const Truth& t, bool visible, double cpu_ms,
-           Score* sc) {
+/// What Tally found of the target.
+struct Outcome {
+  bool stem_found = false;
+  bool association_wrong = false;  // fruit and stem found, the fruit tied to another stem
+};
+
+Outcome Tally(const perception::PerceivedScene& s, const Truth& t, bool visible, double cpu_ms,
+              Score* sc) {
+  Outcome out;
   ++sc->frames;
   sc->frames_visible += visible;
   sc->cpu_ms.push_back(cpu_ms);
@@ -120,9 +126,11 @@ bool Tally(const perception::PerceivedScene& s, const Truth& t, bool visible, do
     if (stem >= 0) {
       ++sc->assoc_eval;
       sc->assoc_ok += s.fruits[fruit].stem == stem;
+      out.association_wrong = s.fruits[fruit].stem != stem;
     }
   }
-  return stem >= 0;
+  out.stem_found = stem >= 0;
+  return out;
 }
 
 void Run(const BenchPerceptionArgs& a) {
@@ -207,11 +215,12 @@ void Run(const BenchPerceptionArgs& a) {
           double c0 = CpuNow();
           const perception::PerceivedScene ours = pipeline.Run(frame_list);
           const double ours_ms = 1e3 * (CpuNow() - c0);
-          const bool found = Tally(ours, t, visible, ours_ms, &scores["ours"][cell]);
-          if (!found && visible && !a.misses.empty()) {
+          const Outcome oc = Tally(ours, t, visible, ours_ms, &scores["ours"][cell]);
+          if (((!oc.stem_found && visible) || oc.association_wrong) && !a.misses.empty()) {
             std::filesystem::create_directories(a.misses);
-            perception::WriteOverlayPng(a.misses + "/" + preset + "_" + noise + "_" +
-                                            std::to_string(wi) + "_" + std::to_string(vi) + ".png",
+            perception::WriteOverlayPng(a.misses + "/" + (oc.association_wrong ? "assoc_" : "") +
+                                            preset + "_" + noise + "_" + std::to_string(wi) + "_" +
+                                            std::to_string(vi) + ".png",
                                         &f, pipeline.FramePoints(f, nullptr), ours);
           }
           stage_ms["cloud"].push_back(ours.timings.cloud_ms);
@@ -301,8 +310,10 @@ void AddBenchPerceptionCommand(CLI::App& bench) {
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--seed", a->seed, "bench seed");
   cmd->add_flag("!--no-peers", a->peers, "ours only");
-  cmd->add_option("--misses", a->misses,
-                  "write overlays of frames where ours missed a visible stem into this folder");
+  cmd->add_option(
+      "--misses", a->misses,
+      "write overlays of frames where ours missed a visible stem (or tied the target fruit to "
+      "the wrong stem: assoc_*.png) into this folder");
   cmd->callback([a] { Run(*a); });
 }
 
