@@ -208,8 +208,13 @@ std::vector<SurfacePoint> Pipeline::FramePoints(const DepthFrame& frame,
     return (d >= z_lo && d <= z_hi) ? d : std::numeric_limits<float>::quiet_NaN();
   };
   const CameraIntrinsics& K = frame.intrinsics;
+  // Unit-depth rays per column and row (K.Ray without the divisions per neighbour).
+  std::vector<double> ray_x(W), ray_y(H);
+  for (int u = 0; u < W; ++u) ray_x[u] = K.Ray(u, 0).x();
+  for (int v = 0; v < H; ++v) ray_y[v] = K.Ray(0, v).y();
   auto P = [&](int u, int v) -> Eigen::Vector3d {
-    return K.Ray(u, v) * static_cast<double>(zat(static_cast<size_t>(v) * W + u));
+    const double zz = zat(static_cast<size_t>(v) * W + u);
+    return {ray_x[u] * zz, ray_y[v] * zz, zz};
   };
   auto ok = [&](int u, int v, float zc) {
     if (u < 0 || v < 0 || u >= W || v >= H) return false;
