@@ -986,6 +986,9 @@ void Associate(const Work& w, const std::vector<PerceivedStem>& stems,
         ++n_ped;
       }
       score *= 0.25 + std::min(1.0, n_ped / 25.0);
+      // A stem fit with a residual well above the depth noise (a leaf's edge, a fruit's flank
+      // taken for a stem) weighs less than a clean cylinder.
+      score *= std::exp(-std::pow(st.rms_m / (0.5 * o.stem_ambiguous_rms_m), 2));
       scores.push_back({score, static_cast<int>(s)});
     }
     if (scores.empty()) {
