@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
+#include "core/random.h"
 #include "perception/fitting.h"
 #include "synthetic.h"
 
@@ -224,6 +226,61 @@ TEST(Pipeline, ConvertsToPlanningTypesInTheRobotBase) {
   const Eigen::Vector3d stem_W = X_WB * ps.StemCenter();
   EXPECT_LT((stem_W - Eigen::Vector3d(0, 0, sc.fruit_c.z())).norm(), 0.001);
   EXPECT_NEAR((X_WB.linear() * ps.stem.direction).z(), 1.0, 1e-4);
+}
+
+/// Points of a vertical cylinder's side facing `eye` (±70°), every ~1.5 mm, with radial noise
+/// of `rough_m` (σ): what a clean stem (0) or a leaf's rough edge fitted as one (> 0) gives.
+void AddCylinderPoints(const Eigen::Vector2d& axis, double r, double rough_m,
+                       const Eigen::Vector3d& eye, Rng* rng, std::vector<SurfacePoint>* out) {
+  const double facing = std::atan2(eye.y() - axis.y(), eye.x() - axis.x());
+  for (double z = 0.75; z <= 1.05; z += 0.0015)
+    for (double a = -1.2; a <= 1.2; a += 0.0015 / r) {
+      const Eigen::Vector3d n(std::cos(facing + a), std::sin(facing + a), 0);
+      SurfacePoint sp;
+      sp.p_W = Eigen::Vector3d(axis.x(), axis.y(), z) + (r + rng->Normal(0, rough_m)) * n;
+      sp.n_W = n;
+      sp.origin_W = eye;
+      sp.ray_W = (sp.p_W - eye).normalized();
+      sp.depth_m = (sp.p_W - eye).norm();
+      sp.cls = SurfacePoint::kGreen;
+      out->push_back(sp);
+    }
+}
+
+// Two stems at the same distance from a fruit: the fruit goes to the clean cylinder, not to
+// the rough one (a leaf edge or a fruit flank taken for a stem fits with a large residual).
+TEST(Pipeline, AssociationPrefersTheCleanStemOverARoughFitAtTheSameDistance) {
+  const Eigen::Vector3d eye(-0.5, 0.05, 0.9);
+  for (int rough_one : {0, 1}) {
+    Rng rng(7 + rough_one);
+    std::vector<SurfacePoint> pts;
+    const Eigen::Vector2d a(0, 0), b(0, 0.1);
+    AddCylinderPoints(a, 0.006, rough_one == 0 ? 0.0016 : 0.0, eye, &rng, &pts);
+    AddCylinderPoints(b, 0.006, rough_one == 1 ? 0.0016 : 0.0, eye, &rng, &pts);
+    // The fruit midway between them, its visible half.
+    const Eigen::Vector3d fc(-0.005, 0.05, 0.9);
+    for (double el = -1.3; el <= 1.3; el += 0.04)
+      for (double az = -1.4; az <= 1.4; az += 0.04) {
+        const Eigen::Vector3d n(-std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                                std::sin(el));
+        SurfacePoint sp;
+        sp.p_W = fc + 0.04 * n;
+        sp.n_W = n;
+        sp.origin_W = eye;
+        sp.ray_W = (sp.p_W - eye).normalized();
+        sp.depth_m = (sp.p_W - eye).norm();
+        sp.cls = SurfacePoint::kFruit;
+        pts.push_back(sp);
+      }
+    const PerceivedScene s = Pipeline().RunPoints(pts);
+    ASSERT_EQ(s.stems.size(), 2u) << "rough one " << rough_one;
+    ASSERT_EQ(s.fruits.size(), 1u);
+    ASSERT_GE(s.fruits[0].stem, 0);
+    const PerceivedStem& tied = s.stems[s.fruits[0].stem];
+    const double clean_y = rough_one == 0 ? 0.1 : 0.0;
+    EXPECT_NEAR(tied.AxisPointAtHeight(0.9).y(), clean_y, 0.003) << "rough one " << rough_one;
+    for (const PerceivedStem& st : s.stems) std::cout << "stem rms " << st.rms_m << "\n";
+  }
 }
 
 }  // namespace
