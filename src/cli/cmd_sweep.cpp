@@ -6,6 +6,7 @@
 #include "cli/commands.h"
 #include "cli/trial_adapter.h"
 #include "core/error.h"
+#include "experiment/builtin_experiments.h"
 #include "experiment/report.h"
 #include "experiment/runner.h"
 
@@ -82,9 +83,10 @@ void AddSweepCommands(CLI::App& app) {
       "sweep",
       "Run an experiment's trials on worker threads (resumable: rerun the same command to "
       "continue after an interruption)");
-  sweep
-      ->add_option("experiment", args->experiment,
-                   "experiment file, or a built-in name: stem-error, smoke, reach")
+  std::string names;  // the built-ins, listed from what is compiled in
+  for (const auto& e : experiment::BuiltInExperiments())
+    names += (names.empty() ? "" : ", ") + e.name;
+  sweep->add_option("experiment", args->experiment, "experiment file, or a built-in name: " + names)
       ->required();
   sweep->add_option("--out", args->out, "output folder (default: out/NAME)");
   sweep->add_option("--threads", args->threads, "worker threads (default: all cores)");

@@ -233,6 +233,8 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     m->Read("sigma_radius_m", &e.sigma_radius_m, 0, 0.05);
     m->Read("sigma_fruit_m", &e.sigma_fruit_m, 0, 0.2);
     m->Read("wrong_association_p", &e.wrong_association_p, 0, 1);
+    m->Read("outlier_p", &e.outlier_p, 0, 1);
+    m->Read("sigma_outlier_m", &e.sigma_outlier_m, 0, 0.5);
     m->Finish();
   }
   if (auto m = root.Child("look")) {
@@ -243,6 +245,7 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     m->Read("spread_deg", &l.spread_deg, 0, 90);
     m->Read("height_m", &l.height_m, 0, 5);
     m->Read("hold_s", &l.hold_s, 0, 5);
+    m->Read("settle_max_s", &l.settle_max_s, 0, 10);
     m->Read("speed_fraction", &l.speed_fraction, 0.05, 1);
     m->Read("camera", &l.camera);
     m->Finish();
@@ -396,6 +399,8 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   doc["stem_estimate"]["sigma_radius_m"] = e.sigma_radius_m;
   doc["stem_estimate"]["sigma_fruit_m"] = e.sigma_fruit_m;
   doc["stem_estimate"]["wrong_association_p"] = e.wrong_association_p;
+  doc["stem_estimate"]["outlier_p"] = e.outlier_p;
+  doc["stem_estimate"]["sigma_outlier_m"] = e.sigma_outlier_m;
   const LookConfig& l = s.look;
   doc["look"]["views"] = l.views;
   doc["look"]["distance_m"] = l.distance_m;
@@ -403,6 +408,7 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   doc["look"]["spread_deg"] = l.spread_deg;
   doc["look"]["height_m"] = l.height_m;
   doc["look"]["hold_s"] = l.hold_s;
+  doc["look"]["settle_max_s"] = l.settle_max_s;
   doc["look"]["speed_fraction"] = l.speed_fraction;
   doc["look"]["camera"] = l.camera;
   const ThresholdConfig& t = s.thresholds;

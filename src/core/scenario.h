@@ -114,6 +114,10 @@ struct StemEstimateConfig {
   double sigma_radius_m = 0.001;      // radius error [m]
   double sigma_fruit_m = 0.003;       // fruit centre, each axis [m]
   double wrong_association_p = 0;     // chance the fruit is tied to the nearest other stem
+  /// Perception's stem errors are heavy-tailed (a fit on a leaf edge, a stem half hidden):
+  /// with this chance the along/across error is drawn with sigma_outlier_m instead.
+  double outlier_p = 0;
+  double sigma_outlier_m = 0.02;  // [m]
 };
 
 /// Looking before planning (stem_estimate.mode perceived): the arm takes the eye-in-hand
@@ -121,12 +125,20 @@ struct StemEstimateConfig {
 /// defaults follow Hemming et al. (2014): a frontal view plus views from below, since several
 /// viewpoints raised fruit detectability from about 69 % to 90 %.
 struct LookConfig {
-  int views = 3;                // 1: frontal only; then pairs from below, left and right
-  double distance_m = 0.35;     // camera centre to the looked-at point [m]
-  double below_deg = 25;        // the extra views look up from this far below the horizontal
-  double spread_deg = 30;       // ... and this far either side of the frontal view (azimuth)
-  double height_m = 0;          // looked-at height; 0: the middle of the crop's fruit zone [m]
-  double hold_s = 0.15;         // hold still before each frame [s]
+  int views = 3;  // 1: frontal only; then pairs from below, left and right
+  /// Camera centre to the looked-at point [m]. 0.55: the D435's depth is good there (RMS
+  /// ≈ 2 mm) and a fruit hanging 10–15 cm in front of its stem stays beyond the 0.28 m minimum
+  /// range and inside the frame; at 0.35 m half the greenhouse targets were cut by the frame
+  /// edge or too near (measured: greenhouse perceived harvests 1/10 at 0.35 m, 7/10 at 0.55).
+  double distance_m = 0.55;
+  double below_deg = 25;   // the extra views look up from this far below the horizontal
+  double spread_deg = 30;  // ... and this far either side of the frontal view (azimuth)
+  double height_m = 0;     // looked-at height; 0: the middle of the crop's fruit zone [m]
+  double hold_s = 0.15;    // hold still before each frame [s]
+  /// Back at the start: wait until the plants the viewing moves pushed are at rest again, at
+  /// most this long [s]; the harvest then starts from a still plant (and the wait counts in
+  /// the cycle time).
+  double settle_max_s = 1.5;
   double speed_fraction = 0.8;  // joint speed of the viewing moves, of each joint's limit
   std::string camera;           // the camera's name ("": the first eye-in-hand camera)
 };

@@ -89,6 +89,10 @@ const std::vector<Field<EstimateRecord>>& EstimateFields() {
       {"fruit_radius_error_m", &E::fruit_radius_error_m},
       {"views", &E::views},
       {"frames", &E::frames},
+      {"stems_found", &E::stems_found},
+      {"stems_matched", &E::stems_matched},
+      {"fruits_found", &E::fruits_found},
+      {"fruits_matched", &E::fruits_matched},
       {"note", &E::note},
   };
   return fields;

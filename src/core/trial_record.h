@@ -40,7 +40,14 @@ struct EstimateRecord {
   double fruit_radius_error_m = 0;  // estimate − truth
   int views = 0;                    // viewing poses visited (perceived)
   int frames = 0;                   // frames fused (perceived)
-  std::string note;                 // what perception said (status, ambiguity), if anything
+  /// The whole estimate against the truth (precision of the detector): stems and fruits it
+  /// lists, and how many of them show a real stem (axis within 5 cm at its mid-height) or a
+  /// real fruit (centre within 5 cm).
+  int stems_found = 0;
+  int stems_matched = 0;
+  int fruits_found = 0;
+  int fruits_matched = 0;
+  std::string note;  // what perception said (status, ambiguity), if anything
 };
 
 struct TrialRecord {

@@ -40,7 +40,21 @@ struct Row {
   std::vector<std::string> levels;  // per factor, as text
   bool harvested = false;
   double stem_error_m = NAN;  // measured; NaN where no stem estimate was made
+  std::string crop;           // the record's crop preset
+  bool perceived = false;
+  bool stem_detected = false;
+  StemErrorSample sample;  // perceived with the stem detected
 };
+
+/// The paired difference this comparison detects with 80 % power, from its discordance.
+double Detectable(const PairedComparison& c) {
+  return c.pairs ? DetectableDifference(c.pairs, double(c.only_level + c.only_baseline) / c.pairs)
+                 : 1.0;
+}
+
+double Number(const json& e, const char* key) {
+  return e.contains(key) && e.at(key).is_number() ? e.at(key).get<double>() : NAN;
+}
 
 double Quantile(std::vector<double> v, double q) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
@@ -107,6 +121,20 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
     if (detected && rec.contains("stem_error_m") && rec.at("stem_error_m").is_number() &&
         rec.at("stem_error_m").get<double>() >= 0)
       r.stem_error_m = rec.at("stem_error_m").get<double>();
+    r.crop = rec.value("crop_preset", "");
+    if (e.is_object() && e.value("mode", "") == "perceived") {
+      r.perceived = true;
+      StemErrorSample& x = r.sample;
+      x.along_m = Number(e, "stem_error_along_ray_m");
+      x.across_m = Number(e, "stem_error_across_ray_m");
+      x.tilt_deg = Number(e, "stem_tilt_error_deg");
+      x.radius_m = Number(e, "stem_radius_error_m");
+      x.fruit_m = Number(e, "fruit_center_error_m");
+      x.associated = e.value("association_correct", false);
+      r.stem_detected = detected && std::isfinite(x.along_m) && std::isfinite(x.across_m) &&
+                        std::isfinite(x.tilt_deg) && std::isfinite(x.radius_m) &&
+                        std::isfinite(x.fruit_m);
+    }
     rows.push_back(std::move(r));
   }
   const int planner = FactorIndex(paths, "planner.name");
@@ -146,8 +174,28 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
     lr.tolerance = ToleranceFromFit(lr.fit, 0.05, lr.x_max_m);
     a.logistic.push_back(lr);
   }
-  // The answer, when the experiment varies the planner and what the planner knows.
+  // Perception's error per crop and estimate level, fitted as the injected control draws it.
   const int estimate = FactorIndex(paths, "stem_estimate.mode");
+  {
+    std::map<std::string, ErrorModelRow> groups_by_name;
+    std::map<std::string, std::vector<StemErrorSample>> samples;
+    for (const Row& r : rows) {
+      if (!r.perceived) continue;
+      std::string g = r.crop;
+      if (estimate >= 0) g += (g.empty() ? "" : ", ") + r.levels[estimate];
+      ErrorModelRow& row = groups_by_name[g];
+      row.group = g;
+      ++row.trials;
+      if (!r.stem_detected) continue;
+      ++row.detected;
+      samples[g].push_back(r.sample);
+    }
+    for (auto& [g, row] : groups_by_name) {
+      row.model = FitStemErrorModel(samples[g]);
+      a.error_models.push_back(row);
+    }
+  }
+  // The answer, when the experiment varies the planner and what the planner knows.
   if (planner >= 0 && estimate >= 0) {
     std::ostringstream md;
     md << "**The answer.** Success with each stem estimate (pooled over the other factors, "
@@ -193,14 +241,14 @@ std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& 
     const fs::path p = fs::path(dir) / "paired.csv";
     std::ofstream csv(p);
     csv << "factor,level,baseline,stratum,pairs,level_success,baseline_success,difference,"
-           "ci95_lo,ci95_hi,only_level,only_baseline,mcnemar_p\n";
+           "ci95_lo,ci95_hi,only_level,only_baseline,mcnemar_p,detectable_80\n";
     for (const auto& r : a.paired) {
       const auto& c = r.comparison;
       csv << r.factor << "," << r.level << "," << r.baseline << "," << r.stratum << "," << c.pairs
           << "," << Fmt(c.level_rate, "%.6f") << "," << Fmt(c.baseline_rate, "%.6f") << ","
           << Fmt(c.difference, "%.6f") << "," << Fmt(c.lo, "%.6f") << "," << Fmt(c.hi, "%.6f")
-          << "," << c.only_level << "," << c.only_baseline << "," << Fmt(c.mcnemar_p, "%.6g")
-          << "\n";
+          << "," << c.only_level << "," << c.only_baseline << "," << Fmt(c.mcnemar_p, "%.6g") << ","
+          << Fmt(Detectable(c), "%.6f") << "\n";
     }
     files.push_back(p.string());
   }
@@ -220,6 +268,23 @@ std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& 
     }
     files.push_back(p.string());
   }
+  {
+    const fs::path p = fs::path(dir) / "error_model.csv";
+    std::ofstream csv(p);
+    csv << "group,trials,detected,sigma_along_ray_m,bias_along_ray_m,sigma_across_ray_m,"
+           "outlier_p,sigma_outlier_m,sigma_tilt_deg,sigma_radius_m,sigma_fruit_m,"
+           "wrong_association_p\n";
+    for (const auto& r : a.error_models) {
+      const StemErrorModel& m = r.model;
+      csv << r.group << "," << r.trials << "," << r.detected << ","
+          << Fmt(m.sigma_along_ray_m, "%.6g") << "," << Fmt(m.bias_along_ray_m, "%.6g") << ","
+          << Fmt(m.sigma_across_ray_m, "%.6g") << "," << Fmt(m.outlier_p, "%.6g") << ","
+          << Fmt(m.sigma_outlier_m, "%.6g") << "," << Fmt(m.sigma_tilt_deg, "%.6g") << ","
+          << Fmt(m.sigma_radius_m, "%.6g") << "," << Fmt(m.sigma_fruit_m, "%.6g") << ","
+          << Fmt(m.wrong_association_p, "%.6g") << "\n";
+    }
+    files.push_back(p.string());
+  }
   return files;
 }
 
@@ -228,17 +293,19 @@ void WriteAnalysisMarkdown(const Analysis& a, std::ostream& md) {
     md << "\n## Paired comparisons\n\nEach level against its factor's first level on the same "
           "plants and random draws (matched on the repetition and every other factor). The "
           "interval is Newcombe's hybrid score interval for a paired difference; p is the exact "
-          "McNemar test on the discordant pairs.\n\n"
+          "McNemar test on the discordant pairs; \"detectable\" is the difference this many pairs "
+          "detect with 80 % power at their observed discordance (Connor 1987).\n\n"
           "| factor | level vs baseline | stratum | pairs | success | baseline | difference "
-          "[points] | 95 % CI | won / lost | McNemar p "
-          "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+          "[points] | 95 % CI | won / lost | McNemar p | detectable [points] "
+          "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : a.paired) {
       const auto& c = r.comparison;
       md << "| " << r.factor << " | " << r.level << " vs " << r.baseline << " | " << r.stratum
          << " | " << c.pairs << " | " << Fmt(100 * c.level_rate, "%.1f") << " % | "
          << Fmt(100 * c.baseline_rate, "%.1f") << " % | " << Fmt(100 * c.difference, "%+.1f")
          << " | " << Fmt(100 * c.lo, "%+.1f") << " to " << Fmt(100 * c.hi, "%+.1f") << " | "
-         << c.only_level << " / " << c.only_baseline << " | " << Fmt(c.mcnemar_p, "%.3g") << " |\n";
+         << c.only_level << " / " << c.only_baseline << " | " << Fmt(c.mcnemar_p, "%.3g") << " | "
+         << Fmt(100 * Detectable(c), "%.0f") << " |\n";
     }
   }
   if (!a.logistic.empty()) {
@@ -256,6 +323,28 @@ void WriteAnalysisMarkdown(const Analysis& a, std::ostream& md) {
          << (f.converged ? (r.tolerance.reached ? "" : "not reached below the largest error")
                          : f.note)
          << " |\n";
+    }
+  }
+  if (!a.error_models.empty()) {
+    md << "\n## Perception's stem error, fitted as the injected control draws it\n\nPer crop "
+          "and stem-estimate level, over the perceived trials whose target stem was found: "
+          "robust σ (1.4826·MAD) along and across the viewing ray, the share of outliers "
+          "beyond 3 σ and their σ, the tilt, radius and fruit-centre σ, the wrong-association "
+          "rate. These are the `stem_estimate` values an injected control of matching "
+          "strength uses (`distribution: normal`).\n\n"
+          "| condition | trials | found | σ along [mm] | bias along [mm] | σ across [mm] | "
+          "outliers | σ outlier [mm] | σ tilt [°] | σ radius [mm] | σ fruit [mm] | wrong "
+          "association |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& r : a.error_models) {
+      const StemErrorModel& m = r.model;
+      md << "| " << r.group << " | " << r.trials << " | " << r.detected << " | "
+         << Fmt(1000 * m.sigma_along_ray_m, "%.2f") << " | "
+         << Fmt(1000 * m.bias_along_ray_m, "%+.2f") << " | "
+         << Fmt(1000 * m.sigma_across_ray_m, "%.2f") << " | " << Fmt(100 * m.outlier_p, "%.0f")
+         << " % | " << Fmt(1000 * m.sigma_outlier_m, "%.1f") << " | "
+         << Fmt(m.sigma_tilt_deg, "%.2f") << " | " << Fmt(1000 * m.sigma_radius_m, "%.2f") << " | "
+         << Fmt(1000 * m.sigma_fruit_m, "%.2f") << " | " << Fmt(100 * m.wrong_association_p, "%.0f")
+         << " % |\n";
     }
   }
 }

@@ -30,9 +30,19 @@ struct LogisticRow {
   int excluded = 0;     // trials without a measured stem error (not detected, not run)
 };
 
+/// Perception's measured stem error in one condition (crop, stem-estimate level), fitted as
+/// the injected control draws it: the values the control should use.
+struct ErrorModelRow {
+  std::string group;  // e.g. "greenhouse, perceived/d435"
+  int trials = 0;     // perceived trials of the group
+  int detected = 0;   // ... with the target's stem found (the fit's sample)
+  StemErrorModel model;
+};
+
 struct Analysis {
   std::vector<PairedRow> paired;
   std::vector<LogisticRow> logistic;
+  std::vector<ErrorModelRow> error_models;
   std::string answer_md;  // empty unless the experiment varies planner and stem estimate
 };
 
@@ -40,7 +50,7 @@ struct Analysis {
 /// factors, record).
 Analysis Analyse(const nlohmann::json& header, const std::vector<nlohmann::json>& trials);
 
-/// paired.csv and logistic.csv into dir; returns the files written.
+/// paired.csv, logistic.csv and error_model.csv into dir; returns the files written.
 std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& dir);
 /// The Markdown sections (paired comparisons, logistic fits) of summary.md.
 void WriteAnalysisMarkdown(const Analysis& a, std::ostream& md);

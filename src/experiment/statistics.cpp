@@ -170,4 +170,76 @@ Tolerance ToleranceFromFit(const LogisticFit& fit, double drop, double x_max, ui
   return t;
 }
 
+double DetectableDifference(int pairs, double discordant) {
+  if (pairs <= 0 || !(discordant > 0)) return 1.0;
+  constexpr double z_alpha = 1.959964, z_beta = 0.841621;  // two-sided 5 %, 80 % power
+  const double psi = std::min(1.0, discordant);
+  // n(δ) falls as δ grows: bisect for n(δ) = pairs on (0, ψ).
+  auto needed = [&](double d) {
+    const double a = z_alpha * std::sqrt(psi) + z_beta * std::sqrt(std::max(0.0, psi - d * d));
+    return a * a / (d * d);
+  };
+  double lo = 1e-6, hi = psi;
+  if (needed(hi) > pairs) return 1.0;
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (needed(mid) > pairs ? lo : hi) = mid;
+  }
+  return hi;
+}
+
+namespace {
+
+/// 1.4826 · median |x − median|: σ of a normal, unmoved by a minority of outliers.
+double RobustSigma(const std::vector<double>& x, double* median = nullptr) {
+  const double m = Median(x);
+  std::vector<double> dev;
+  for (double v : x) dev.push_back(std::abs(v - m));
+  if (median) *median = m;
+  return 1.4826 * Median(dev);
+}
+
+}  // namespace
+
+StemErrorModel FitStemErrorModel(const std::vector<StemErrorSample>& samples) {
+  StemErrorModel m;
+  m.n = static_cast<int>(samples.size());
+  if (samples.empty()) return m;
+  std::vector<double> along, across, radius;
+  int wrong = 0;
+  for (const auto& s : samples) {
+    along.push_back(s.along_m);
+    across.push_back(s.across_m);
+    radius.push_back(s.radius_m);
+    wrong += !s.associated;
+  }
+  // The injected control draws zero-mean errors: σ about 0, the bias reported beside it.
+  double bias_across = 0;
+  m.sigma_along_ray_m = RobustSigma(along, &m.bias_along_ray_m);
+  m.sigma_across_ray_m = RobustSigma(across, &bias_across);
+  m.sigma_radius_m = RobustSigma(radius);
+  m.wrong_association_p = static_cast<double>(wrong) / m.n;
+  int outliers = 0;
+  double outlier_sq = 0;
+  std::vector<double> tilt, fruit;
+  for (const auto& s : samples) {
+    const bool out = std::abs(s.along_m - m.bias_along_ray_m) > 3 * m.sigma_along_ray_m ||
+                     std::abs(s.across_m - bias_across) > 3 * m.sigma_across_ray_m;
+    if (out) {
+      ++outliers;
+      outlier_sq += 0.5 * (s.along_m * s.along_m + s.across_m * s.across_m);
+      continue;
+    }
+    tilt.push_back(s.tilt_deg);
+    fruit.push_back(s.fruit_m);
+  }
+  m.outlier_p = static_cast<double>(outliers) / m.n;
+  m.sigma_outlier_m = outliers ? std::sqrt(outlier_sq / outliers) : 0.0;
+  // |tilt| of a tilt drawn as σ·|N(0,1)|: median 0.6745 σ; fruit-centre error of three
+  // N(0, σ²) components: Maxwell, median 1.5382 σ.
+  m.sigma_tilt_deg = Median(tilt) / 0.674490;
+  m.sigma_fruit_m = Median(fruit) / 1.538172;
+  return m;
+}
+
 }  // namespace cropsim::experiment

@@ -3,6 +3,7 @@
 /// with Newcombe's hybrid score interval, the exact McNemar test, a logistic regression of
 /// success on one covariate, and the tolerance it implies. Plain functions on counts and
 /// vectors, checked against hand-computed values in tests/experiment/statistics_test.cpp.
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -60,5 +61,33 @@ struct Tolerance {
 };
 Tolerance ToleranceFromFit(const LogisticFit& fit, double drop, double x_max, uint64_t seed = 2026,
                            int draws = 2000);
+
+/// The smallest paired difference in success (a fraction) that an exact-enough McNemar test
+/// at two-sided α = 0.05 detects with 80 % power, for `pairs` pairs of which the share
+/// `discordant` disagree (Connor 1987: n = (z_α·√ψ + z_β·√(ψ − δ²))² / δ², solved for δ).
+/// 1 when nothing is detectable (no pairs, no discordance).
+double DetectableDifference(int pairs, double discordant);
+
+/// Perception's stem-error sample of one condition, the way the injected control draws it.
+struct StemErrorSample {
+  double along_m = 0, across_m = 0;  // horizontal error at fruit height, along / across the ray
+  double tilt_deg = 0;               // axis tilt (≥ 0)
+  double radius_m = 0;               // radius estimate − truth
+  double fruit_m = 0;                // fruit-centre error magnitude (3-D)
+  bool associated = true;            // the fruit was tied to its own stem
+};
+/// The injected distribution (StemEstimateConfig, distribution normal) fitted to a sample:
+/// robust σ along and across the ray (1.4826·MAD), the share of outliers beyond 3 robust σ
+/// in either and their RMS σ, the tilt's half-normal σ and the fruit centre's Maxwell σ (from
+/// the inliers' medians), the radius' robust σ, the wrong-association rate.
+struct StemErrorModel {
+  int n = 0;
+  double sigma_along_ray_m = NAN, sigma_across_ray_m = NAN;
+  double bias_along_ray_m = NAN;  // median along the ray (+ away from the camera)
+  double outlier_p = NAN, sigma_outlier_m = NAN;
+  double sigma_tilt_deg = NAN, sigma_radius_m = NAN, sigma_fruit_m = NAN;
+  double wrong_association_p = NAN;
+};
+StemErrorModel FitStemErrorModel(const std::vector<StemErrorSample>& samples);
 
 }  // namespace cropsim::experiment

@@ -52,6 +52,7 @@ nlohmann::json LookResult::ToJson() const {
       {"frames", frames.size()},
       {"motion_s", motion_s},
       {"diverged", diverged},
+      {"failure", failure},
       {"reason", reason},
       {"skipped", skipped},
       {"moves_s", moves_s},
@@ -115,11 +116,37 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
   const Eigen::Isometry3d X_TC = world->TcpPose().inverse() * sim::CameraPose(camera, *world);
   const Eigen::Isometry3d X_BW = scene.X_WB.inverse();
   sim::ExecutionOptions eo;
+  eo.stem_damage_force_N = s.thresholds.stem_damage_force_N;
+  world->ResetContacts();
+  // A failure of a viewing move (damage, a fruit torn off, divergence) ends the look.
+  auto failed = [&](const sim::ExecutionResult& ex, const std::string& during) {
+    if (ex.outcome == sim::Outcome::kHarvested) return false;
+    r.diverged = ex.outcome == sim::Outcome::kSimulationDiverged;
+    r.failure = sim::OutcomeName(ex.outcome);
+    r.reason = "during the viewing motion (" + during + "): " + ex.reason;
+    return true;
+  };
   const double rate = std::min(s.physics.rate_hz, 120.0);
   Eigen::VectorXd q = q0;
   const double t_start = world->time_s();
   std::vector<std::string>& skipped = r.skipped;
-  for (int k = 0; k < static_cast<int>(views.size()); ++k) {
+  // Visit the views in azimuth order (a sweep round the plant, not across it and back: a
+  // joint-space move from the left view to the right one swings the arm through the
+  // neighbouring plants), starting from the end nearer the arm's start.
+  std::vector<int> order(views.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
+  if (moving && views.size() > 2) {
+    const Eigen::Vector3d p_WC0 = sim::CameraPose(camera, *world).translation();
+    auto azimuth = [&](int k) {
+      const Eigen::Vector3d d = views[k].translation() - r.p_W_looked_at;
+      return std::atan2(d.y(), d.x());
+    };
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return azimuth(a) < azimuth(b); });
+    if ((views[order.back()].translation() - p_WC0).norm() <
+        (views[order.front()].translation() - p_WC0).norm())
+      std::reverse(order.begin(), order.end());
+  }
+  for (int k : order) {
     if (moving) {
       const Eigen::Isometry3d X_BT = X_BW * views[k] * X_TC.inverse();
       const planning::IkResult sol = planning::SolvePoseIk(robot, X_BT, q, ik);
@@ -130,32 +157,39 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
       }
       const JointTrajectory move = JointMove(robot, q, sol.q, s.look.speed_fraction, rate);
       r.moves_s.push_back(move.duration_s());
-      const sim::ExecutionResult ex = sim::ExecuteTrajectory(*world, robot, move, eo);
-      if (world->diverged()) {
+      if (failed(sim::ExecuteTrajectory(*world, robot, move, eo), "to view " + std::to_string(k)))
+        break;
+      q = sol.q;
+      if (!sim::Settle(*world, q, s.look.hold_s)) {
         r.diverged = true;
-        r.reason = "simulation diverged during the viewing motion: " + *world->diverged();
+        r.failure = sim::OutcomeName(sim::Outcome::kSimulationDiverged);
+        r.reason =
+            "simulation diverged holding at view " + std::to_string(k) + ": " + *world->diverged();
         break;
       }
-      (void)ex;
-      q = sol.q;
-      sim::Settle(*world, q, s.look.hold_s);
     }
     Rng rng(DeriveSeed(s.seed, "sensor", static_cast<uint64_t>(k)));
     const Eigen::Isometry3d X_WC = sim::CameraPose(camera, *world);
-    if (r.frames.empty()) r.p_W_first_camera = X_WC.translation();
+    // The frontal view gives the viewing ray; without it, the first view taken.
+    if (k == 0 || r.frames.empty()) r.p_W_first_camera = X_WC.translation();
     r.frames.push_back(cam.Render(world->ExportRenderGeometry(), X_WC, &rng, world->time_s()));
     ++r.views_reached;
   }
-  if (moving && !r.diverged && (q - q0).norm() > 1e-12) {
+  if (moving && r.failure.empty() && (q - q0).norm() > 1e-12) {
     const JointTrajectory back = JointMove(robot, q, q0, s.look.speed_fraction, rate);
     r.moves_s.push_back(back.duration_s());
-    sim::ExecuteTrajectory(*world, robot, back, eo);
-    sim::Settle(*world, q0, s.look.hold_s);
-    if (world->diverged()) {
-      r.diverged = true;
-      r.reason = "simulation diverged returning from the viewing poses: " + *world->diverged();
+    if (!failed(sim::ExecuteTrajectory(*world, robot, back, eo), "back to the start")) {
+      sim::SettleToRestOptions so;
+      so.min_s = s.look.hold_s;
+      so.max_s = std::max(s.look.hold_s, s.look.settle_max_s);
+      if (!sim::SettleToRest(*world, q0, so).ok) {
+        r.diverged = true;
+        r.failure = sim::OutcomeName(sim::Outcome::kSimulationDiverged);
+        r.reason = "simulation diverged after the viewing motion: " + *world->diverged();
+      }
     }
   }
+  r.contacts = world->contacts();
   r.motion_s = world->time_s() - t_start;
   if (r.frames.empty() && r.reason.empty()) {
     r.reason = "the arm reaches none of the " + std::to_string(r.views_planned) + " viewing poses:";

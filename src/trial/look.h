@@ -12,12 +12,10 @@
 #include "core/robot_model.h"
 #include "core/scenario.h"
 #include "core/scene.h"
+#include "sim/world.h"
 
 namespace cropsim::planning {
 struct IkOptions;
-}
-namespace cropsim::sim {
-class World;
 }
 
 namespace cropsim::trial {
@@ -30,7 +28,11 @@ struct LookResult {
   Eigen::Vector3d p_W_first_camera = Eigen::Vector3d::Zero();  // the frontal view's camera
   Eigen::Vector3d p_W_looked_at = Eigen::Vector3d::Zero();
   bool diverged = false;
-  std::string reason;  // why no frame was taken (unreachable views, divergence), if none
+  /// The viewing moves are harvest motions like any other: a stem pushed beyond the damage
+  /// threshold or a fruit torn off stops the look with this outcome ("" = none).
+  std::string failure;
+  std::string reason;                // why the look failed or no frame was taken, if so
+  sim::ContactSummary contacts{};    // arm contacts during the viewing moves and holds
   std::vector<std::string> skipped;  // the views the arm could not reach, and why
   std::vector<double> moves_s;       // duration of each viewing move, the return last [s]
   nlohmann::json ToJson() const;     // for the record's `look` block

@@ -92,6 +92,7 @@ void InjectError(const StemEstimateConfig& c, uint64_t seed, int target,
   const double n_radius = rng.Normal();
   const Eigen::Vector3d n_fruit(rng.Normal(), rng.Normal(), rng.Normal());
   const double u_association = rng.Uniform();
+  const double u_outlier = rng.Uniform();
 
   const int s = fruit.stem;
   if (s < 0 || s >= static_cast<int>(e->stems.size())) return;
@@ -114,7 +115,10 @@ void InjectError(const StemEstimateConfig& c, uint64_t seed, int target,
       dir = Eigen::Vector2d(std::cos(angle), std::sin(angle));
     offset = c.error_m * dir;
   } else {
-    offset = c.sigma_along_ray_m * n_along * ray + c.sigma_across_ray_m * n_across * across;
+    const bool outlier = u_outlier < c.outlier_p;
+    const double s_along = outlier ? c.sigma_outlier_m : c.sigma_along_ray_m;
+    const double s_across = outlier ? c.sigma_outlier_m : c.sigma_across_ray_m;
+    offset = s_along * n_along * ray + s_across * n_across * across;
     tilt_rad = std::abs(c.sigma_tilt_deg * n_tilt) * std::numbers::pi / 180;
     radius_error = c.sigma_radius_m * n_radius;
     fruit_error = c.sigma_fruit_m * n_fruit;

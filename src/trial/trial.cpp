@@ -388,11 +388,12 @@ bool StageLook(TrialRun& r) {
   r.look = Look(r.s, r.scene, *r.robot, r.planner.ik, r.q0, r.world.get());
   r.Time("look", t);
   r.rec.look = r.look.ToJson();
+  r.rec.look["contacts"] = ContactsJson(r.look.contacts);
   r.rec.view_time_s = r.look.motion_s;
   r.rec.estimate.views = r.look.views_reached;
   r.rec.estimate.frames = static_cast<int>(r.look.frames.size());
   if (r.options.after_look) r.options.after_look(&r.scene);
-  if (r.look.diverged) return r.Fail(sim::Outcome::kSimulationDiverged, r.look.reason);
+  if (!r.look.failure.empty()) return r.Fail(r.look.failure, r.look.reason);
   if (r.look.frames.empty()) return r.Fail("view_unreachable", r.look.reason);
   r.p_W_view = r.look.p_W_first_camera;
   return true;
@@ -426,7 +427,17 @@ bool StageEstimate(TrialRun& r) {
     r.estimate.mode = r.s.stem_estimate.mode;
   }
   r.Time("estimate", t);
-  r.rec.estimate.note = r.estimate.note;
+  EstimateRecord& rec = r.rec.estimate;
+  rec.note = r.estimate.note;
+  rec.stems_found = static_cast<int>(r.estimate.stems.size());
+  rec.fruits_found = static_cast<int>(r.estimate.fruits.size());
+  rec.stems_matched = rec.fruits_matched = 0;
+  for (const EstimatedStem& stem : r.estimate.stems) {
+    const double z = 0.5 * (stem.axis_W.front().z() + stem.axis_W.back().z());
+    rec.stems_matched += MatchStemToTruth(stem, z, r.scene, *r.world) >= 0;
+  }
+  for (const EstimatedFruit& fruit : r.estimate.fruits)
+    rec.fruits_matched += MatchFruitToTruth(fruit, r.scene, *r.world).valid();
   return true;
 }
 
@@ -514,7 +525,15 @@ bool StagePlan(TrialRun& r) {
                        ? MatchFruitToTruth(p.estimate.fruits[p.index], r.scene, *r.world)
                        : r.scene.FruitByIndex(p.index);
   const int views = rec.estimate.views, frames = rec.estimate.frames;
-  rec.estimate = ScoreEstimate(p.estimate, p.index, r.target_truth, r.scene, *r.world, r.p_W_view);
+  {
+    const EstimateRecord counts = rec.estimate;  // the whole-estimate counts of StageEstimate
+    rec.estimate =
+        ScoreEstimate(p.estimate, p.index, r.target_truth, r.scene, *r.world, r.p_W_view);
+    rec.estimate.stems_found = counts.stems_found;
+    rec.estimate.stems_matched = counts.stems_matched;
+    rec.estimate.fruits_found = counts.fruits_found;
+    rec.estimate.fruits_matched = counts.fruits_matched;
+  }
   rec.estimate.views = views;
   rec.estimate.frames = frames;
   rec.target_index = p.index;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 
 #include "core/random.h"
@@ -100,6 +101,48 @@ TEST(Tolerance, IsWhereTheFittedSuccessHasDroppedFivePoints) {
   LogisticFit flat = f;
   flat.b1 = 0;
   EXPECT_FALSE(ToleranceFromFit(flat, 0.05, 0.045).reached);
+}
+
+TEST(DetectableDifference, MatchesConnorsSampleSizeAndShrinksWithMorePairs) {
+  // Connor (1987) by hand: δ = 0.10, ψ = 0.20 needs n = (1.96·√0.2 + 0.8416·√0.19)² / 0.01
+  // = 154.3 pairs; so 154 pairs detect about 10 points.
+  EXPECT_NEAR(DetectableDifference(154, 0.2), 0.100, 0.001);
+  EXPECT_LT(DetectableDifference(600, 0.2), DetectableDifference(154, 0.2));
+  EXPECT_GT(DetectableDifference(154, 0.4), DetectableDifference(154, 0.2));
+  EXPECT_EQ(DetectableDifference(0, 0.2), 1.0);
+  EXPECT_EQ(DetectableDifference(100, 0.0), 1.0);
+}
+
+TEST(StemErrorModel, RecoversTheSigmasAndOutliersItWasDrawnFrom) {
+  Rng rng(7);
+  std::vector<StemErrorSample> x;
+  int outliers = 0;
+  for (int i = 0; i < 20000; ++i) {
+    StemErrorSample s;
+    const bool out = rng.Uniform() < 0.05;
+    outliers += out;
+    s.along_m = out ? rng.Normal(0, 0.02) : rng.Normal(0.001, 0.003);
+    s.across_m = out ? rng.Normal(0, 0.02) : rng.Normal(0, 0.0015);
+    s.tilt_deg = std::abs(2.0 * rng.Normal());
+    s.radius_m = rng.Normal(0, 0.0008);
+    s.fruit_m =
+        Eigen::Vector3d(rng.Normal(0, 0.002), rng.Normal(0, 0.002), rng.Normal(0, 0.002)).norm();
+    s.associated = rng.Uniform() >= 0.04;
+    x.push_back(s);
+  }
+  const StemErrorModel m = FitStemErrorModel(x);
+  EXPECT_EQ(m.n, 20000);
+  EXPECT_NEAR(m.sigma_along_ray_m, 0.003, 0.0003);  // within 10 % despite 5 % outliers
+  EXPECT_NEAR(m.bias_along_ray_m, 0.001, 0.0002);
+  EXPECT_NEAR(m.sigma_across_ray_m, 0.0015, 0.00015);
+  // Outliers are found beyond 3 σ: most of the 5 % drawn (a wide draw can land inside).
+  EXPECT_NEAR(m.outlier_p, 0.05, 0.01);
+  EXPECT_NEAR(m.sigma_outlier_m, 0.02, 0.003);
+  EXPECT_NEAR(m.sigma_tilt_deg, 2.0, 0.1);
+  EXPECT_NEAR(m.sigma_radius_m, 0.0008, 0.00005);
+  EXPECT_NEAR(m.sigma_fruit_m, 0.002, 0.0001);
+  EXPECT_NEAR(m.wrong_association_p, 0.04, 0.005);
+  EXPECT_TRUE(std::isnan(FitStemErrorModel({}).sigma_along_ray_m));
 }
 
 }  // namespace
