@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "sim/depth_camera_rng.h"
 
 namespace cropsim::sim {
 namespace {
@@ -321,6 +322,7 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
     }
     if (behind) continue;
     int tx0 = 0, tx1 = tiles_x - 1, ty0 = 0, ty1 = tiles_y - 1;
+    int rect[4] = {0, W - 1, 0, H - 1};  // pixels whose centre the box may cover
     if (straddles) {
       z_min = 0;  // the box reaches behind the camera: every tile
     } else {
@@ -329,12 +331,15 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
       const int px0 = static_cast<int>(std::floor(u_lo)), px1 = static_cast<int>(std::ceil(u_hi));
       const int py0 = static_cast<int>(std::floor(v_lo)), py1 = static_cast<int>(std::ceil(v_hi));
       if (px1 < 0 || py1 < 0 || px0 >= W || py0 >= H) continue;
-      tx0 = std::max(px0, 0) / kTile, tx1 = std::min(px1, W - 1) / kTile;
-      ty0 = std::max(py0, 0) / kTile, ty1 = std::min(py1, H - 1) / kTile;
+      rect[0] = std::max(px0, 0), rect[1] = std::min(px1, W - 1);
+      rect[2] = std::max(py0, 0), rect[3] = std::min(py1, H - 1);
+      tx0 = rect[0] / kTile, tx1 = rect[1] / kTile;
+      ty0 = rect[2] / kTile, ty1 = rect[3] / kTile;
     }
     const int index = static_cast<int>(prepared_.size());
     const Eigen::Isometry3d X_PC = X_CP.inverse();
-    prepared_.push_back({&p, X_PC.linear(), X_PC.translation()});
+    prepared_.push_back(
+        {&p, X_PC.linear(), X_PC.translation(), {rect[0], rect[1], rect[2], rect[3]}});
     // Each candidate tile's frustum (four planes through the camera centre, bounding the
     // rays of its pixel centres with half a pixel to spare) against the box: thin stems and
     // leaves at a slant cover far fewer tiles than their rectangles.
@@ -367,32 +372,84 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
   const Eigen::Vector3d o_W = X_WC.translation();
   const Eigen::Vector3d R2 = X_WC.linear().row(2).transpose();  // z_W of a direction in C
   const bool ground = g.has_ground && o_W.z() > g.ground_z_m;
+  // Per tile, primitive by primitive front to back (the shape's test and its pose stay in
+  // registers), over the pixels of the primitive's rectangle only; a pixel skips a primitive
+  // whose box lies behind its nearest hit, and the tile stops once every pixel has.
+  double best[kTile * kTile];
+  int who[kTile * kTile];
   for (int ty = 0; ty < tiles_y; ++ty) {
     for (int tx = 0; tx < tiles_x; ++tx) {
-      const auto& list = tiles_[ty * tiles_x + tx];
-      const int v1 = std::min(H, (ty + 1) * kTile), u1 = std::min(W, (tx + 1) * kTile);
-      for (int v = ty * kTile; v < v1; ++v) {
+      const int u0 = tx * kTile, v0 = ty * kTile;
+      const int u1 = std::min(W, u0 + kTile), v1 = std::min(H, v0 + kTile);
+      double farthest = 0;
+      std::fill(best, best + kTile * kTile, 0.0);  // slots outside the image never hold a hit
+      for (int v = v0; v < v1; ++v) {
         const double y = (v - K.cy) / K.fy;
-        for (int u = tx * kTile; u < u1; ++u) {
-          const Eigen::Vector3d d_C(xs[u], y, 1.0);
-          double best = kInf;
-          int who = -1;
+        for (int u = u0; u < u1; ++u) {
+          const int j = (v - v0) * kTile + (u - u0);
+          best[j] = kInf, who[j] = -1;
           if (ground) {
-            const double dz = R2.dot(d_C);
-            if (dz < 0) {
-              best = (g.ground_z_m - o_W.z()) / dz;
-              who = -2;
+            const double dz = R2.dot(Eigen::Vector3d(xs[u], y, 1.0));
+            if (dz < 0) best[j] = (g.ground_z_m - o_W.z()) / dz, who[j] = -2;
+          }
+          farthest = std::max(farthest, best[j]);
+        }
+      }
+      for (const auto& [z_min, i] : tiles_[ty * tiles_x + tx]) {
+        if (z_min >= farthest) break;
+        const Prepared& pr = prepared_[i];
+        const int pu0 = std::max(u0, pr.rect[0]), pu1 = std::min(u1 - 1, pr.rect[1]);
+        const int pv0 = std::max(v0, pr.rect[2]), pv1 = std::min(v1 - 1, pr.rect[3]);
+        auto sweep = [&](auto&& hit) {
+          for (int v = pv0; v <= pv1; ++v) {
+            const double y = (v - K.cy) / K.fy;
+            for (int u = pu0; u <= pu1; ++u) {
+              const int j = (v - v0) * kTile + (u - u0);
+              if (z_min >= best[j]) continue;
+              const double t = hit(pr.o_P, pr.R_PC * Eigen::Vector3d(xs[u], y, 1.0));
+              if (t < best[j]) best[j] = t, who[j] = i;
             }
           }
-          for (const auto& [z_min, i] : list) {
-            if (z_min >= best) break;
-            const Prepared& pr = prepared_[i];
-            const double t = HitLocal(*pr.prim, pr.o_P, pr.R_PC * d_C);
-            if (t < best) best = t, who = i;
-          }
+        };
+        const RenderPrimitive& p = *pr.prim;
+        switch (p.shape) {
+          case PrimitiveShape::kSphere:
+            sweep([r = p.radius_m](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+              return HitSphere(o, d, r);
+            });
+            break;
+          case PrimitiveShape::kCylinder:
+            sweep([r = p.radius_m, h = 0.5 * p.length_m](const Eigen::Vector3d& o,
+                                                         const Eigen::Vector3d& d) {
+              return HitCylinder(o, d, r, h);
+            });
+            break;
+          case PrimitiveShape::kCapsule:
+            sweep([r = p.radius_m, h = 0.5 * p.length_m](const Eigen::Vector3d& o,
+                                                         const Eigen::Vector3d& d) {
+              return HitCapsule(o, d, r, h);
+            });
+            break;
+          case PrimitiveShape::kLeafBlade:
+            sweep([l = p.length_m, w = p.width_m](const Eigen::Vector3d& o,
+                                                  const Eigen::Vector3d& d) {
+              return HitLeaf(o, d, l, w);
+            });
+            break;
+          default:
+            sweep([&p](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+              return HitLocal(p, o, d);
+            });
+        }
+        farthest = 0;
+        for (int j = 0; j < kTile * kTile; ++j) farthest = std::max(farthest, best[j]);
+      }
+      for (int v = v0; v < v1; ++v) {
+        for (int u = u0; u < u1; ++u) {
+          const int j = (v - v0) * kTile + (u - u0);
           const size_t k = static_cast<size_t>(v) * W + u;
-          t_[k] = best;
-          hit_[k] = who;
+          t_[k] = best[j];
+          hit_[k] = who[j];
         }
       }
     }
@@ -403,10 +460,12 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
   const CameraIntrinsics& K = intrinsics_;
   const int W = K.width, H = K.height;
   const size_t n = static_cast<size_t>(W) * H;
-  f->depth_m.assign(n, std::numeric_limits<float>::quiet_NaN());
-  f->rgb.assign(3 * n, 0);
-  f->labels.assign(n, 0);
-  cos_.assign(n, 0.0f);
+  // Every pixel is written below: resizing keeps a reused frame's pages.
+  f->depth_m.resize(n);
+  f->rgb.resize(3 * n);
+  f->labels.resize(n);
+  cos_.resize(n);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
   const Eigen::Vector3d sun = Eigen::Vector3d(0.3, -0.25, 1.0).normalized();  // in W
   const Eigen::Matrix3d R_WC = X_WC.linear();
   const Eigen::Vector3d R2 = R_WC.row(2).transpose();
@@ -426,11 +485,14 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
       uint8_t* rgb = &f->rgb[3 * k];
       if (who == -1) {  // the greenhouse roof, seen through
         rgb[0] = 196, rgb[1] = 206, rgb[2] = 214;
+        f->depth_m[k] = nan;
+        f->labels[k] = 0;
+        cos_[k] = 0;
         continue;
       }
       const Eigen::Vector3d d_C(xs[u], y, 1.0);
       const double t = t_[k];
-      if (t >= K.near_m && t <= K.far_m) f->depth_m[k] = static_cast<float>(t);
+      f->depth_m[k] = t >= K.near_m && t <= K.far_m ? static_cast<float>(t) : nan;
       if (who == -2) {  // the ground: normal +z in W
         const double cos_i = std::clamp(-R2.dot(d_C) / d_C.norm(), 0.0, 1.0);
         cos_[k] = static_cast<float>(cos_i);
@@ -456,69 +518,79 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
   }
 }
 
-void DepthCamera::AddNoise(DepthFrame* f, Rng* rng) const {
+void DepthCamera::AddNoise(DepthFrame* f, uint64_t key) const {
   const NoiseParams& nz = noise_;
   const CameraIntrinsics& K = intrinsics_;
   const int W = K.width, H = K.height;
   const double z_lo = std::max(K.near_m, nz.min_range_m), z_hi = std::min(K.far_m, nz.max_range_m);
-  auto z_at = [&](int u, int v) { return t_[static_cast<size_t>(v) * W + u]; };
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const bool kinect = nz.model == NoiseModel::kKinectV1;
+  const bool edges = nz.edge_fraction > 0;
+  const double fb = nz.focal_px * nz.baseline_m;
+  // Stereo: σ_z = c z² with a constant depth unit q, so the Gaussian part is
+  // sqrt(c² z⁴ − q²/12); Kinect's σ depends on θ and its q on z (AxialSigma, QuantumAt).
+  const double c_stereo = kinect ? 0 : nz.subpixel_px / fb;
+  const double q_stereo = nz.depth_unit_m, inv_q = q_stereo > 0 ? 1 / q_stereo : 0;
+  // Rounding of a positive value to the nearest integer without a libm call.
+  auto round_pos = [](double x) { return static_cast<double>(static_cast<int64_t>(x + 0.5)); };
   for (int v = 0; v < H; ++v) {
     for (int u = 0; u < W; ++u) {
       const size_t k = static_cast<size_t>(v) * W + u;
       float& out = f->depth_m[k];
-      int su = u, sv = v;  // the pixel whose surface this one returns (lateral jitter)
-      const bool kinect = nz.model == NoiseModel::kKinectV1;
-      const double lateral =
-          kinect ? nz.LateralSigmaPx(std::acos(std::min(1.0, static_cast<double>(cos_[k])))) : 0;
-      if (lateral > 0) {
-        su = std::clamp(static_cast<int>(std::lround(u + lateral * rng->Normal())), 0, W - 1);
-        sv = std::clamp(static_cast<int>(std::lround(v + lateral * rng->Normal())), 0, H - 1);
+      PixelRng rng(key, k);
+      size_t s = k;  // the pixel whose surface this one returns (lateral jitter)
+      int su = u, sv = v;
+      if (kinect) {
+        const double lateral = nz.LateralSigmaPx(std::acos(std::min(1.0f, cos_[k])));
+        su = std::clamp(static_cast<int>(std::lround(u + lateral * rng.Normal())), 0, W - 1);
+        sv = std::clamp(static_cast<int>(std::lround(v + lateral * rng.Normal())), 0, H - 1);
+        s = static_cast<size_t>(sv) * W + su;
       }
-      const size_t s = static_cast<size_t>(sv) * W + su;
       double z = t_[s];
       if (!std::isfinite(z)) {
-        out = std::numeric_limits<float>::quiet_NaN();
+        out = nan;
         continue;
       }
       const double cos_i = cos_[s];
-      // Depth edge: the 4-neighbour with the largest step.
-      if (nz.edge_fraction > 0) {
+      if (edges) {  // a depth edge: the 4-neighbour with the largest step
         double jump = 0, z_nb = z;
-        const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
-        for (int i = 0; i < 4; ++i) {
-          const int nu = su + du[i], nv = sv + dv[i];
-          if (nu < 0 || nv < 0 || nu >= W || nv >= H) continue;
-          const double zn = z_at(nu, nv);
+        auto look = [&](size_t n) {
+          const double zn = t_[n];
           const double step = std::isfinite(zn) ? std::abs(zn - z) : kInf;
           if (step > jump) jump = step, z_nb = zn;
-        }
-        if (jump > nz.edge_jump_m && rng->Uniform() < nz.edge_fraction) {
+        };
+        if (su + 1 < W) look(s + 1);
+        if (su > 0) look(s - 1);
+        if (sv + 1 < H) look(s + W);
+        if (sv > 0) look(s - W);
+        if (jump > nz.edge_jump_m && rng.Uniform() < nz.edge_fraction) {
           if (!std::isfinite(z_nb)) {
-            out = std::numeric_limits<float>::quiet_NaN();
+            out = nan;
             continue;
           }
-          const double alpha = rng->Uniform();
+          const double alpha = rng.Uniform();
           z = alpha * z + (1 - alpha) * z_nb;  // a mixed ("flying") pixel
         }
       }
-      if (nz.dropout_gain > 0 && rng->Uniform() < nz.dropout_gain * (1 - cos_i)) {
-        out = std::numeric_limits<float>::quiet_NaN();
+      const double p_drop = nz.dropout_gain * (1 - cos_i);
+      if (p_drop > 0 && rng.Uniform() < p_drop) {
+        out = nan;
         continue;
       }
-      const double theta = kinect ? std::acos(std::min(1.0, cos_i)) : 0;  // stereo: unused
-      const double sigma = nz.AxialSigma(z, theta);
-      const double q = nz.QuantumAt(z);
-      const double gauss = std::sqrt(std::max(0.0, sigma * sigma - q * q / 12));
-      z += gauss * rng->Normal();
-      if (nz.disparity_step_px > 0 && z > 0) {
-        const double fb = nz.focal_px * nz.baseline_m;
-        const double disparity = std::round(fb / z / nz.disparity_step_px) * nz.disparity_step_px;
-        z = disparity > 0 ? fb / disparity : kInf;
-      } else if (q > 0) {
-        z = std::round(z / q) * q;
+      if (kinect) {
+        const double sigma = nz.AxialSigma(z, std::acos(std::min(1.0, cos_i)));
+        const double q = nz.QuantumAt(z);
+        z += std::sqrt(std::max(0.0, sigma * sigma - q * q / 12)) * rng.Normal();
+        if (z > 0) {
+          const double disparity = round_pos(fb / z / nz.disparity_step_px) * nz.disparity_step_px;
+          z = disparity > 0 ? fb / disparity : kInf;
+        }
+      } else {
+        const double sigma = c_stereo * z * z;
+        z += std::sqrt(std::max(0.0, sigma * sigma - q_stereo * q_stereo / 12)) * rng.Normal();
+        if (q_stereo > 0 && z > 0) z = round_pos(z * inv_q) * q_stereo;
       }
-      out =
-          z >= z_lo && z <= z_hi ? static_cast<float>(z) : std::numeric_limits<float>::quiet_NaN();
+      out = z >= z_lo && z <= z_hi ? static_cast<float>(z) : nan;
     }
   }
 }
@@ -526,16 +598,21 @@ void DepthCamera::AddNoise(DepthFrame* f, Rng* rng) const {
 DepthFrame DepthCamera::Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC,
                                Rng* rng, double time_s) {
   DepthFrame frame;
-  frame.intrinsics = intrinsics_;
-  frame.X_WC = X_WC;
-  frame.time_s = time_s;
+  Render(geometry, X_WC, rng, time_s, &frame);
+  return frame;
+}
+
+void DepthCamera::Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, Rng* rng,
+                         double time_s, DepthFrame* frame) {
+  frame->intrinsics = intrinsics_;
+  frame->X_WC = X_WC;
+  frame->time_s = time_s;
   Trace(geometry, X_WC);
-  Shade(geometry, X_WC, &frame);
+  Shade(geometry, X_WC, frame);
   if (noise_.model != NoiseModel::kNone) {
     CROPSIM_CHECK(rng != nullptr, "DepthCamera::Render: a noise model needs a random stream");
-    AddNoise(&frame, rng);
+    AddNoise(frame, rng->NextU64());
   }
-  return frame;
 }
 
 }  // namespace cropsim::sim

@@ -61,10 +61,15 @@ class DepthCamera {
   /// Throws InputError naming the field and value if the intrinsics are not usable.
   explicit DepthCamera(const CameraIntrinsics& intrinsics, const NoiseParams& noise = {});
 
-  /// One frame of `geometry` seen from X_WC (C in REP 103 optical convention). `rng` draws
-  /// the noise (unused, may be null, for NoiseModel::kNone).
+  /// One frame of `geometry` seen from X_WC (C in REP 103 optical convention). `rng` keys
+  /// the noise (one draw per frame; unused, may be null, for NoiseModel::kNone): pixel k's
+  /// noise is drawn from a counter-based stream of (key, k), see depth_camera_rng.h.
   DepthFrame Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, Rng* rng,
                     double time_s = 0);
+  /// The same into `frame`, reusing its buffers (a camera loop's frames then cost no
+  /// allocation or page faults).
+  void Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, Rng* rng,
+              double time_s, DepthFrame* frame);
 
   const CameraIntrinsics& intrinsics() const { return intrinsics_; }
   const NoiseParams& noise() const { return noise_; }
@@ -76,7 +81,7 @@ class DepthCamera {
  private:
   void Trace(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC);
   void Shade(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, DepthFrame* frame);
-  void AddNoise(DepthFrame* frame, Rng* rng) const;
+  void AddNoise(DepthFrame* frame, uint64_t key) const;
 
   CameraIntrinsics intrinsics_;
   NoiseParams noise_;
@@ -85,6 +90,7 @@ class DepthCamera {
     const RenderPrimitive* prim;
     Eigen::Matrix3d R_PC;  // ray directions C → P
     Eigen::Vector3d o_P;   // camera origin in P
+    int rect[4];           // pixel rectangle u0, u1, v0, v1 (inclusive) the box may cover
   };
   std::vector<Prepared> prepared_;
   std::vector<std::vector<std::pair<double, int>>> tiles_;

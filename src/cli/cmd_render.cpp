@@ -129,16 +129,16 @@ void Bench(const BenchArgs& a) {
 
   std::vector<double> export_ms, render_ms, noisy_ms;
   RenderGeometry g;
-  DepthFrame f;
+  DepthFrame f, nf;  // reused across frames, as a camera loop would
   for (int i = 0; i < a.repeats; ++i) {
     double t = CpuNow();
     g = w.world->ExportRenderGeometry();
     export_ms.push_back(1e3 * (CpuNow() - t));
     t = CpuNow();
-    f = ours.Render(g, X_WC, nullptr);
+    ours.Render(g, X_WC, nullptr, 0, &f);
     render_ms.push_back(1e3 * (CpuNow() - t));
     t = CpuNow();
-    noisy.Render(g, X_WC, &rng);
+    noisy.Render(g, X_WC, &rng, 0, &nf);
     noisy_ms.push_back(1e3 * (CpuNow() - t));
   }
   // Naive: one Bullet rayTest per pixel centre, to the far plane.
