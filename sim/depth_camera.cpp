@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #include "core/error.h"
 #include "sim/depth_camera_rng.h"
@@ -189,6 +192,18 @@ class SrgbTable {
   uint8_t table_[kSize];
 };
 const SrgbTable kSrgb;
+
+/// 1/√x to about 1e-7 relative (shading and noise σ only; depth stays exact): the SSE
+/// estimate and one Newton step, where sqrt and a division cost ~40 cycles in a chain.
+inline double FastRsqrt(double x) {
+#if defined(__SSE__)
+  const float xf = static_cast<float>(x);
+  const float r = _mm_cvtss_f32(_mm_rsqrt_ss(_mm_set_ss(xf)));
+  return r * (1.5f - 0.5f * xf * r * r);
+#else
+  return 1 / std::sqrt(x);
+#endif
+}
 
 /// x^40 by squaring (the highlight's exponent).
 inline double Pow40(double x) {
@@ -466,15 +481,23 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
   f->labels.resize(n);
   cos_.resize(n);
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const Eigen::Vector3d sun = Eigen::Vector3d(0.3, -0.25, 1.0).normalized();  // in W
-  const Eigen::Matrix3d R_WC = X_WC.linear();
-  const Eigen::Vector3d R2 = R_WC.row(2).transpose();
-  const uint32_t ground_code = InstanceLabel{-1, PartKind::kGround, -1}.Code();
-  // Lambert: sky-like ambient, a sun from above and a head lamp; Blinn highlight.
+  // Shading in C: the sun from above (in W), the view direction −d_C/|d_C|.
+  const Eigen::Matrix3d R_CW = X_WC.linear().transpose();
+  const Eigen::Vector3d sun_C = R_CW * Eigen::Vector3d(0.3, -0.25, 1.0).normalized();
+  const Eigen::Vector3d up_C = R_CW.col(2);  // the ground's normal
+  const double sun_z = Eigen::Vector3d(0.3, -0.25, 1.0).normalized().z();
+  // Lambert: sky-like ambient, the sun and a head lamp; Blinn highlight.
   auto paint = [&](uint8_t* rgb, const Material& mat, double n_dot_sun, double cos_i, double spec) {
     const double diffuse = 0.18 + 0.5 * std::max(0.0, n_dot_sun) + 0.4 * cos_i;
     for (int c = 0; c < 3; ++c) rgb[c] = kSrgb(mat.rgb[c] * diffuse + 0.6 * spec);
   };
+  // The ground's colour depends on the incidence alone: a table over cos θ.
+  constexpr int kGroundSteps = 1024;
+  uint8_t ground_rgb[kGroundSteps][3];
+  for (int i = 0; i < kGroundSteps; ++i)
+    paint(ground_rgb[i], g.ground_material, sun_z, static_cast<double>(i) / (kGroundSteps - 1), 0);
+  const uint32_t ground_code = InstanceLabel{-1, PartKind::kGround, -1}.Code();
+  for (Prepared& pr : prepared_) pr.label = pr.prim->label.Code();
   std::vector<double> xs(W);
   for (int u = 0; u < W; ++u) xs[u] = (u - K.cx) / K.fx;
   for (int v = 0; v < H; ++v) {
@@ -491,29 +514,34 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
         continue;
       }
       const Eigen::Vector3d d_C(xs[u], y, 1.0);
+      const double inv_len = FastRsqrt(xs[u] * xs[u] + y * y + 1);
       const double t = t_[k];
       f->depth_m[k] = t >= K.near_m && t <= K.far_m ? static_cast<float>(t) : nan;
-      if (who == -2) {  // the ground: normal +z in W
-        const double cos_i = std::clamp(-R2.dot(d_C) / d_C.norm(), 0.0, 1.0);
+      if (who == -2) {
+        const double cos_i = std::clamp(-up_C.dot(d_C) * inv_len, 0.0, 1.0);
         cos_[k] = static_cast<float>(cos_i);
         f->labels[k] = ground_code;
-        paint(rgb, g.ground_material, sun.z(), cos_i, 0);
+        const uint8_t* c = ground_rgb[static_cast<int>(cos_i * (kGroundSteps - 1) + 0.5)];
+        rgb[0] = c[0], rgb[1] = c[1], rgb[2] = c[2];
         continue;
       }
-      const Eigen::Vector3d view_W = -(R_WC * d_C).normalized();
+      const Eigen::Vector3d view_C = -inv_len * d_C;
       const Prepared& pr = prepared_[who];
       const Eigen::Vector3d q_P = pr.o_P + t * (pr.R_PC * d_C);
-      Eigen::Vector3d n_W = (pr.prim->X_WP.linear() * NormalLocal(*pr.prim, q_P)).normalized();
-      if (n_W.dot(view_W) < 0) n_W = -n_W;  // two-sided leaves
+      Eigen::Vector3d n_C = pr.R_PC.transpose() * NormalLocal(*pr.prim, q_P);
+      n_C *= FastRsqrt(n_C.squaredNorm());
+      double cos_i = n_C.dot(view_C);
+      if (cos_i < 0) n_C = -n_C, cos_i = -cos_i;  // two-sided leaves
+      cos_i = std::min(cos_i, 1.0);
       const Material& mat = pr.prim->material;
-      f->labels[k] = pr.prim->label.Code();
-      const double cos_i = std::clamp(n_W.dot(view_W), 0.0, 1.0);
+      f->labels[k] = pr.label;
       cos_[k] = static_cast<float>(cos_i);
-      const double spec =
-          mat.specular > 0
-              ? mat.specular * Pow40(std::max(0.0, n_W.dot((sun + view_W).normalized())))
-              : 0;
-      paint(rgb, mat, n_W.dot(sun), cos_i, spec);
+      double spec = 0;
+      if (mat.specular > 0) {
+        const Eigen::Vector3d half = sun_C + view_C;
+        spec = mat.specular * Pow40(std::max(0.0, n_C.dot(half) * FastRsqrt(half.squaredNorm())));
+      }
+      paint(rgb, mat, n_C.dot(sun_C), cos_i, spec);
     }
   }
 }
@@ -552,18 +580,21 @@ void DepthCamera::AddNoise(DepthFrame* f, uint64_t key) const {
         continue;
       }
       const double cos_i = cos_[s];
-      if (edges) {  // a depth edge: the 4-neighbour with the largest step
-        double jump = 0, z_nb = z;
-        auto look = [&](size_t n) {
-          const double zn = t_[n];
-          const double step = std::isfinite(zn) ? std::abs(zn - z) : kInf;
-          if (step > jump) jump = step, z_nb = zn;
-        };
-        if (su + 1 < W) look(s + 1);
-        if (su > 0) look(s - 1);
-        if (sv + 1 < H) look(s + W);
-        if (sv > 0) look(s - W);
+      if (edges) {
+        // A depth edge: a 4-neighbour more than edge_jump_m away (t_ is +∞ where nothing was
+        // hit, so a step to the background is +∞). The largest step, without a branch per
+        // neighbour (which mispredicts on leafy frames); the neighbour itself only on edges.
+        double jump = 0;
+        if (su + 1 < W) jump = std::max(jump, std::abs(t_[s + 1] - z));
+        if (su > 0) jump = std::max(jump, std::abs(t_[s - 1] - z));
+        if (sv + 1 < H) jump = std::max(jump, std::abs(t_[s + W] - z));
+        if (sv > 0) jump = std::max(jump, std::abs(t_[s - W] - z));
         if (jump > nz.edge_jump_m && rng.Uniform() < nz.edge_fraction) {
+          double z_nb = z;
+          auto take = [&](bool inside, size_t nb) {
+            if (inside && std::abs(t_[nb] - z) == jump) z_nb = t_[nb];
+          };
+          take(su + 1 < W, s + 1), take(su > 0, s - 1), take(sv + 1 < H, s + W), take(sv > 0, s - W);
           if (!std::isfinite(z_nb)) {
             out = nan;
             continue;
@@ -572,11 +603,8 @@ void DepthCamera::AddNoise(DepthFrame* f, uint64_t key) const {
           z = alpha * z + (1 - alpha) * z_nb;  // a mixed ("flying") pixel
         }
       }
-      const double p_drop = nz.dropout_gain * (1 - cos_i);
-      if (p_drop > 0 && rng.Uniform() < p_drop) {
-        out = nan;
-        continue;
-      }
+      // A dropout by incidence, applied at the end without a branch: it is a coin toss.
+      const bool dropped = rng.Uniform() < nz.dropout_gain * (1 - cos_i);
       if (kinect) {
         const double sigma = nz.AxialSigma(z, std::acos(std::min(1.0, cos_i)));
         const double q = nz.QuantumAt(z);
@@ -587,10 +615,12 @@ void DepthCamera::AddNoise(DepthFrame* f, uint64_t key) const {
         }
       } else {
         const double sigma = c_stereo * z * z;
-        z += std::sqrt(std::max(0.0, sigma * sigma - q_stereo * q_stereo / 12)) * rng.Normal();
+        const double var = std::max(1e-30, sigma * sigma - q_stereo * q_stereo / 12);
+        z += var * FastRsqrt(var) * rng.Normal();
         if (q_stereo > 0 && z > 0) z = round_pos(z * inv_q) * q_stereo;
       }
-      out = z >= z_lo && z <= z_hi ? static_cast<float>(z) : nan;
+      const bool valid = !dropped & (z >= z_lo) & (z <= z_hi);
+      out = valid ? static_cast<float>(z) : nan;
     }
   }
 }

@@ -91,6 +91,7 @@ class DepthCamera {
     Eigen::Matrix3d R_PC;  // ray directions C → P
     Eigen::Vector3d o_P;   // camera origin in P
     int rect[4];           // pixel rectangle u0, u1, v0, v1 (inclusive) the box may cover
+    uint32_t label = 0;    // InstanceLabel::Code of the primitive
   };
   std::vector<Prepared> prepared_;
   std::vector<std::vector<std::pair<double, int>>> tiles_;
