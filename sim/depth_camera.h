@@ -80,7 +80,9 @@ class DepthCamera {
 
  private:
   void Trace(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC);
-  void Shade(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, DepthFrame* frame);
+  /// Shading, labels and depth; with a stereo noise model also the noisy depth (keyed).
+  void Shade(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, uint64_t noise_key,
+             DepthFrame* frame);
   void AddNoise(DepthFrame* frame, uint64_t key) const;
 
   CameraIntrinsics intrinsics_;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <limits>
@@ -13,6 +14,7 @@
 #include "core/scenario.h"
 #include "sim/camera_rig.h"
 #include "sim/depth_camera.h"
+#include "sim/depth_camera_rng.h"
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/video.h"
@@ -347,6 +349,64 @@ TEST(DepthCameraWorld, LeafPushedByTheProbeAppearsWhereBulletHasIt) {
   const DepthFrame before =
       camera.Render(w.ExportRenderGeometry(), LookAtPose(p_rest - 0.3 * n_rest, p_rest), nullptr);
   EXPECT_FALSE(std::abs(before.depth_m[centre] - 0.3) < 0.005) << before.depth_m[centre];
+}
+
+TEST(PixelNoise, ZigguratNormalHasUnitVarianceAndGaussianTails) {
+  // Against the normal's own moments and tail masses P(|x| > a) = erfc(a / √2).
+  double sum = 0, sum2 = 0, sum4 = 0;
+  long beyond[3] = {0, 0, 0};
+  const double a[3] = {1.0, 2.5, ZigguratTables::kR + 0.3};  // the last one lies in the tail
+  const long n = 2'000'000;
+  for (long k = 0; k < n; ++k) {
+    PixelRng rng(12345, static_cast<uint64_t>(k));
+    const double x = rng.Normal();
+    sum += x, sum2 += x * x, sum4 += x * x * x * x;
+    for (int i = 0; i < 3; ++i) beyond[i] += std::abs(x) > a[i];
+  }
+  EXPECT_NEAR(sum / n, 0, 0.003);
+  EXPECT_NEAR(sum2 / n, 1, 0.005);
+  EXPECT_NEAR(sum4 / n, 3, 0.03);
+  for (int i = 0; i < 3; ++i) {
+    const double p = std::erfc(a[i] / std::sqrt(2.0));
+    EXPECT_NEAR(static_cast<double>(beyond[i]) / n, p, 5 * std::sqrt(p / n)) << "|x| > " << a[i];
+  }
+}
+
+TEST(PixelNoise, SameSeedGivesTheSameFrameAndAReusedFrameEqualsAFreshOne) {
+  RenderGeometry g;
+  RenderPrimitive ball, plate;
+  ball.shape = PrimitiveShape::kSphere;
+  ball.radius_m = 0.1;
+  ball.X_WP.translation() = Eigen::Vector3d(0.05, 0, 0.8);
+  plate.shape = PrimitiveShape::kBox;
+  plate.half_extents_m = {2, 2, 0.01};
+  plate.X_WP = Pose({0, 0, 1.2}, Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitX()));
+  g.primitives = {ball, plate};
+  g.has_ground = false;
+  CameraIntrinsics K;
+  K.width = 160, K.height = 120, K.fx = K.fy = 150, K.cx = 79.5, K.cy = 59.5;
+  for (NoiseModel model : {NoiseModel::kD435, NoiseModel::kD415, NoiseModel::kKinectV1}) {
+    DepthCamera camera(K, NoiseParams::ForModel(model));
+    Rng a(DeriveSeed(4, "camera", 0)), b(DeriveSeed(4, "camera", 0)), c(DeriveSeed(5, "camera", 0));
+    DepthFrame reused;
+    camera.Render(g, Eigen::Isometry3d::Identity(), &c, 0, &reused);  // another frame first
+    const DepthFrame fresh = camera.Render(g, Eigen::Isometry3d::Identity(), &a);
+    camera.Render(g, Eigen::Isometry3d::Identity(), &b, 0, &reused);
+    ASSERT_EQ(fresh.depth_m.size(), reused.depth_m.size());
+    EXPECT_EQ(0, std::memcmp(fresh.depth_m.data(), reused.depth_m.data(),
+                             fresh.depth_m.size() * sizeof(float)))
+        << NoiseModelName(model) << ": same seed, same depth bit for bit (NaNs included)";
+    EXPECT_EQ(fresh.rgb, reused.rgb);
+    EXPECT_EQ(fresh.labels, reused.labels);
+    Rng d(DeriveSeed(5, "camera", 0));
+    const DepthFrame other = camera.Render(g, Eigen::Isometry3d::Identity(), &d);
+    int differ = 0;
+    for (size_t k = 0; k < other.depth_m.size(); ++k)
+      differ += std::isfinite(other.depth_m[k]) && std::isfinite(fresh.depth_m[k]) &&
+                other.depth_m[k] != fresh.depth_m[k];
+    EXPECT_GT(differ, static_cast<int>(other.depth_m.size() / 4))
+        << NoiseModelName(model) << ": another seed, other noise";
+  }
 }
 
 TEST(CameraInput, BadIntrinsicsRangeNoiseAndLinkAreErrorsNamingKeyAndValue) {
