@@ -56,6 +56,7 @@ add_library(cropsim_sim
   camera_rig.cpp
   frame_io.cpp
   video.cpp
+  video_overlay.cpp
   plant_joint.cpp
   plant_tree_solver.cpp
   execution.cpp

@@ -1,5 +1,6 @@
 #include "sim/camera_rig.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "core/error.h"
@@ -61,6 +62,31 @@ CameraConfig ObserverCamera(const Scenario& s) {
   c.look_at_m = {look.x(), look.y(), 0.9};
   c.intrinsics.fx = c.intrinsics.fy = 520;
   c.intrinsics.far_m = 10;
+  return c;
+}
+
+CameraConfig AimObserver(const CameraConfig& observer, const Eigen::Vector3d& p_W_from,
+                         const Eigen::Vector3d& p_W_target) {
+  CameraConfig c = observer;
+  const Eigen::Vector3d eye0(observer.position_m[0], observer.position_m[1],
+                             observer.position_m[2]);
+  const Eigen::Vector3d look0(observer.look_at_m[0], observer.look_at_m[1], observer.look_at_m[2]);
+  // "Ahead": from the start towards the fruit, horizontally (the observer's own view if the
+  // two are on one vertical).
+  Eigen::Vector3d ahead = p_W_target - p_W_from;
+  ahead.z() = 0;
+  if (ahead.norm() < 1e-3) ahead = Eigen::Vector3d(look0.x() - eye0.x(), look0.y() - eye0.y(), 0);
+  if (ahead.norm() < 1e-9) ahead = Eigen::Vector3d::UnitX();
+  ahead.normalize();
+  Eigen::Vector3d side(-ahead.y(), ahead.x(), 0);
+  if (side.dot(eye0 - p_W_target) < 0) side = -side;  // stay on the observer's side
+  const double span = std::clamp((p_W_target - p_W_from).norm(), 0.3, 1.0);
+  const Eigen::Vector3d look = p_W_target + 0.35 * (p_W_from - p_W_target);
+  const Eigen::Vector3d to_eye = (-0.8 * ahead + 0.75 * side + 0.45 * Eigen::Vector3d::UnitZ());
+  Eigen::Vector3d eye = look + (0.7 + 0.8 * span) * to_eye.normalized();
+  eye.z() = std::max(eye.z(), 0.3);
+  for (int i = 0; i < 3; ++i) c.position_m[i] = eye[i], c.look_at_m[i] = look[i];
+  c.mount = "fixed";
   return c;
 }
 

@@ -30,6 +30,13 @@ CameraConfig FindCamera(const Scenario& scenario, const std::string& name);
 /// A fixed camera behind and above the robot looking at the row: for videos and snapshots.
 CameraConfig ObserverCamera(const Scenario& scenario);
 
+/// `observer` moved to watch a motion from p_W_from (the TCP at the start) to p_W_target
+/// (the target fruit): from the aisle, diagonally in front of the row and above the fruit on
+/// the observer's side, close enough that the segment fills about half the image and with
+/// the robot's mast off the line of sight to the fruit. Intrinsics are kept.
+CameraConfig AimObserver(const CameraConfig& observer, const Eigen::Vector3d& p_W_from,
+                         const Eigen::Vector3d& p_W_target);
+
 /// X_WC of the camera in the world's current state.
 Eigen::Isometry3d CameraPose(const CameraConfig& camera, const World& world);
 

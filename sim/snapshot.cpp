@@ -10,6 +10,7 @@
 #include "core/render_geometry.h"
 #include "sim/camera_rig.h"
 #include "sim/depth_camera.h"
+#include "sim/video_overlay.h"
 #include "sim/world.h"
 
 namespace cropsim::sim {
@@ -214,38 +215,35 @@ void DrawPanel(cv::Mat& full, const View& v, const SnapshotInput& in, const std:
   cv::putText(img, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, kText, 1, cv::LINE_AA);
 }
 
-/// The world rendered from a camera, with the TCP path, the target and the stem estimate.
+/// The world rendered from a camera (the built-in observer aimed at the motion), with the
+/// TCP path, the stem estimate beside the simulated stem, and the target.
 void DrawPerspective(cv::Mat& full, int x_offset, const SnapshotInput& in) {
-  cv::Mat img = full(cv::Rect(x_offset, kHeader, kPanel, kPanel));
-  CameraIntrinsics K = in.perspective->intrinsics;
+  cv::Mat panel = full(cv::Rect(x_offset, kHeader, kPanel, kPanel));
+  CameraConfig camera = *in.perspective;
+  CameraIntrinsics& K = camera.intrinsics;
   const double scale = static_cast<double>(kPanel) / K.width;
   K.fx *= scale, K.fy *= scale;
   K.width = K.height = kPanel;
   K.cx = K.cy = 0.5 * (kPanel - 1);
   K.far_m = std::max(K.far_m, 20.0);
-  DepthCamera camera(K);
-  const Eigen::Isometry3d X_WC = CameraPose(*in.perspective, *in.world);
-  const DepthFrame f = camera.Render(in.world->ExportRenderGeometry(), X_WC, nullptr);
-  cv::Mat rgb(kPanel, kPanel, CV_8UC3, const_cast<uint8_t*>(f.rgb.data()));
-  cv::cvtColor(rgb, img, cv::COLOR_RGB2BGR);
-  const Eigen::Isometry3d X_CW = X_WC.inverse();
-  auto px = [&](const Eigen::Vector3d& p_W, cv::Point* out) {
-    const Eigen::Vector3d p = X_CW * p_W;
-    if (p.z() <= 0.01) return false;
-    *out = cv::Point(static_cast<int>(std::lround(K.fx * p.x() / p.z() + K.cx)),
-                     static_cast<int>(std::lround(K.fy * p.y() / p.z() + K.cy)));
-    return true;
-  };
-  cv::Point a, b;
-  for (size_t i = 1; i < in.p_W_tcp_path.size(); ++i)
-    if (px(in.p_W_tcp_path[i - 1], &a) && px(in.p_W_tcp_path[i], &b))
-      cv::line(img, a, b, kPath, 2, cv::LINE_AA);
-  if (in.p_W_stem_estimate && px(*in.p_W_stem_estimate, &a))
-    cv::drawMarker(img, a, kEstimate, cv::MARKER_CROSS, 16, 2);
-  if (in.target.valid() && px(in.world->FruitPose(in.target).translation(), &a))
-    cv::drawMarker(img, a, kText, cv::MARKER_DIAMOND, 12, 2);
-  cv::putText(img, "perspective: camera '" + in.perspective->name + "', simulated state at the end",
-              cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, kText, 1, cv::LINE_AA);
+  TrialOverlay overlay;
+  overlay.p_W_tcp_path = in.p_W_tcp_path;
+  overlay.p_W_stem_estimate = in.p_W_stem_estimate;
+  if (in.target.valid()) {
+    const Eigen::Vector3d p_WF0 = in.scene->fruit(in.target).p_W_center;  // as generated
+    if (camera.name == "observer" && !in.p_W_tcp_path.empty())
+      camera = AimObserver(camera, in.p_W_tcp_path.front(), p_WF0);
+    overlay.p_W_stem_true = in.world->StemAxisAt(in.target.plant, p_WF0.z());
+    overlay.p_W_target = in.world->FruitPose(in.target).translation();
+  }
+  DepthCamera renderer(K);
+  DepthFrame frame;
+  cv::Mat img;
+  DrawTrialView(*in.world, CameraPose(camera, *in.world), &renderer, &frame, overlay, &img);
+  DrawCaption(&img, {"perspective: camera '" + camera.name +
+                     "' aimed at the motion, simulated state at the end"});
+  DrawLegend(&img);
+  img.copyTo(panel);
 }
 
 }  // namespace

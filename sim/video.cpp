@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "sim/camera_rig.h"
 #include "sim/depth_camera.h"
+#include "sim/video_overlay.h"
 
 namespace cropsim::sim {
 
@@ -17,15 +18,18 @@ struct TrialVideo::Impl {
   std::string file;
   bool png_folder = false;
   CameraConfig camera;
+  double fps = 20;
   double period_s = 0.05;
   double next_s = -1;
+  double start_s = 0;
   int frames = 0;
   cv::VideoWriter writer;
   std::unique_ptr<DepthCamera> renderer;
+  DepthFrame scratch;
+  cv::Mat img;
   FruitRef target;
-  std::optional<Eigen::Vector3d> stem_estimate;
   std::string title;
-  std::vector<Eigen::Vector3d> path;
+  TrialOverlay overlay;
 };
 
 TrialVideo::TrialVideo(const std::string& file, const CameraConfig& camera, double fps)
@@ -34,6 +38,7 @@ TrialVideo::TrialVideo(const std::string& file, const CameraConfig& camera, doub
   m.file = file;
   m.camera = camera;
   m.camera.intrinsics.far_m = std::max(m.camera.intrinsics.far_m, 20.0);
+  m.fps = fps;
   m.period_s = 1.0 / fps;
   m.renderer = std::make_unique<DepthCamera>(m.camera.intrinsics);
   const std::string ext = std::filesystem::path(file).extension().string();
@@ -59,64 +64,61 @@ TrialVideo::~TrialVideo() = default;
 void TrialVideo::SetOverlay(const FruitRef& target, const std::optional<Eigen::Vector3d>& stem,
                             const std::string& title) {
   impl_->target = target;
-  impl_->stem_estimate = stem;
+  impl_->overlay.p_W_stem_estimate = stem;
   impl_->title = title;
 }
 
 void TrialVideo::OnStep(const World& world) {
   Impl& m = *impl_;
-  m.path.push_back(world.TcpPose().translation());
-  if (m.next_s < 0) m.next_s = world.time_s();
+  if (m.next_s < 0) {  // the first step: aim at the motion, note where the stem is
+    m.next_s = m.start_s = world.time_s();
+    if (m.target.valid()) {
+      const Eigen::Vector3d p_WF = world.FruitPose(m.target).translation();
+      if (m.camera.name == "observer")
+        m.camera = AimObserver(m.camera, world.TcpPose().translation(), p_WF);
+      m.overlay.p_W_stem_true = world.StemAxisAt(m.target.plant, p_WF.z());
+    }
+  }
+  m.overlay.p_W_tcp_path.push_back(world.TcpPose().translation());
   if (world.time_s() + 1e-9 < m.next_s) return;
   m.next_s += m.period_s;
-  Frame(world, "");
+  Frame(world, "", 0);
 }
 
-void TrialVideo::Frame(const World& world, const std::string& caption) {
+void TrialVideo::Frame(const World& world, const std::string& outcome, int alert) {
   Impl& m = *impl_;
-  const CameraIntrinsics& K = m.camera.intrinsics;
-  const Eigen::Isometry3d X_WC = CameraPose(m.camera, world);
-  const DepthFrame f = m.renderer->Render(world.ExportRenderGeometry(), X_WC, nullptr);
-  cv::Mat rgb(K.height, K.width, CV_8UC3, const_cast<uint8_t*>(f.rgb.data()));
-  cv::Mat img;
-  cv::cvtColor(rgb, img, cv::COLOR_RGB2BGR);
-  const Eigen::Isometry3d X_CW = X_WC.inverse();
-  auto px = [&](const Eigen::Vector3d& p_W, cv::Point* out) {
-    const Eigen::Vector3d p = X_CW * p_W;
-    if (p.z() <= 0.01) return false;
-    *out = cv::Point(static_cast<int>(std::lround(K.fx * p.x() / p.z() + K.cx)),
-                     static_cast<int>(std::lround(K.fy * p.y() / p.z() + K.cy)));
-    return true;
-  };
-  cv::Point a, b;
-  for (size_t i = 1; i < m.path.size(); ++i)
-    if (px(m.path[i - 1], &a) && px(m.path[i], &b))
-      cv::line(img, a, b, cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
-  if (m.stem_estimate && px(*m.stem_estimate, &a))
-    cv::drawMarker(img, a, cv::Scalar(200, 60, 0), cv::MARKER_CROSS, 16, 2);
-  if (m.target.valid() && px(world.FruitPose(m.target).translation(), &a))
-    cv::drawMarker(img, a, cv::Scalar(20, 20, 20), cv::MARKER_DIAMOND, 12, 2);
-  char text[64];
-  std::snprintf(text, sizeof text, "t = %.2f s", world.time_s());
-  cv::putText(img, m.title, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45,
-              cv::Scalar(20, 20, 20), 1, cv::LINE_AA);
-  cv::putText(img, std::string(text) + (caption.empty() ? "" : "   " + caption), cv::Point(8, 38),
-              cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(20, 20, 20), 1, cv::LINE_AA);
-  cv::putText(img, "red: TCP path   blue +: stem estimate   diamond: target fruit",
-              cv::Point(8, K.height - 10), cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(20, 20, 20),
-              1, cv::LINE_AA);
-  if (m.png_folder) {
-    char name[32];
-    std::snprintf(name, sizeof name, "frame_%05d.png", m.frames);
-    if (!cv::imwrite(m.file + name, img)) throw InputError(m.file + name + ": cannot write");
-  } else {
-    m.writer.write(img);
+  if (m.target.valid()) m.overlay.p_W_target = world.FruitPose(m.target).translation();
+  DrawTrialView(world, CameraPose(m.camera, world), m.renderer.get(), &m.scratch, m.overlay,
+                &m.img);
+  char text[160];
+  int n = std::snprintf(text, sizeof text, "t = %.2f s (motion %.2f s)", world.time_s(),
+                        world.time_s() - m.start_s);
+  if (m.overlay.p_W_stem_estimate && m.overlay.p_W_stem_true)
+    n += std::snprintf(text + n, sizeof text - n, "  |  stem estimate %.0f mm from the true stem",
+                       1e3 * (*m.overlay.p_W_stem_estimate - *m.overlay.p_W_stem_true).norm());
+  if (m.overlay.p_W_target)
+    std::snprintf(text + n, sizeof text - n, "  |  TCP to fruit centre %.1f mm",
+                  1e3 * (world.TcpPose().translation() - *m.overlay.p_W_target).norm());
+  std::vector<std::string> lines = {m.title, text};
+  if (!outcome.empty()) lines.push_back(outcome);
+  DrawCaption(&m.img, lines, alert);
+  DrawLegend(&m.img);
+  // The last frame is held for a second so that a player shows the outcome.
+  for (int i = 0; i < (alert == 0 ? 1 : static_cast<int>(std::lround(m.fps))); ++i) {
+    if (m.png_folder) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%05d.png", m.frames);
+      if (!cv::imwrite(m.file + name, m.img)) throw InputError(m.file + name + ": cannot write");
+    } else {
+      m.writer.write(m.img);
+    }
+    ++m.frames;
   }
-  ++m.frames;
 }
 
-int TrialVideo::Finish(const World& world, const std::string& caption) {
-  Frame(world, caption);
+int TrialVideo::Finish(const World& world, const std::string& outcome, const std::string& reason) {
+  Frame(world, "outcome " + outcome + (reason.empty() ? "" : ": " + reason),
+        outcome == "harvested" ? 1 : -1);
   if (impl_->writer.isOpened()) impl_->writer.release();
   return impl_->frames;
 }

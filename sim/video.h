@@ -1,8 +1,9 @@
 #pragma once
 /// A video of a trial from an observer camera: the simulated world shaded, with the TCP path
 /// so far, the planner's stem estimate and the target drawn in, at `fps` frames per second
-/// of simulated time. `.mp4` (mp4v) or `.avi` (MJPG) through OpenCV's VideoWriter; a path
-/// ending in `/` is a folder of numbered PNG frames.
+/// of simulated time, and the last frame held for a second with the outcome. The built-in
+/// observer is aimed at the motion (AimObserver) on the first step. `.mp4` (mp4v) or `.avi` (MJPG)
+/// through OpenCV's VideoWriter; a path ending in `/` is a folder of numbered PNG frames.
 #include <Eigen/Core>
 #include <memory>
 #include <optional>
@@ -24,11 +25,13 @@ class TrialVideo {
                   const std::string& title);
   /// Call after every physics step; renders a frame when one is due.
   void OnStep(const World& world);
-  /// Writes the last frame and closes the file; returns the number of frames.
-  int Finish(const World& world, const std::string& caption);
+  /// Writes the last frame, with the outcome (e.g. "harvested") and its reason, held for a
+  /// second (fps frames); closes the file; returns the number of frames.
+  int Finish(const World& world, const std::string& outcome, const std::string& reason);
 
  private:
-  void Frame(const World& world, const std::string& caption);
+  /// One frame; `alert` ≠ 0 (the outcome's: 1 success, −1 failure) holds it for a second.
+  void Frame(const World& world, const std::string& outcome, int alert);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

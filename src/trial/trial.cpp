@@ -597,7 +597,7 @@ bool StageExecute(TrialRun& r) {
     eo.on_step = [&video](const sim::World& w) { video->OnStep(w); };
   }
   r.executed = sim::ExecuteHarvest(world, *r.robot, p.plan.trajectory, r.target_truth, eo);
-  if (video) video->Finish(world, "outcome " + std::string(sim::OutcomeName(r.executed.outcome)));
+  if (video) video->Finish(world, sim::OutcomeName(r.executed.outcome), r.executed.reason);
   r.rec.timings_s["approach"] = r.executed.approach_wall_s;
   if (r.executed.carry_wall_s > 0) r.rec.timings_s["carry"] = r.executed.carry_wall_s;
   return true;

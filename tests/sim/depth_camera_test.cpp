@@ -490,7 +490,8 @@ TEST(TrialVideo, FramesAtTwentyPerSimulatedSecondAndTheRecordIsUnchanged) {
     frames += e.path().extension() == ".png";
   const double motion_s = record["cycle_time_s"].get<double>();
   ASSERT_GT(motion_s, 1.0);
-  EXPECT_NEAR(frames, 20 * motion_s, 3) << "one frame per 50 ms of the motion, plus the last";
+  EXPECT_NEAR(frames, 20 * motion_s + 20, 3)
+      << "one frame per 50 ms of the motion, and the last held for a second";
   EXPECT_TRUE(std::filesystem::exists(with.snapshot_png));
   EXPECT_NE(InputErrorOf([&] { TrialVideo("x.gif", ObserverCamera(s), 20); }).find("'.gif'"),
             std::string::npos);

@@ -1,0 +1,43 @@
+#pragma once
+/// What a person watching a trial needs drawn over a rendered view (the trial video's frames
+/// and the snapshot's perspective panel share it): the TCP path so far, the planner's stem
+/// estimate beside the simulated stem at the fruit's height with the distance between them,
+/// the target fruit, a caption band and a legend. Private to sim/ (video.cpp, snapshot.cpp);
+/// OpenCV stays in the .cpp.
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/depth_frame.h"
+#include "core/scenario.h"
+
+namespace cv {
+class Mat;
+}
+
+namespace cropsim::sim {
+
+class World;
+class DepthCamera;
+
+struct TrialOverlay {
+  std::vector<Eigen::Vector3d> p_W_tcp_path;         // executed so far
+  std::optional<Eigen::Vector3d> p_W_stem_estimate;  // stem centre the planner was given
+  std::optional<Eigen::Vector3d> p_W_stem_true;      // the simulated stem at the same height
+  std::optional<Eigen::Vector3d> p_W_target;         // the target fruit's centre now
+};
+
+/// `renderer`'s frame of `world` from X_WC (into `scratch`), as a BGR image, with the overlay
+/// drawn over it: path red, estimate blue, true stem green, target a black diamond.
+void DrawTrialView(const World& world, const Eigen::Isometry3d& X_WC, DepthCamera* renderer,
+                   DepthFrame* scratch, const TrialOverlay& overlay, cv::Mat* bgr);
+
+/// Lines of text in a light band across the top of `img` (long lines wrapped to its width);
+/// `alert` colours the band: 0 neutral, 1 success (green), −1 failure (red).
+void DrawCaption(cv::Mat* img, const std::vector<std::string>& lines, int alert = 0);
+
+/// The colour legend in a light band along the bottom.
+void DrawLegend(cv::Mat* img);
+
+}  // namespace cropsim::sim
