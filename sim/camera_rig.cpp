@@ -82,7 +82,7 @@ CameraConfig AimObserver(const CameraConfig& observer, const Eigen::Vector3d& p_
   if (side.dot(eye0 - p_W_target) < 0) side = -side;  // stay on the observer's side
   const double span = std::clamp((p_W_target - p_W_from).norm(), 0.3, 1.0);
   const Eigen::Vector3d look = p_W_target + 0.35 * (p_W_from - p_W_target);
-  const Eigen::Vector3d to_eye = (-0.8 * ahead + 0.75 * side + 0.45 * Eigen::Vector3d::UnitZ());
+  const Eigen::Vector3d to_eye = (-0.8 * ahead + 0.75 * side + 0.12 * Eigen::Vector3d::UnitZ());
   Eigen::Vector3d eye = look + (0.7 + 0.8 * span) * to_eye.normalized();
   eye.z() = std::max(eye.z(), 0.3);
   for (int i = 0; i < 3; ++i) c.position_m[i] = eye[i], c.look_at_m[i] = look[i];

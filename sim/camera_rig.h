@@ -31,9 +31,10 @@ CameraConfig FindCamera(const Scenario& scenario, const std::string& name);
 CameraConfig ObserverCamera(const Scenario& scenario);
 
 /// `observer` moved to watch a motion from p_W_from (the TCP at the start) to p_W_target
-/// (the target fruit): from the aisle, diagonally in front of the row and above the fruit on
-/// the observer's side, close enough that the segment fills about half the image and with
-/// the robot's mast off the line of sight to the fruit. Intrinsics are kept.
+/// (the target fruit): from the aisle, diagonally in front of the row on the observer's side,
+/// a little above the fruit (higher, the arm's upper links hid the greenhouse target at the
+/// start), close enough that the segment fills about half the image and with the robot's
+/// mast off the line of sight to the fruit. Intrinsics are kept.
 CameraConfig AimObserver(const CameraConfig& observer, const Eigen::Vector3d& p_W_from,
                          const Eigen::Vector3d& p_W_target);
 

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -110,6 +111,13 @@ double CpuNow() {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
+/// The 1-minute load average (the machine may be shared: CPU times rise with it).
+std::string LoadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string one;
+  return in >> one ? one : "unknown";
+}
+
 struct BenchArgs {
   uint64_t seed = 1;
   int repeats = 20;
@@ -212,15 +220,16 @@ void Bench(const BenchArgs& a) {
   const double ours_ms = median(render_ms);
   std::cout << std::fixed << "render: greenhouse seed " << a.seed << ", observer camera " << K.width
             << "x" << K.height << ", " << g.primitives.size()
-            << " primitives, one thread's CPU time\n"
+            << " primitives, one thread's CPU time, load average " << LoadAverage() << "\n"
             << std::setprecision(2) << "  ours  export geometry   " << std::setw(9)
             << median(export_ms) << " ms  (median of " << a.repeats << ")\n"
             << "  ours  depth+RGB+labels  " << std::setw(9) << ours_ms << " ms   "
             << std::setprecision(1) << rays / ours_ms / 1e3 << " Mrays/s   (goal: <= 15 ms)\n"
             << std::setprecision(2) << "  ours  + d435 noise      " << std::setw(9)
-            << median(noisy_ms) << " ms\n"
-            << "  naive rayTest per pixel " << std::setw(9) << naive_ms << " ms   "
-            << std::setprecision(2) << rays / naive_ms / 1e3 << " Mrays/s\n"
+            << median(noisy_ms) << " ms   " << std::setprecision(1) << rays / median(noisy_ms) / 1e3
+            << " Mrays/s   (goal: <= 15 ms)\n"
+            << std::setprecision(2) << "  naive rayTest per pixel " << std::setw(9) << naive_ms
+            << " ms   " << std::setprecision(2) << rays / naive_ms / 1e3 << " Mrays/s\n"
             << "  ratio naive / ours      " << std::setw(9) << std::setprecision(1)
             << naive_ms / ours_ms << " x   (goal: >= 30x)\n"
             << std::scientific << std::setprecision(2)

@@ -3,6 +3,7 @@
 // labels on the Bullet world's surfaces, the frame following the physics, bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -472,6 +473,36 @@ TEST(CameraInput, ScenarioCameraRoundTripsAndAbsentCameraKeepsTheDigest) {
 
 namespace cropsim::sim {
 namespace {
+
+TEST(TrialVideo, AimedObserverFramesTheMotionAndSeesTheTargetFruitPastTheMast) {
+  // The targets of a lab and a greenhouse trial (their records: plant 0 fruit 0, plant 4
+  // fruit 0), from the arm's start configuration.
+  for (const auto& [preset, seed, target] :
+       {std::tuple{"lab", 1, FruitRef{0, 0}}, std::tuple{"greenhouse", 2, FruitRef{4, 0}}}) {
+    Scenario s = DefaultScenario();
+    s.crop = CropPreset(preset);
+    s.seed = seed;
+    const RobotModel robot = trial::LoadTrialRobot(s);
+    const SceneSpec scene = GenerateGreenhouse(s.crop, RobotBasePose(s.robot), s.seed);
+    World w(scene, robot, trial::TrialStartConfiguration(s, robot), WorldOptionsFrom(s.physics));
+    const Eigen::Vector3d p_WF = w.FruitPose(target).translation();
+    const Eigen::Vector3d p_WT = w.TcpPose().translation();
+    const CameraConfig cam = AimObserver(ObserverCamera(s), p_WT, p_WF);
+    const CameraIntrinsics& K = cam.intrinsics;
+    const Eigen::Isometry3d X_CW = CameraPose(cam, w).inverse();
+    for (const Eigen::Vector3d& p_W : {p_WF, p_WT}) {  // both in the middle 80 % of the image
+      const Eigen::Vector3d p = X_CW * p_W;
+      ASSERT_GT(p.z(), 0) << preset;
+      EXPECT_NEAR(K.fx * p.x() / p.z() + K.cx, K.cx, 0.4 * K.width) << preset;
+      EXPECT_NEAR(K.fy * p.y() / p.z() + K.cy, K.cy, 0.4 * K.height) << preset;
+    }
+    DepthCamera camera(K);
+    const DepthFrame f = camera.Render(w.ExportRenderGeometry(), CameraPose(cam, w), nullptr);
+    const uint32_t fruit = InstanceLabel{target.plant, PartKind::kFruit, target.fruit}.Code();
+    const long seen = std::count(f.labels.begin(), f.labels.end(), fruit);
+    EXPECT_GT(seen, 150) << preset << ": the target fruit is in sight (pixels)";
+  }
+}
 
 TEST(TrialVideo, FramesAtTwentyPerSimulatedSecondAndTheRecordIsUnchanged) {
   const Scenario s = DefaultScenario();
