@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #include "core/error.h"
+#include "sim/depth_camera_rng.h"
 
 namespace cropsim::sim {
 namespace {
@@ -189,6 +193,18 @@ class SrgbTable {
 };
 const SrgbTable kSrgb;
 
+/// 1/√x to about 1e-7 relative (shading and noise σ only; depth stays exact): the SSE
+/// estimate and one Newton step, where sqrt and a division cost ~40 cycles in a chain.
+inline double FastRsqrt(double x) {
+#if defined(__SSE__)
+  const float xf = static_cast<float>(x);
+  const float r = _mm_cvtss_f32(_mm_rsqrt_ss(_mm_set_ss(xf)));
+  return r * (1.5f - 0.5f * xf * r * r);
+#else
+  return 1 / std::sqrt(x);
+#endif
+}
+
 /// x^40 by squaring (the highlight's exponent).
 inline double Pow40(double x) {
   const double x2 = x * x, x4 = x2 * x2, x8 = x4 * x4, x16 = x8 * x8, x32 = x16 * x16;
@@ -321,6 +337,7 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
     }
     if (behind) continue;
     int tx0 = 0, tx1 = tiles_x - 1, ty0 = 0, ty1 = tiles_y - 1;
+    int rect[4] = {0, W - 1, 0, H - 1};  // pixels whose centre the box may cover
     if (straddles) {
       z_min = 0;  // the box reaches behind the camera: every tile
     } else {
@@ -329,12 +346,15 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
       const int px0 = static_cast<int>(std::floor(u_lo)), px1 = static_cast<int>(std::ceil(u_hi));
       const int py0 = static_cast<int>(std::floor(v_lo)), py1 = static_cast<int>(std::ceil(v_hi));
       if (px1 < 0 || py1 < 0 || px0 >= W || py0 >= H) continue;
-      tx0 = std::max(px0, 0) / kTile, tx1 = std::min(px1, W - 1) / kTile;
-      ty0 = std::max(py0, 0) / kTile, ty1 = std::min(py1, H - 1) / kTile;
+      rect[0] = std::max(px0, 0), rect[1] = std::min(px1, W - 1);
+      rect[2] = std::max(py0, 0), rect[3] = std::min(py1, H - 1);
+      tx0 = rect[0] / kTile, tx1 = rect[1] / kTile;
+      ty0 = rect[2] / kTile, ty1 = rect[3] / kTile;
     }
     const int index = static_cast<int>(prepared_.size());
     const Eigen::Isometry3d X_PC = X_CP.inverse();
-    prepared_.push_back({&p, X_PC.linear(), X_PC.translation()});
+    prepared_.push_back(
+        {&p, X_PC.linear(), X_PC.translation(), {rect[0], rect[1], rect[2], rect[3]}});
     // Each candidate tile's frustum (four planes through the camera centre, bounding the
     // rays of its pixel centres with half a pixel to spare) against the box: thin stems and
     // leaves at a slant cover far fewer tiles than their rectangles.
@@ -367,55 +387,214 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
   const Eigen::Vector3d o_W = X_WC.translation();
   const Eigen::Vector3d R2 = X_WC.linear().row(2).transpose();  // z_W of a direction in C
   const bool ground = g.has_ground && o_W.z() > g.ground_z_m;
+  // Per tile, primitive by primitive front to back (the shape's test and its pose stay in
+  // registers), over the pixels of the primitive's rectangle only; a pixel skips a primitive
+  // whose box lies behind its nearest hit, and the tile stops once every pixel has.
+  double best[kTile * kTile];
+  int who[kTile * kTile];
   for (int ty = 0; ty < tiles_y; ++ty) {
     for (int tx = 0; tx < tiles_x; ++tx) {
-      const auto& list = tiles_[ty * tiles_x + tx];
-      const int v1 = std::min(H, (ty + 1) * kTile), u1 = std::min(W, (tx + 1) * kTile);
-      for (int v = ty * kTile; v < v1; ++v) {
+      const int u0 = tx * kTile, v0 = ty * kTile;
+      const int u1 = std::min(W, u0 + kTile), v1 = std::min(H, v0 + kTile);
+      double farthest = 0;
+      std::fill(best, best + kTile * kTile, 0.0);  // slots outside the image never hold a hit
+      for (int v = v0; v < v1; ++v) {
         const double y = (v - K.cy) / K.fy;
-        for (int u = tx * kTile; u < u1; ++u) {
-          const Eigen::Vector3d d_C(xs[u], y, 1.0);
-          double best = kInf;
-          int who = -1;
+        for (int u = u0; u < u1; ++u) {
+          const int j = (v - v0) * kTile + (u - u0);
+          best[j] = kInf, who[j] = -1;
           if (ground) {
-            const double dz = R2.dot(d_C);
-            if (dz < 0) {
-              best = (g.ground_z_m - o_W.z()) / dz;
-              who = -2;
+            const double dz = R2.dot(Eigen::Vector3d(xs[u], y, 1.0));
+            if (dz < 0) best[j] = (g.ground_z_m - o_W.z()) / dz, who[j] = -2;
+          }
+          farthest = std::max(farthest, best[j]);
+        }
+      }
+      for (const auto& [z_min, i] : tiles_[ty * tiles_x + tx]) {
+        if (z_min >= farthest) break;
+        const Prepared& pr = prepared_[i];
+        const int pu0 = std::max(u0, pr.rect[0]), pu1 = std::min(u1 - 1, pr.rect[1]);
+        const int pv0 = std::max(v0, pr.rect[2]), pv1 = std::min(v1 - 1, pr.rect[3]);
+        auto sweep = [&](auto&& hit) {
+          for (int v = pv0; v <= pv1; ++v) {
+            const double y = (v - K.cy) / K.fy;
+            for (int u = pu0; u <= pu1; ++u) {
+              const int j = (v - v0) * kTile + (u - u0);
+              if (z_min >= best[j]) continue;
+              const double t = hit(pr.o_P, pr.R_PC * Eigen::Vector3d(xs[u], y, 1.0));
+              if (t < best[j]) best[j] = t, who[j] = i;
             }
           }
-          for (const auto& [z_min, i] : list) {
-            if (z_min >= best) break;
-            const Prepared& pr = prepared_[i];
-            const double t = HitLocal(*pr.prim, pr.o_P, pr.R_PC * d_C);
-            if (t < best) best = t, who = i;
-          }
+        };
+        const RenderPrimitive& p = *pr.prim;
+        switch (p.shape) {
+          case PrimitiveShape::kSphere:
+            sweep([r = p.radius_m](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+              return HitSphere(o, d, r);
+            });
+            break;
+          case PrimitiveShape::kCylinder:
+            sweep([r = p.radius_m, h = 0.5 * p.length_m](const Eigen::Vector3d& o,
+                                                         const Eigen::Vector3d& d) {
+              return HitCylinder(o, d, r, h);
+            });
+            break;
+          case PrimitiveShape::kCapsule:
+            sweep([r = p.radius_m, h = 0.5 * p.length_m](const Eigen::Vector3d& o,
+                                                         const Eigen::Vector3d& d) {
+              return HitCapsule(o, d, r, h);
+            });
+            break;
+          case PrimitiveShape::kLeafBlade:
+            sweep([l = p.length_m, w = p.width_m](const Eigen::Vector3d& o,
+                                                  const Eigen::Vector3d& d) {
+              return HitLeaf(o, d, l, w);
+            });
+            break;
+          default:
+            sweep([&p](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+              return HitLocal(p, o, d);
+            });
+        }
+        farthest = 0;
+        for (int j = 0; j < kTile * kTile; ++j) farthest = std::max(farthest, best[j]);
+      }
+      for (int v = v0; v < v1; ++v) {
+        for (int u = u0; u < u1; ++u) {
+          const int j = (v - v0) * kTile + (u - u0);
           const size_t k = static_cast<size_t>(v) * W + u;
-          t_[k] = best;
-          hit_[k] = who;
+          t_[k] = best[j];
+          hit_[k] = who[j];
         }
       }
     }
   }
 }
 
-void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, DepthFrame* f) {
+namespace {
+
+/// One pixel of a noisy frame, from the noise-free depth t and incidence cosines of the
+/// whole frame: Shade calls it as it goes for the stereo models (a pixel reads only its own
+/// incidence and its neighbours' depths, all traced already), AddNoise after Shade for
+/// Kinect v1 (whose lateral jitter reads another pixel's incidence).
+class NoiseKernel {
+ public:
+  NoiseKernel(const NoiseParams& nz, const CameraIntrinsics& K, const std::vector<double>& t,
+              const std::vector<float>& cos, uint64_t key)
+      : nz_(nz), W(K.width), H(K.height), t_(t), cos_(cos), key_(key) {
+    z_lo = std::max(K.near_m, nz.min_range_m), z_hi = std::min(K.far_m, nz.max_range_m);
+    kinect = nz.model == NoiseModel::kKinectV1;
+    edges = nz.edge_fraction > 0;
+    fb = nz.focal_px * nz.baseline_m;
+    // Stereo: σ_z = c z² with a constant depth unit q, so the Gaussian part is
+    // sqrt(c² z⁴ − q²/12); Kinect's σ depends on θ and its q on z (AxialSigma, QuantumAt).
+    c_stereo = kinect ? 0 : nz.subpixel_px / fb;
+    q_stereo = nz.depth_unit_m, inv_q = q_stereo > 0 ? 1 / q_stereo : 0;
+  }
+
+  float operator()(size_t k, int u, int v) const {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    // Rounding of a positive value to the nearest integer without a libm call.
+    auto round_pos = [](double x) { return static_cast<double>(static_cast<int64_t>(x + 0.5)); };
+    PixelRng rng(key_, k);
+    size_t s = k;  // the pixel whose surface this one returns (lateral jitter)
+    int su = u, sv = v;
+    if (kinect) {
+      const double lateral = nz_.LateralSigmaPx(std::acos(std::min(1.0f, cos_[k])));
+      su = std::clamp(static_cast<int>(std::lround(u + lateral * rng.Normal())), 0, W - 1);
+      sv = std::clamp(static_cast<int>(std::lround(v + lateral * rng.Normal())), 0, H - 1);
+      s = static_cast<size_t>(sv) * W + su;
+    }
+    double z = t_[s];
+    if (!std::isfinite(z)) {
+      return nan;
+    }
+    const double cos_i = cos_[s];
+    if (edges) {
+      // A depth edge: a 4-neighbour more than edge_jump_m away (t_ is +∞ where nothing was
+      // hit, so a step to the background is +∞). The largest step, without a branch per
+      // neighbour (which mispredicts on leafy frames); the neighbour itself only on edges.
+      double jump = 0;
+      if (su + 1 < W) jump = std::max(jump, std::abs(t_[s + 1] - z));
+      if (su > 0) jump = std::max(jump, std::abs(t_[s - 1] - z));
+      if (sv + 1 < H) jump = std::max(jump, std::abs(t_[s + W] - z));
+      if (sv > 0) jump = std::max(jump, std::abs(t_[s - W] - z));
+      if (jump > nz_.edge_jump_m && rng.Uniform() < nz_.edge_fraction) {
+        double z_nb = z;
+        auto take = [&](bool inside, size_t nb) {
+          if (inside && std::abs(t_[nb] - z) == jump) z_nb = t_[nb];
+        };
+        take(su + 1 < W, s + 1), take(su > 0, s - 1), take(sv + 1 < H, s + W), take(sv > 0, s - W);
+        if (!std::isfinite(z_nb)) {
+          return nan;
+        }
+        const double alpha = rng.Uniform();
+        z = alpha * z + (1 - alpha) * z_nb;  // a mixed ("flying") pixel
+      }
+    }
+    // A dropout by incidence, applied at the end without a branch: it is a coin toss.
+    const bool dropped = rng.Uniform() < nz_.dropout_gain * (1 - cos_i);
+    if (kinect) {
+      const double sigma = nz_.AxialSigma(z, std::acos(std::min(1.0, cos_i)));
+      const double q = nz_.QuantumAt(z);
+      z += std::sqrt(std::max(0.0, sigma * sigma - q * q / 12)) * rng.Normal();
+      if (z > 0) {
+        const double disparity = round_pos(fb / z / nz_.disparity_step_px) * nz_.disparity_step_px;
+        z = disparity > 0 ? fb / disparity : kInf;
+      }
+    } else {
+      const double sigma = c_stereo * z * z;
+      const double var = std::max(1e-30, sigma * sigma - q_stereo * q_stereo / 12);
+      z += var * FastRsqrt(var) * rng.Normal();
+      if (q_stereo > 0 && z > 0) z = round_pos(z * inv_q) * q_stereo;
+    }
+    const bool valid = !dropped & (z >= z_lo) & (z <= z_hi);
+    return valid ? static_cast<float>(z) : nan;
+  }
+
+ private:
+  const NoiseParams& nz_;
+  const int W, H;
+  const std::vector<double>& t_;
+  const std::vector<float>& cos_;
+  const uint64_t key_;
+  double z_lo, z_hi, fb, c_stereo, q_stereo, inv_q;
+  bool kinect, edges;
+};
+
+}  // namespace
+
+void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, uint64_t noise_key,
+                        DepthFrame* f) {
   const CameraIntrinsics& K = intrinsics_;
   const int W = K.width, H = K.height;
   const size_t n = static_cast<size_t>(W) * H;
-  f->depth_m.assign(n, std::numeric_limits<float>::quiet_NaN());
-  f->rgb.assign(3 * n, 0);
-  f->labels.assign(n, 0);
-  cos_.assign(n, 0.0f);
-  const Eigen::Vector3d sun = Eigen::Vector3d(0.3, -0.25, 1.0).normalized();  // in W
-  const Eigen::Matrix3d R_WC = X_WC.linear();
-  const Eigen::Vector3d R2 = R_WC.row(2).transpose();
-  const uint32_t ground_code = InstanceLabel{-1, PartKind::kGround, -1}.Code();
-  // Lambert: sky-like ambient, a sun from above and a head lamp; Blinn highlight.
+  // Every pixel is written below: resizing keeps a reused frame's pages.
+  f->depth_m.resize(n);
+  f->rgb.resize(3 * n);
+  f->labels.resize(n);
+  cos_.resize(n);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  // Shading in C: the sun from above (in W), the view direction −d_C/|d_C|.
+  const Eigen::Matrix3d R_CW = X_WC.linear().transpose();
+  const Eigen::Vector3d sun_C = R_CW * Eigen::Vector3d(0.3, -0.25, 1.0).normalized();
+  const Eigen::Vector3d up_C = R_CW.col(2);  // the ground's normal
+  const double sun_z = Eigen::Vector3d(0.3, -0.25, 1.0).normalized().z();
+  // Lambert: sky-like ambient, the sun and a head lamp; Blinn highlight.
   auto paint = [&](uint8_t* rgb, const Material& mat, double n_dot_sun, double cos_i, double spec) {
     const double diffuse = 0.18 + 0.5 * std::max(0.0, n_dot_sun) + 0.4 * cos_i;
     for (int c = 0; c < 3; ++c) rgb[c] = kSrgb(mat.rgb[c] * diffuse + 0.6 * spec);
   };
+  // The ground's colour depends on the incidence alone: a table over cos θ.
+  constexpr int kGroundSteps = 1024;
+  uint8_t ground_rgb[kGroundSteps][3];
+  for (int i = 0; i < kGroundSteps; ++i)
+    paint(ground_rgb[i], g.ground_material, sun_z, static_cast<double>(i) / (kGroundSteps - 1), 0);
+  const uint32_t ground_code = InstanceLabel{-1, PartKind::kGround, -1}.Code();
+  for (Prepared& pr : prepared_) pr.label = pr.prim->label.Code();
+  // Stereo noise as we go (see NoiseKernel); Kinect's in AddNoise.
+  const bool noise_here = noise_.model == NoiseModel::kD435 || noise_.model == NoiseModel::kD415;
+  const NoiseKernel noisy(noise_, K, t_, cos_, noise_key);
   std::vector<double> xs(W);
   for (int u = 0; u < W; ++u) xs[u] = (u - K.cx) / K.fx;
   for (int v = 0; v < H; ++v) {
@@ -424,118 +603,82 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
       const size_t k = static_cast<size_t>(v) * W + u;
       const int who = hit_[k];
       uint8_t* rgb = &f->rgb[3 * k];
+      // After the pixel's incidence is known: its noisy depth (NaN where nothing was hit).
+      auto add_noise = [&] {
+        if (noise_here) f->depth_m[k] = noisy(k, u, v);
+      };
       if (who == -1) {  // the greenhouse roof, seen through
         rgb[0] = 196, rgb[1] = 206, rgb[2] = 214;
+        f->depth_m[k] = nan;
+        f->labels[k] = 0;
+        cos_[k] = 0;
         continue;
       }
       const Eigen::Vector3d d_C(xs[u], y, 1.0);
+      const double inv_len = FastRsqrt(xs[u] * xs[u] + y * y + 1);
       const double t = t_[k];
-      if (t >= K.near_m && t <= K.far_m) f->depth_m[k] = static_cast<float>(t);
-      if (who == -2) {  // the ground: normal +z in W
-        const double cos_i = std::clamp(-R2.dot(d_C) / d_C.norm(), 0.0, 1.0);
+      f->depth_m[k] = t >= K.near_m && t <= K.far_m ? static_cast<float>(t) : nan;
+      if (who == -2) {
+        const double cos_i = std::clamp(-up_C.dot(d_C) * inv_len, 0.0, 1.0);
         cos_[k] = static_cast<float>(cos_i);
         f->labels[k] = ground_code;
-        paint(rgb, g.ground_material, sun.z(), cos_i, 0);
+        const uint8_t* c = ground_rgb[static_cast<int>(cos_i * (kGroundSteps - 1) + 0.5)];
+        rgb[0] = c[0], rgb[1] = c[1], rgb[2] = c[2];
+        add_noise();
         continue;
       }
-      const Eigen::Vector3d view_W = -(R_WC * d_C).normalized();
+      const Eigen::Vector3d view_C = -inv_len * d_C;
       const Prepared& pr = prepared_[who];
       const Eigen::Vector3d q_P = pr.o_P + t * (pr.R_PC * d_C);
-      Eigen::Vector3d n_W = (pr.prim->X_WP.linear() * NormalLocal(*pr.prim, q_P)).normalized();
-      if (n_W.dot(view_W) < 0) n_W = -n_W;  // two-sided leaves
+      Eigen::Vector3d n_C = pr.R_PC.transpose() * NormalLocal(*pr.prim, q_P);
+      n_C *= FastRsqrt(n_C.squaredNorm());
+      double cos_i = n_C.dot(view_C);
+      if (cos_i < 0) n_C = -n_C, cos_i = -cos_i;  // two-sided leaves
+      cos_i = std::min(cos_i, 1.0);
       const Material& mat = pr.prim->material;
-      f->labels[k] = pr.prim->label.Code();
-      const double cos_i = std::clamp(n_W.dot(view_W), 0.0, 1.0);
+      f->labels[k] = pr.label;
       cos_[k] = static_cast<float>(cos_i);
-      const double spec =
-          mat.specular > 0
-              ? mat.specular * Pow40(std::max(0.0, n_W.dot((sun + view_W).normalized())))
-              : 0;
-      paint(rgb, mat, n_W.dot(sun), cos_i, spec);
+      double spec = 0;
+      if (mat.specular > 0) {
+        const Eigen::Vector3d half = sun_C + view_C;
+        spec = mat.specular * Pow40(std::max(0.0, n_C.dot(half) * FastRsqrt(half.squaredNorm())));
+      }
+      paint(rgb, mat, n_C.dot(sun_C), cos_i, spec);
+      add_noise();
     }
   }
 }
 
-void DepthCamera::AddNoise(DepthFrame* f, Rng* rng) const {
-  const NoiseParams& nz = noise_;
-  const CameraIntrinsics& K = intrinsics_;
-  const int W = K.width, H = K.height;
-  const double z_lo = std::max(K.near_m, nz.min_range_m), z_hi = std::min(K.far_m, nz.max_range_m);
-  auto z_at = [&](int u, int v) { return t_[static_cast<size_t>(v) * W + u]; };
-  for (int v = 0; v < H; ++v) {
+void DepthCamera::AddNoise(DepthFrame* f, uint64_t key) const {
+  const NoiseKernel noisy(noise_, intrinsics_, t_, cos_, key);
+  const int W = intrinsics_.width, H = intrinsics_.height;
+  for (int v = 0; v < H; ++v)
     for (int u = 0; u < W; ++u) {
       const size_t k = static_cast<size_t>(v) * W + u;
-      float& out = f->depth_m[k];
-      int su = u, sv = v;  // the pixel whose surface this one returns (lateral jitter)
-      const bool kinect = nz.model == NoiseModel::kKinectV1;
-      const double lateral =
-          kinect ? nz.LateralSigmaPx(std::acos(std::min(1.0, static_cast<double>(cos_[k])))) : 0;
-      if (lateral > 0) {
-        su = std::clamp(static_cast<int>(std::lround(u + lateral * rng->Normal())), 0, W - 1);
-        sv = std::clamp(static_cast<int>(std::lround(v + lateral * rng->Normal())), 0, H - 1);
-      }
-      const size_t s = static_cast<size_t>(sv) * W + su;
-      double z = t_[s];
-      if (!std::isfinite(z)) {
-        out = std::numeric_limits<float>::quiet_NaN();
-        continue;
-      }
-      const double cos_i = cos_[s];
-      // Depth edge: the 4-neighbour with the largest step.
-      if (nz.edge_fraction > 0) {
-        double jump = 0, z_nb = z;
-        const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
-        for (int i = 0; i < 4; ++i) {
-          const int nu = su + du[i], nv = sv + dv[i];
-          if (nu < 0 || nv < 0 || nu >= W || nv >= H) continue;
-          const double zn = z_at(nu, nv);
-          const double step = std::isfinite(zn) ? std::abs(zn - z) : kInf;
-          if (step > jump) jump = step, z_nb = zn;
-        }
-        if (jump > nz.edge_jump_m && rng->Uniform() < nz.edge_fraction) {
-          if (!std::isfinite(z_nb)) {
-            out = std::numeric_limits<float>::quiet_NaN();
-            continue;
-          }
-          const double alpha = rng->Uniform();
-          z = alpha * z + (1 - alpha) * z_nb;  // a mixed ("flying") pixel
-        }
-      }
-      if (nz.dropout_gain > 0 && rng->Uniform() < nz.dropout_gain * (1 - cos_i)) {
-        out = std::numeric_limits<float>::quiet_NaN();
-        continue;
-      }
-      const double theta = kinect ? std::acos(std::min(1.0, cos_i)) : 0;  // stereo: unused
-      const double sigma = nz.AxialSigma(z, theta);
-      const double q = nz.QuantumAt(z);
-      const double gauss = std::sqrt(std::max(0.0, sigma * sigma - q * q / 12));
-      z += gauss * rng->Normal();
-      if (nz.disparity_step_px > 0 && z > 0) {
-        const double fb = nz.focal_px * nz.baseline_m;
-        const double disparity = std::round(fb / z / nz.disparity_step_px) * nz.disparity_step_px;
-        z = disparity > 0 ? fb / disparity : kInf;
-      } else if (q > 0) {
-        z = std::round(z / q) * q;
-      }
-      out =
-          z >= z_lo && z <= z_hi ? static_cast<float>(z) : std::numeric_limits<float>::quiet_NaN();
+      f->depth_m[k] = noisy(k, u, v);
     }
-  }
 }
 
 DepthFrame DepthCamera::Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC,
                                Rng* rng, double time_s) {
   DepthFrame frame;
-  frame.intrinsics = intrinsics_;
-  frame.X_WC = X_WC;
-  frame.time_s = time_s;
-  Trace(geometry, X_WC);
-  Shade(geometry, X_WC, &frame);
+  Render(geometry, X_WC, rng, time_s, &frame);
+  return frame;
+}
+
+void DepthCamera::Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, Rng* rng,
+                         double time_s, DepthFrame* frame) {
+  frame->intrinsics = intrinsics_;
+  frame->X_WC = X_WC;
+  frame->time_s = time_s;
+  uint64_t key = 0;
   if (noise_.model != NoiseModel::kNone) {
     CROPSIM_CHECK(rng != nullptr, "DepthCamera::Render: a noise model needs a random stream");
-    AddNoise(&frame, rng);
+    key = rng->NextU64();
   }
-  return frame;
+  Trace(geometry, X_WC);
+  Shade(geometry, X_WC, key, frame);
+  if (noise_.model == NoiseModel::kKinectV1) AddNoise(frame, key);
 }
 
 }  // namespace cropsim::sim
