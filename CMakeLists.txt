@@ -52,6 +52,8 @@ add_subdirectory(src/trial)
 add_subdirectory(src/experiment)
 add_subdirectory(bench)
 add_subdirectory(src/cli)
+include(cmake/walls.cmake)
+cropsim_check_walls()
 
 # Installing: the cropsim program with its plot scripts (<prefix>/share/cropsim/plot, found
 # beside the binary), and the Bullet-free libraries for a researcher's own C++ code:

@@ -10,8 +10,11 @@ add_library(cropsim_planning
   tcp_path.cpp
   paper_scenes.cpp
   harvest.cpp
+  plan_metrics.cpp
   gripper.cpp
 )
 add_library(cropsim::planning ALIAS cropsim_planning)
+# Only planning's own sources may include planning/ik_internal.h.
+target_compile_definitions(cropsim_planning PRIVATE CROPSIM_BUILDING_PLANNING)
 target_link_libraries(cropsim_planning PUBLIC cropsim::core)
 set_target_properties(cropsim_planning PROPERTIES EXPORT_NAME planning)

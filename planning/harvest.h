@@ -3,6 +3,7 @@
 /// scaling → joint trajectory through the trajectory IK, with metrics and a feasibility
 /// verdict (algorithms.md §1–4).
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -109,6 +110,12 @@ struct PlanMetrics {
   /// Why time scaling stopped with joint speeds above their limits (empty otherwise).
   std::string time_scaling_stop;
 };
+
+/// The metrics as one JSON object (the joint of max_joint_speed named from `model`); the
+/// wall-clock planning_time_s and total_time_s only with include_wall_clock (records keep
+/// them in timings_s, so that the same trial gives the same record).
+nlohmann::json PlanMetricsToJson(const PlanMetrics& metrics, const RobotModel& model,
+                                 bool include_wall_clock);
 
 struct PlanResult {
   PlannerStatus status = PlannerStatus::kSuccess;

@@ -130,7 +130,18 @@ struct TrajectoryIkSample {
   double min_self_distance_m = 0;
 };
 
+/// How a tracked trajectory turned out; the first problem found, in this order.
+enum class TrajectoryIkStatus {
+  kFeasible,       // every sample within the joint limits and free of self-collision
+  kJointLimits,    // some sample has a joint outside its limits
+  kSelfCollision,  // some sample has a capsule pair at distance ≤ 0
+};
+const char* TrajectoryIkStatusName(TrajectoryIkStatus status);
+
 struct TrajectoryIkResult {
+  TrajectoryIkStatus status = TrajectoryIkStatus::kFeasible;
+  std::string message;  // empty when feasible; else the first offending sample, its time and
+                        // the joint or the distance
   JointTrajectory trajectory;
   std::vector<TrajectoryIkSample> samples;  // one per trajectory sample
   double max_position_error_m = 0;
@@ -138,7 +149,7 @@ struct TrajectoryIkResult {
   bool any_joint_limit_violated = false;
   bool any_self_collision = false;
   double min_self_distance_m = 0;
-  bool feasible() const { return !any_joint_limit_violated && !any_self_collision; }
+  bool feasible() const { return status == TrajectoryIkStatus::kFeasible; }
 };
 
 /// Integrates the resolved-rate law at a fixed step dt_s from q0 over [0, duration_s]: samples

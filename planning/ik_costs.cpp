@@ -2,6 +2,7 @@
 // clearance) and its gradient, and the option checks the pose and trajectory IK share.
 #include <sstream>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "planning/ik_internal.h"
 
@@ -183,23 +184,16 @@ bool IkOptions::IsValid(std::string* why) const {
   return true;
 }
 
-const char* IkStatusName(IkStatus status) {
-  switch (status) {
-    case IkStatus::kConverged:
-      return "converged";
-    case IkStatus::kJointLimits:
-      return "joint limits";
-    case IkStatus::kSingular:
-      return "singular";
-    case IkStatus::kMaxIterations:
-      return "max iterations";
-    case IkStatus::kSelfCollision:
-      return "self-collision";
-    case IkStatus::kUnreachable:
-      return "unreachable";
-  }
-  return "?";
-}
+constexpr EnumName<IkStatus> kIkStatusNames[] = {
+    {IkStatus::kConverged, "converged"},
+    {IkStatus::kJointLimits, "joint limits"},
+    {IkStatus::kSingular, "singular"},
+    {IkStatus::kMaxIterations, "max iterations"},
+    {IkStatus::kSelfCollision, "self-collision"},
+    {IkStatus::kUnreachable, "unreachable"},
+};
+
+const char* IkStatusName(IkStatus status) { return NameOf(kIkStatusNames, status); }
 
 double SecondaryCost(const RobotModel& model, const IkOptions& options, const Eigen::VectorXd& q,
                      RobotData* data, Eigen::VectorXd* gradient) {

@@ -1,4 +1,8 @@
 #pragma once
+// The include wall (architecture.md): only the module's own sources define CROPSIM_BUILDING_PLANNING.
+#ifndef CROPSIM_BUILDING_PLANNING
+#error "planning/ik_internal.h is private to planning/: use planning/ik.h"
+#endif
 // Private to planning/: what the pose IK (pose_ik.cpp), the trajectory IK (trajectory_ik.cpp)
 // and their costs (ik_costs.cpp) share. Not installed, not for other modules.
 #include <Eigen/Cholesky>

@@ -5,21 +5,18 @@
 #include <limits>
 #include <sstream>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace cropsim::planning {
 
-const char* DescentStatusName(DescentStatus status) {
-  switch (status) {
-    case DescentStatus::kConverged:
-      return "converged";
-    case DescentStatus::kLocalMinimum:
-      return "local_minimum";
-    case DescentStatus::kMaxIterations:
-      return "max_iterations";
-  }
-  return "?";
-}
+constexpr EnumName<DescentStatus> kDescentStatusNames[] = {
+    {DescentStatus::kConverged, "converged"},
+    {DescentStatus::kLocalMinimum, "local_minimum"},
+    {DescentStatus::kMaxIterations, "max_iterations"},
+};
+
+const char* DescentStatusName(DescentStatus status) { return NameOf(kDescentStatusNames, status); }
 
 bool NavigationFunctionOptions::IsValid(std::string* why) const {
   std::ostringstream out;

@@ -4,42 +4,32 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace cropsim::planning {
 
-const char* PlannerKindName(PlannerKind kind) {
-  switch (kind) {
-    case PlannerKind::kStraight:
-      return "straight";
-    case PlannerKind::kHeuristic:
-      return "heuristic";
-    case PlannerKind::kNavigationFunction:
-      return "navfn";
-  }
-  return "?";
-}
+constexpr EnumName<PlannerKind> kPlannerKindNames[] = {
+    {PlannerKind::kStraight, "straight"},
+    {PlannerKind::kHeuristic, "heuristic"},
+    {PlannerKind::kNavigationFunction, "navfn"},
+};
+
+const char* PlannerKindName(PlannerKind kind) { return NameOf(kPlannerKindNames, kind); }
 
 PlannerKind PlannerKindFromName(const std::string& name) {
-  for (PlannerKind k :
-       {PlannerKind::kStraight, PlannerKind::kHeuristic, PlannerKind::kNavigationFunction})
-    if (name == PlannerKindName(k)) return k;
+  if (const auto k = EnumFromName(kPlannerKindNames, name)) return *k;
   throw InputError("unknown planner '" + name + "'; expected one of: straight, heuristic, navfn");
 }
 
-const char* PlannerStatusName(PlannerStatus status) {
-  switch (status) {
-    case PlannerStatus::kInvalidInput:
-      return "invalid_input";
-    case PlannerStatus::kSuccess:
-      return "success";
-    case PlannerStatus::kNotConverged:
-      return "not_converged";
-    case PlannerStatus::kLocalMinimum:
-      return "local_minimum";
-  }
-  return "?";
-}
+constexpr EnumName<PlannerStatus> kPlannerStatusNames[] = {
+    {PlannerStatus::kInvalidInput, "invalid_input"},
+    {PlannerStatus::kSuccess, "success"},
+    {PlannerStatus::kNotConverged, "not_converged"},
+    {PlannerStatus::kLocalMinimum, "local_minimum"},
+};
+
+const char* PlannerStatusName(PlannerStatus status) { return NameOf(kPlannerStatusNames, status); }
 
 PlanarProblem MakePlanarProblem(const PlanningScene& scene) {
   PlanarProblem p;

@@ -1,6 +1,7 @@
 // Trajectory IK: the resolved-rate law integrated along a TCP reference (ik.h TrackTcpReference).
 #include <sstream>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "planning/ik_internal.h"
 
@@ -208,7 +209,17 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
   return rate;
 }
 
+constexpr EnumName<TrajectoryIkStatus> kTrajectoryIkStatusNames[] = {
+    {TrajectoryIkStatus::kFeasible, "feasible"},
+    {TrajectoryIkStatus::kJointLimits, "joint_limits"},
+    {TrajectoryIkStatus::kSelfCollision, "self_collision"},
+};
+
 }  // namespace
+
+const char* TrajectoryIkStatusName(TrajectoryIkStatus status) {
+  return NameOf(kTrajectoryIkStatusNames, status);
+}
 
 TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::VectorXd& q0,
                                      const TcpReference& reference, double duration_s, double dt_s,
@@ -266,6 +277,28 @@ TrajectoryIkResult TrackTcpReference(const RobotModel& model, const Eigen::Vecto
     result.any_joint_limit_violated |= s.joint_limit_violated;
     result.any_self_collision |= s.self_collision;
     result.min_self_distance_m = std::min(result.min_self_distance_m, s.min_self_distance_m);
+    if (result.status == TrajectoryIkStatus::kFeasible &&
+        (s.joint_limit_violated || s.self_collision)) {
+      std::ostringstream why;
+      why << "sample " << k << " (t = " << t << " s): ";
+      if (s.joint_limit_violated) {
+        result.status = TrajectoryIkStatus::kJointLimits;
+        int worst = 0;  // the joint farthest outside its limits
+        double excess = -std::numeric_limits<double>::infinity();
+        for (int i = 0; i < n; ++i) {
+          const auto& j = model.joints[i];
+          const double e = std::max(j.lower - q[i], q[i] - j.upper);
+          if (e > excess) excess = e, worst = i;
+        }
+        const auto& j = model.joints[worst];
+        why << "joint " << j.name << " at " << q[worst] << " outside [" << j.lower << ", "
+            << j.upper << "]";
+      } else {
+        result.status = TrajectoryIkStatus::kSelfCollision;
+        why << "self-collision, capsule distance " << s.min_self_distance_m << " m";
+      }
+      result.message = why.str();
+    }
     if (k == steps) break;
     if (options.integrator == IkIntegrator::kEuler) {
       q += dt_s * k1;

@@ -63,6 +63,8 @@ add_library(cropsim_sim
   snapshot.cpp
 )
 add_library(cropsim::sim ALIAS cropsim_sim)
+# Only sim's own sources may include its private, Bullet-typed headers (plant_joint.h, ...).
+target_compile_definitions(cropsim_sim PRIVATE CROPSIM_BUILDING_SIM)
 target_link_libraries(cropsim_sim
   PUBLIC cropsim::core
   PRIVATE cropsim_bullet opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)

@@ -1,4 +1,8 @@
 #pragma once
+// The include wall (architecture.md): only the module's own sources define CROPSIM_BUILDING_SIM.
+#ifndef CROPSIM_BUILDING_SIM
+#error "sim/plant_joint.h is private to sim/ (Bullet-typed): use sim/world.h"
+#endif
 /// Plant joints for the Bullet world (internal to sim/): the attachment point of a plant part
 /// locked by three hard rows and, on the axes where the spring is stiff, the relative
 /// rotation held by soft rows that act as a backward-Euler spring-damper; the soft axes get

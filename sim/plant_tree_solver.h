@@ -1,4 +1,8 @@
 #pragma once
+// The include wall (architecture.md): only the module's own sources define CROPSIM_BUILDING_SIM.
+#ifndef CROPSIM_BUILDING_SIM
+#error "sim/plant_tree_solver.h is private to sim/ (Bullet-typed): use sim/world.h"
+#endif
 /// Exact joint impulses for one plant each step (internal to sim/).
 ///
 /// A plant's bodies and joints form a tree (stem segments in a chain, leaves and fruits

@@ -1,4 +1,8 @@
 #pragma once
+// The include wall (architecture.md): only the module's own sources define CROPSIM_BUILDING_SIM.
+#ifndef CROPSIM_BUILDING_SIM
+#error "sim/world_impl.h is private to sim/ (Bullet-typed): use sim/world.h"
+#endif
 /// World::Impl: the Bullet state of one world, shared by the files that build and run it
 /// (world.cpp: construction and stepping; world_plants.cpp, world_arm.cpp, world_contacts.cpp,
 /// world_render.cpp). Private to sim/: Bullet types stay out of the public headers.

@@ -24,6 +24,9 @@ add_test(NAME Walls.IncludesStayInsideTheirModules
 add_test(NAME Walls.TheCheckRefusesACrossing
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/walls/include_walls_selftest.sh
                  ${CMAKE_CURRENT_SOURCE_DIR}/walls/include_walls_test.sh)
+add_test(NAME Walls.LinkAndPrivateHeaderWallsRefuseACrossing
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/walls/link_walls_selftest.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CXX_COMPILER} ${CROPSIM_BULLET_INCLUDE_DIR})
 
 # cmake --install gives a working cropsim and an importable cropsim:: package.
 add_test(NAME Install.BinaryAndPackageWork

@@ -12,6 +12,7 @@
 #include "cli/plot.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "core/number_format.h"
 #include "core/robot_model.h"
 #include "planning/harvest.h"
 #include "planning/ik.h"
@@ -32,15 +33,15 @@ void WriteCsv(const std::string& file, const planning::PlanResult& r, const Robo
   std::ofstream out(file);
   out << "s,t,x,y,z,alpha,beta,gamma";
   for (const auto& j : model.joints) out << "," << j.name;
-  out << "\n" << std::setprecision(9);
+  out << "\n";
   const auto& tr = r.trajectory;
   for (size_t k = 0; k < tr.t_s.size(); ++k) {
     const double s = r.timing.s(std::min(tr.t_s[k], r.timing.duration_s));
     Vector6d w;
     r.tcp_path.Evaluate(s, &w);
-    out << s << "," << tr.t_s[k];
-    for (int i = 0; i < 6; ++i) out << "," << w[i];
-    for (int i = 0; i < tr.q[k].size(); ++i) out << "," << tr.q[k][i];
+    out << FormatNumber(s) << "," << FormatNumber(tr.t_s[k]);
+    for (int i = 0; i < 6; ++i) out << "," << FormatNumber(w[i]);
+    for (int i = 0; i < tr.q[k].size(); ++i) out << "," << FormatNumber(tr.q[k][i]);
     out << "\n";
   }
   if (!out) throw std::runtime_error("cannot write " + file);
@@ -59,27 +60,7 @@ nlohmann::json ResultToJson(const planning::PlanResult& r, const RobotModel& mod
   j["entry_radius_m"] = config.heuristic.entry_radius_m;
   if (config.planner == planning::PlannerKind::kNavigationFunction)
     j["navfn_stem_radius_m"] = scene.stem.radius_m + config.navfn.stem_margin_m;
-  const auto& m = r.metrics;
-  j["metrics"] = {{"path_length_m", m.path_length_m},
-                  {"duration_s", m.duration_s},
-                  {"min_stem_distance_before_grasp_m", m.min_stem_distance_before_grasp_m},
-                  {"min_stem_clearance_before_grasp_m", m.min_stem_clearance_before_grasp_m},
-                  {"min_obstacle_clearance_m", std::isfinite(m.min_obstacle_clearance_m)
-                                                   ? json(m.min_obstacle_clearance_m)
-                                                   : json(nullptr)},
-                  {"tcp_swept_area_m2", m.tcp_swept_area_m2},
-                  {"arm_swept_area_m2", m.arm_swept_area_m2},
-                  {"max_tcp_speed_m_s", m.max_tcp_speed_m_s},
-                  {"max_joint_speed", m.max_joint_speed},
-                  {"max_joint_speed_joint",
-                   m.max_joint_speed_index >= 0 ? model.joints[m.max_joint_speed_index].name : ""},
-                  {"max_joint_speed_ratio", m.max_joint_speed_ratio},
-                  {"max_position_error_m", m.max_position_error_m},
-                  {"max_orientation_error_rad", m.max_orientation_error_rad},
-                  {"min_self_distance_m", m.min_self_distance_m},
-                  {"planning_time_s", m.planning_time_s},
-                  {"total_time_s", m.total_time_s},
-                  {"time_scaling_rounds", m.time_scaling_rounds}};
+  j["metrics"] = planning::PlanMetricsToJson(r.metrics, model, true);
   const auto& f = r.feasibility;
   j["feasibility"] = {{"feasible", f.feasible},
                       {"within_joint_limits", f.within_joint_limits},

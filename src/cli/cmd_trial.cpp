@@ -22,6 +22,7 @@ struct TrialArgs {
   std::string video;
   std::string write_scenario;
   bool no_timings = false;
+  bool list_keys = false;
   std::string from_dir;  // a sweep's --out folder
   int index = -1;        // trial index in it
 };
@@ -34,6 +35,10 @@ void WriteFile(const std::string& path, const std::string& text) {
 }
 
 void Run(const TrialArgs& a) {
+  if (a.list_keys) {  // from the field tables that read and write the scenario
+    for (const std::string& line : ScenarioKeyDocs()) std::cout << line << "\n";
+    return;
+  }
   if (a.from_dir.empty() != (a.index < 0))
     throw InputError("--from DIR and --index K go together (rerun trial K of a sweep)");
   if (!a.from_dir.empty() && !a.scenario.empty())
@@ -88,6 +93,8 @@ void AddTrialCommand(CLI::App& app) {
                   ".mp4, .avi, or a folder ending in / for PNG frames");
   cmd->add_option("--write-scenario", args->write_scenario,
                   "write the full effective scenario (defaults included) to this file and exit");
+  cmd->add_flag("--list-keys", args->list_keys,
+                "print every scenario key: what it accepts, units, default, meaning");
   cmd->add_flag("--no-timings", args->no_timings,
                 "leave out timings_s (wall-clock, the only non-deterministic key)");
   cmd->add_option("--from", args->from_dir,

@@ -6,6 +6,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS robots/crops9.urd
 
 add_library(cropsim_core
   config.cpp
+  config_fields.cpp
   depth_frame.cpp
   error.cpp
   geometry.cpp

@@ -2,34 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include "core/enum_names.h"
 
 namespace cropsim {
 
-const char* PartKindName(PartKind kind) {
-  switch (kind) {
-    case PartKind::kNone:
-      return "none";
-    case PartKind::kGround:
-      return "ground";
-    case PartKind::kWire:
-      return "wire";
-    case PartKind::kStem:
-      return "stem";
-    case PartKind::kPetiole:
-      return "petiole";
-    case PartKind::kLeaf:
-      return "leaf";
-    case PartKind::kPeduncle:
-      return "peduncle";
-    case PartKind::kFruit:
-      return "fruit";
-    case PartKind::kArm:
-      return "arm";
-    case PartKind::kGripper:
-      return "gripper";
-  }
-  return "unknown";
-}
+constexpr EnumName<PartKind> kPartKindNames[] = {
+    {PartKind::kNone, "none"},         {PartKind::kGround, "ground"},   {PartKind::kWire, "wire"},
+    {PartKind::kStem, "stem"},         {PartKind::kPetiole, "petiole"}, {PartKind::kLeaf, "leaf"},
+    {PartKind::kPeduncle, "peduncle"}, {PartKind::kFruit, "fruit"},     {PartKind::kArm, "arm"},
+    {PartKind::kGripper, "gripper"},
+};
+
+const char* PartKindName(PartKind kind) { return NameOf(kPartKindNames, kind); }
 
 uint32_t InstanceLabel::Code() const {
   if (kind == PartKind::kNone) return 0;

@@ -9,22 +9,19 @@
 #include <set>
 #include <sstream>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/geometry.h"
 
 namespace cropsim {
 
-const char* JointTypeName(JointType type) {
-  switch (type) {
-    case JointType::kRevolute:
-      return "revolute";
-    case JointType::kContinuous:
-      return "continuous";
-    case JointType::kPrismatic:
-      return "prismatic";
-  }
-  return "?";
-}
+constexpr EnumName<JointType> kJointTypeNames[] = {
+    {JointType::kRevolute, "revolute"},
+    {JointType::kContinuous, "continuous"},
+    {JointType::kPrismatic, "prismatic"},
+};
+
+const char* JointTypeName(JointType type) { return NameOf(kJointTypeNames, type); }
 
 Eigen::VectorXd RobotModel::LowerLimits() const {
   Eigen::VectorXd v(dof());

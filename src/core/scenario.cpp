@@ -5,114 +5,245 @@
 #include <sstream>
 
 #include "core/config.h"
+#include "core/config_fields.h"
 #include "core/error.h"
 #include "core/random.h"
 
 namespace cropsim {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
+std::string Num(double v) { return FormatNumber(v); }
+constexpr double inf() { return std::numeric_limits<double>::infinity(); }
 
-/// A number > 0 (sizes, masses, rates).
-void ReadPositive(YamlMap& m, const std::string& key, double* value,
-                  double hi = std::numeric_limits<double>::infinity()) {
-  double v = *value;
-  m.Read(key, &v);
-  if (!(v > 0)) m.Fail(key, "value " + Num(v) + " must be > 0");
-  if (v > hi) m.Fail(key, "value " + Num(v) + " is out of range; expected (0, " + Num(hi) + "]");
-  *value = v;
-}
+// One table per config struct (core/config_fields.h): read, written and documented from here.
+// Keys are listed in the order they are written (the scenario digest depends on it).
 
-/// A number, or a list [lo, hi] with lo ≤ hi, within [min, max] (min exclusive when
-/// `positive`).
-void ReadRange(YamlMap& m, const std::string& key, Range* value, bool positive,
-               double min = -std::numeric_limits<double>::infinity(),
-               double max = std::numeric_limits<double>::infinity()) {
-  if (!m.Has(key)) return;
-  YAML::Node n = m.Raw(key);
-  Range r;
-  auto number = [&](const YAML::Node& e) {
-    double v;
-    try {
-      if (!e.IsScalar()) throw YAML::Exception(e.Mark(), "");
-      v = e.as<double>();
-    } catch (const YAML::Exception&) {
-      m.Fail(key, "expected a number or a list [lo, hi] of numbers");
-    }
-    if (!std::isfinite(v)) m.Fail(key, "value " + e.Scalar() + " is not finite");
-    return v;
+const std::vector<ConfigField<CropConfig>>& CropFields() {
+  using C = CropConfig;
+  using namespace field;
+  static const std::vector<ConfigField<C>> fields = {
+      Integer("plants", &C::plants, 1, 50, "plants in the row"),
+      Number("row_x_m", &C::row_x_m, 0.1, 3.0, "m", "x of the row (the robot base at x 0)"),
+      Spread("plant_spacing_m", &C::plant_spacing_m, true, 0, 2, "m", "plant spacing along y"),
+      Spread("stem_height_m", &C::stem_height_m, true, 0.2, 5, "m", "stem height"),
+      Spread("stem_diameter_m", &C::stem_diameter_m, true, 0, 0.1, "m",
+             "stem diameter at the foot"),
+      Positive("stem_head_diameter_m", &C::stem_head_diameter_m, 0.1, "m",
+               "stem diameter at the top (linear taper)"),
+      Positive("segment_length_m", &C::segment_length_m, 1.0, "m",
+               "stem segment (one sprung joint each)"),
+      Spread("internode_m", &C::internode_m, true, 0.005, 1, "m", "distance between nodes"),
+      Number("phyllotaxis_deg", &C::phyllotaxis_deg, -360, 360, "deg",
+             "divergence angle between successive nodes"),
+      Number("phyllotaxis_jitter_deg", &C::phyllotaxis_jitter_deg, 0, 180, "deg",
+             "uniform jitter of the divergence angle (±)"),
+      Number("leaf_density", &C::leaf_density, 0, 10, "", "leaves per node (multiplier)"),
+      Number("leaf_zone_bottom_m", &C::leaf_zone_bottom_m, 0, 5, "m",
+             "no leaves below this height"),
+      Spread("leaf_length_m", &C::leaf_length_m, true, 0, 1, "m", "leaf blade length"),
+      Positive("leaf_width_ratio", &C::leaf_width_ratio, 2, "", "blade width / length"),
+      Positive("leaf_thickness_m", &C::leaf_thickness_m, 0.05, "m", "blade thickness"),
+      Positive("leaf_areal_density_kg_m2", &C::leaf_areal_density_kg_m2, 10, "kg/m^2",
+               "blade mass per area"),
+      Spread("petiole_length_m", &C::petiole_length_m, true, 0, 0.5, "m", "petiole length"),
+      Spread("petiole_pitch_deg", &C::petiole_pitch_deg, false, -80, 80, "deg",
+             "petiole below the horizontal"),
+      Spread("fruits_per_plant", &C::fruits_per_plant, false, 0, 50, "",
+             "clusters x fruits per cluster, rounded"),
+      Spread("fruit_cluster_size", &C::fruit_cluster_size, true, 1, 10, "",
+             "fruits sharing a node"),
+      Spread("fruit_height_m", &C::fruit_height_m, true, 0, 5, "m", "height of the fruit centres"),
+      Spread("fruit_length_m", &C::fruit_length_m, true, 0, 0.5, "m", "fruit length"),
+      Spread("fruit_diameter_m", &C::fruit_diameter_m, true, 0, 0.5, "m", "fruit diameter"),
+      Spread("fruit_bulk_density_kg_m3", &C::fruit_bulk_density_kg_m3, true, 1, 2000, "kg/m^3",
+             "fruit mass per ellipsoid volume"),
+      Spread("peduncle_length_m", &C::peduncle_length_m, true, 0, 0.3, "m", "peduncle length"),
+      Spread("peduncle_diameter_m", &C::peduncle_diameter_m, true, 0, 0.05, "m",
+             "peduncle diameter"),
+      Spread("fruit_offset_m", &C::fruit_offset_m, true, 0, 0.5, "m",
+             "fruit centre from the stem axis"),
+      Number("fruit_gap_m", &C::fruit_gap_m, 0, 0.05, "m",
+             "generated fruits clear stems and fruits by this"),
+      Spread("peduncle_drop_deg", &C::peduncle_drop_deg, false, 0, 89, "deg",
+             "peduncle below the horizontal, node to fruit top"),
+      Positive("peduncle_break_force_N", &C::peduncle_break_force_N, "N",
+               "fruit knocked off above this pull"),
+      Spread("wire_pin_spacing_m", &C::wire_pin_spacing_m, true, 0.05, 5, "m",
+             "distance between the stem's wire clips"),
+      Integer("stems_per_plant", &C::stems_per_plant, 1, 2, "2: a V-system, each stem on its wire"),
+      Spread("stem_tilt_deg", &C::stem_tilt_deg, false, 0, 30, "deg",
+             "V-system: lean of each stem from vertical"),
+      Positive("stem_density_kg_m3", &C::stem_density_kg_m3, "kg/m^3", "stem density"),
+      Positive("petiole_stiffness_Nm_per_rad", &C::petiole_stiffness_Nm_per_rad, "N m/rad",
+               "nominal petiole spring"),
+      Number("petiole_damping_ratio", &C::petiole_damping_ratio, 0, 10, "", "petiole damping"),
+      Positive("peduncle_stiffness_Nm_per_rad", &C::peduncle_stiffness_Nm_per_rad, "N m/rad",
+               "nominal peduncle spring"),
+      Number("peduncle_damping_ratio", &C::peduncle_damping_ratio, 0, 10, "", "peduncle damping"),
+      Positive("stem_stiffness_Nm_per_rad", &C::stem_stiffness_Nm_per_rad, "N m/rad",
+               "nominal stem spring per 10 cm segment"),
+      Number("stem_damping_ratio", &C::stem_damping_ratio, 0, 10, "", "stem damping"),
+      Number("stiffness_factor_max", &C::stiffness_factor_max, 1, 100, "",
+             "springs drawn log-uniformly in [1/f, f] x nominal"),
+      Spread("leaf_droop_rad", &C::leaf_droop_rad, true, 0, 1.5, "rad",
+             "petiole springs are clamped so gravity droops this much"),
   };
-  if (n.IsScalar()) {
-    r.lo = r.hi = number(n);
-  } else if (n.IsSequence() && n.size() == 2) {
-    r.lo = number(n[0]);
-    r.hi = number(n[1]);
-  } else {
-    m.Fail(key, "expected a number or a list [lo, hi] of two numbers");
-  }
-  const std::string shown = "[" + Num(r.lo) + ", " + Num(r.hi) + "]";
-  if (r.lo > r.hi) m.Fail(key, "range " + shown + " has lo > hi");
-  if (positive && !(r.lo > 0)) m.Fail(key, "value " + shown + " must be > 0");
-  if (r.lo < min || r.hi > max)
-    m.Fail(key, "value " + shown + " is out of range; expected within [" + Num(min) + ", " +
-                    Num(max) + "]");
-  *value = r;
+  return fields;
+}
+
+const std::vector<ConfigField<RobotConfig>>& RobotFields() {
+  using R = RobotConfig;
+  using namespace field;
+  static const std::vector<ConfigField<R>> fields = {
+      Text("urdf", &R::urdf, "URDF file (empty: the built-in arm)"),
+      Text("base_link", &R::base_link, "first link of the chain"),
+      Text("tip_link", &R::tip_link, "TCP link"),
+      List("base_xy_m", &R::base_xy_m, 2, -100, 100, "m", "robot base in W"),
+      Number("base_yaw_rad", &R::base_yaw_rad, -7, 7, "rad", "0: facing +x, towards the row"),
+      List("start_q", &R::start_q, 0, -inf(), inf(), "rad|m",
+           "start configuration (empty: the built-in arm's ready pose)"),
+  };
+  return fields;
+}
+
+const std::vector<ConfigField<TargetConfig>>& TargetFields() {
+  using T = TargetConfig;
+  using namespace field;
+  static const std::vector<ConfigField<T>> fields = {
+      Text("index", &T::index, "a fruit number (plant by plant), auto or each"),
+      Choice("side", &T::side, {"front", "behind", "any"},
+             "side of the fruit, seen from the robot"),
+  };
+  return fields;
+}
+
+const std::vector<ConfigField<StemEstimateConfig>>& StemEstimateFields() {
+  using E = StemEstimateConfig;
+  using namespace field;
+  static const std::vector<ConfigField<E>> fields = {
+      Choice("mode", &E::mode, {"oracle", "injected", "perceived"},
+             "what the planner is told of the stem"),
+      Choice("distribution", &E::distribution, {"fixed", "normal"}, "injected: error model"),
+      Number("error_m", &E::error_m, 0, 1, "m", "fixed: offset magnitude"),
+      Choice("direction", &E::direction, {"random", "radial", "lateral"},
+             "fixed: offset direction"),
+      Number("sigma_along_ray_m", &E::sigma_along_ray_m, 0, 0.5, "m",
+             "normal: along the ray robot to stem"),
+      Number("sigma_across_ray_m", &E::sigma_across_ray_m, 0, 0.5, "m", "normal: across the ray"),
+      Number("sigma_tilt_deg", &E::sigma_tilt_deg, 0, 45, "deg", "normal: axis tilt"),
+      Number("sigma_radius_m", &E::sigma_radius_m, 0, 0.05, "m", "normal: radius error"),
+      Number("sigma_fruit_m", &E::sigma_fruit_m, 0, 0.2, "m", "normal: fruit centre, each axis"),
+      Number("wrong_association_p", &E::wrong_association_p, 0, 1, "",
+             "chance the fruit is tied to the nearest other stem"),
+  };
+  return fields;
+}
+
+const std::vector<ConfigField<LookConfig>>& LookFields() {
+  using L = LookConfig;
+  using namespace field;
+  static const std::vector<ConfigField<L>> fields = {
+      Integer("views", &L::views, 1, 7, "viewing poses (1: frontal only)"),
+      Number("distance_m", &L::distance_m, 0.15, 3, "m", "camera centre to the looked-at point"),
+      Number("below_deg", &L::below_deg, 0, 75, "deg", "extra views look up from this far below"),
+      Number("spread_deg", &L::spread_deg, 0, 90, "deg", "extra views this far either side"),
+      Number("height_m", &L::height_m, 0, 5, "m", "looked-at height (0: middle of the fruit zone)"),
+      Number("hold_s", &L::hold_s, 0, 5, "s", "hold still before each frame"),
+      Number("speed_fraction", &L::speed_fraction, 0.05, 1, "",
+             "joint speed of the viewing moves, of each joint's limit"),
+      Text("camera", &L::camera, "the camera's name (empty: the first eye-in-hand camera)"),
+  };
+  return fields;
+}
+
+const std::vector<ConfigField<ThresholdConfig>>& ThresholdFields() {
+  using T = ThresholdConfig;
+  using namespace field;
+  static const std::vector<ConfigField<T>> fields = {
+      Positive("grasp_position_m", &T::grasp_position_m, 1, "m",
+               "TCP to fruit centre at the end of the approach"),
+      Positive("grasp_angle_deg", &T::grasp_angle_deg, 180, "deg",
+               "approach axis to the planned one"),
+      Positive("stem_damage_force_N", &T::stem_damage_force_N, "N",
+               "contact force on a stem that breaks it"),
+      Positive("hold_distance_m", &T::hold_distance_m, 1, "m",
+               "fruit centre to TCP at the drop point: still held"),
+  };
+  return fields;
+}
+
+const std::vector<ConfigField<PhysicsConfig>>& PhysicsFields() {
+  using P = PhysicsConfig;
+  using namespace field;
+  static const std::vector<ConfigField<P>> fields = {
+      Number("rate_hz", &P::rate_hz, 30, 1000, "Hz", "physics step rate"),
+      Integer("solver_iterations", &P::solver_iterations, 1, 200, "constraint solver iterations"),
+      Number("settle_s", &P::settle_s, 0, 10, "s", "minimum settling, then until at rest"),
+      Number("motor_kp", &P::motor_kp, 0.001, 1, "",
+             "joint servo: position feedback, fraction per step"),
+      Positive("grip_force_N", &P::grip_force_N, "N", "gripper hold: constraint force limit"),
+      Number("grasp_hold_s", &P::grasp_hold_s, 0, 5, "s", "closing the gripper and cutting"),
+      Positive("max_speed_m_s", &P::max_speed_m_s, "m/s", "any body faster: diverged"),
+      Positive("max_kinetic_energy_J", &P::max_kinetic_energy_J, "J",
+               "plants' kinetic energy above: diverged"),
+      Flag("implicit_springs", &P::implicit_springs, "false: explicit spring rows (tests only)"),
+  };
+  return fields;
+}
+
+// A camera is written name … look_at_m, width … far_m, noise; cx and cy default to the image
+// centre, so the intrinsics are read in two parts around that default.
+const std::vector<ConfigField<CameraConfig>>& CameraFields() {
+  using C = CameraConfig;
+  using namespace field;
+  static const std::vector<ConfigField<C>> fields = {
+      Text("name", &C::name, "unique camera name"),
+      Choice("mount", &C::mount, {"eye_in_hand", "fixed"}, "where the camera is"),
+      Text("link", &C::link, "eye_in_hand: URDF link whose frame is the optical frame C"),
+      List("position_m", &C::position_m, 3, -inf(), inf(), "m", "fixed: camera centre in W"),
+      List("look_at_m", &C::look_at_m, 3, -inf(), inf(), "m", "fixed: a point on the optical axis"),
+  };
+  return fields;
+}
+const std::vector<ConfigField<CameraConfig>>& CameraNoiseFields() {
+  using C = CameraConfig;
+  static const std::vector<ConfigField<C>> fields = {
+      field::Choice("noise", &C::noise, {"none", "d435", "d415", "kinect_v1"}, "depth noise model"),
+  };
+  return fields;
+}
+const std::vector<ConfigField<CameraIntrinsics>>& ImageSizeFields() {
+  using K = CameraIntrinsics;
+  using namespace field;
+  static const std::vector<ConfigField<K>> fields = {
+      Integer("width", &K::width, 1, 8192, "image width [px]"),
+      Integer("height", &K::height, 1, 8192, "image height [px]"),
+      Positive("fx", &K::fx, 1e5, "px", "focal length in x"),
+      Positive("fy", &K::fy, 1e5, "px", "focal length in y"),
+  };
+  return fields;
+}
+const std::vector<ConfigField<CameraIntrinsics>>& PrincipalPointFields() {
+  using K = CameraIntrinsics;
+  using namespace field;
+  static const std::vector<ConfigField<K>> fields = {
+      Number("cx", &K::cx, -1e5, 1e5, "px", "principal point (default: the image centre)"),
+      Number("cy", &K::cy, -1e5, 1e5, "px", "principal point (default: the image centre)"),
+      Positive("near_m", &K::near_m, 100, "m", "nearest depth"),
+      Positive("far_m", &K::far_m, 1000, "m", "farthest depth"),
+  };
+  return fields;
 }
 
 void ReadCrop(YamlMap& m, CropConfig* c) {
   std::string preset = c->preset;
   m.ReadEnum("preset", &preset, {"lab", "greenhouse"});
   *c = CropPreset(preset);
-  m.Read("plants", &c->plants, 1, 50);
-  m.Read("row_x_m", &c->row_x_m, 0.1, 3.0);
-  ReadRange(m, "plant_spacing_m", &c->plant_spacing_m, true, 0, 2);
-  ReadRange(m, "stem_height_m", &c->stem_height_m, true, 0.2, 5);
-  ReadRange(m, "stem_diameter_m", &c->stem_diameter_m, true, 0, 0.1);
-  ReadPositive(m, "stem_head_diameter_m", &c->stem_head_diameter_m, 0.1);
-  ReadPositive(m, "segment_length_m", &c->segment_length_m, 1.0);
-  ReadRange(m, "internode_m", &c->internode_m, true, 0.005, 1);
-  m.Read("phyllotaxis_deg", &c->phyllotaxis_deg, -360, 360);
-  m.Read("phyllotaxis_jitter_deg", &c->phyllotaxis_jitter_deg, 0, 180);
-  m.Read("leaf_density", &c->leaf_density, 0, 10);
-  m.Read("leaf_zone_bottom_m", &c->leaf_zone_bottom_m, 0, 5);
-  ReadRange(m, "leaf_length_m", &c->leaf_length_m, true, 0, 1);
-  ReadPositive(m, "leaf_width_ratio", &c->leaf_width_ratio, 2);
-  ReadPositive(m, "leaf_thickness_m", &c->leaf_thickness_m, 0.05);
-  ReadPositive(m, "leaf_areal_density_kg_m2", &c->leaf_areal_density_kg_m2, 10);
-  ReadRange(m, "petiole_length_m", &c->petiole_length_m, true, 0, 0.5);
-  ReadRange(m, "petiole_pitch_deg", &c->petiole_pitch_deg, false, -80, 80);
-  ReadRange(m, "fruits_per_plant", &c->fruits_per_plant, false, 0, 50);
-  ReadRange(m, "fruit_cluster_size", &c->fruit_cluster_size, true, 1, 10);
-  ReadRange(m, "fruit_height_m", &c->fruit_height_m, true, 0, 5);
-  ReadRange(m, "fruit_length_m", &c->fruit_length_m, true, 0, 0.5);
-  ReadRange(m, "fruit_diameter_m", &c->fruit_diameter_m, true, 0, 0.5);
   if (m.Has("fruit_mass_kg"))
     m.Fail("fruit_mass_kg",
            "is no longer a parameter: the fruit mass follows from its size and "
            "crop.fruit_bulk_density_kg_m3 (kg/m³ of the ellipsoid, default [400, 600])");
-  ReadRange(m, "fruit_bulk_density_kg_m3", &c->fruit_bulk_density_kg_m3, true, 1, 2000);
-  ReadRange(m, "peduncle_length_m", &c->peduncle_length_m, true, 0, 0.3);
-  ReadRange(m, "peduncle_diameter_m", &c->peduncle_diameter_m, true, 0, 0.05);
-  ReadRange(m, "fruit_offset_m", &c->fruit_offset_m, true, 0, 0.5);
-  m.Read("fruit_gap_m", &c->fruit_gap_m, 0, 0.05);
-  ReadRange(m, "peduncle_drop_deg", &c->peduncle_drop_deg, false, 0, 89);
-  ReadPositive(m, "peduncle_break_force_N", &c->peduncle_break_force_N);
-  ReadRange(m, "wire_pin_spacing_m", &c->wire_pin_spacing_m, true, 0.05, 5);
-  m.Read("stems_per_plant", &c->stems_per_plant, 1, 2);
-  ReadRange(m, "stem_tilt_deg", &c->stem_tilt_deg, false, 0, 30);
-  ReadPositive(m, "stem_density_kg_m3", &c->stem_density_kg_m3);
-  ReadPositive(m, "petiole_stiffness_Nm_per_rad", &c->petiole_stiffness_Nm_per_rad);
-  m.Read("petiole_damping_ratio", &c->petiole_damping_ratio, 0, 10);
-  ReadPositive(m, "peduncle_stiffness_Nm_per_rad", &c->peduncle_stiffness_Nm_per_rad);
-  m.Read("peduncle_damping_ratio", &c->peduncle_damping_ratio, 0, 10);
-  ReadPositive(m, "stem_stiffness_Nm_per_rad", &c->stem_stiffness_Nm_per_rad);
-  m.Read("stem_damping_ratio", &c->stem_damping_ratio, 0, 10);
-  m.Read("stiffness_factor_max", &c->stiffness_factor_max, 1, 100);
-  ReadRange(m, "leaf_droop_rad", &c->leaf_droop_rad, true, 0, 1.5);
+  ReadFields(m, CropFields(), c);
   if (c->fruit_height_m.hi > c->stem_height_m.lo)
     m.Fail("fruit_height_m", "fruits up to " + Num(c->fruit_height_m.hi) +
                                  " m would hang above the shortest stem (" +
@@ -121,17 +252,12 @@ void ReadCrop(YamlMap& m, CropConfig* c) {
 }
 
 void ReadRobot(YamlMap& m, RobotConfig* r) {
-  m.Read("urdf", &r->urdf);
-  m.Read("base_link", &r->base_link);
-  m.Read("tip_link", &r->tip_link);
-  m.ReadVector("base_xy_m", &r->base_xy_m, 2, -100, 100);  // [m] within a greenhouse
-  m.Read("base_yaw_rad", &r->base_yaw_rad, -7, 7);
-  m.ReadVector("start_q", &r->start_q);
+  ReadFields(m, RobotFields(), r);
   m.Finish();
 }
 
 void ReadTarget(YamlMap& m, TargetConfig* t) {
-  m.Read("index", &t->index);
+  ReadFields(m, TargetFields(), t);
   if (t->index != "auto" && t->index != "each") {
     char* end = nullptr;
     const long v = std::strtol(t->index.c_str(), &end, 10);
@@ -139,32 +265,21 @@ void ReadTarget(YamlMap& m, TargetConfig* t) {
       m.Fail("index",
              "value '" + t->index + "' is not a fruit number (0, 1, ...), 'auto' or 'each'");
   }
-  m.ReadEnum("side", &t->side, {"front", "behind", "any"});
   m.Finish();
 }
 
 void ReadCamera(YamlMap& m, CameraConfig* c) {
-  m.Read("name", &c->name);
+  ReadFields(m, CameraFields(), c);
   if (c->name.empty()) m.Fail("name", "expected a non-empty camera name");
-  m.ReadEnum("mount", &c->mount, {"eye_in_hand", "fixed"});
-  m.Read("link", &c->link);
-  m.ReadVector("position_m", &c->position_m, 3);
-  m.ReadVector("look_at_m", &c->look_at_m, 3);
   CameraIntrinsics& k = c->intrinsics;
-  m.Read("width", &k.width, 1, 8192);
-  m.Read("height", &k.height, 1, 8192);
-  ReadPositive(m, "fx", &k.fx, 1e5);
-  ReadPositive(m, "fy", &k.fy, 1e5);
+  ReadFields(m, ImageSizeFields(), &k);
   // The principal point defaults to the image centre (pixel centres at integers).
   k.cx = 0.5 * (k.width - 1);
   k.cy = 0.5 * (k.height - 1);
-  m.Read("cx", &k.cx, -1e5, 1e5);
-  m.Read("cy", &k.cy, -1e5, 1e5);
-  ReadPositive(m, "near_m", &k.near_m, 100);
-  ReadPositive(m, "far_m", &k.far_m, 1000);
+  ReadFields(m, PrincipalPointFields(), &k);
   if (!(k.far_m > k.near_m))
     m.Fail("far_m", "value " + Num(k.far_m) + " must be > near_m (" + Num(k.near_m) + ")");
-  m.ReadEnum("noise", &c->noise, {"none", "d435", "d415", "kinect_v1"});
+  ReadFields(m, CameraNoiseFields(), c);
   if (c->mount == "fixed") {
     const Eigen::Vector3d p(c->position_m[0], c->position_m[1], c->position_m[2]);
     const Eigen::Vector3d q(c->look_at_m[0], c->look_at_m[1], c->look_at_m[2]);
@@ -222,50 +337,19 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     s.planner = WithValueAt(root.Raw("planner"), "name", YAML::Node(s.planner_name));
   }
   if (auto m = root.Child("stem_estimate")) {
-    StemEstimateConfig& e = s.stem_estimate;
-    m->ReadEnum("mode", &e.mode, {"oracle", "injected", "perceived"});
-    m->ReadEnum("distribution", &e.distribution, {"fixed", "normal"});
-    m->Read("error_m", &e.error_m, 0, 1);
-    m->ReadEnum("direction", &e.direction, {"random", "radial", "lateral"});
-    m->Read("sigma_along_ray_m", &e.sigma_along_ray_m, 0, 0.5);
-    m->Read("sigma_across_ray_m", &e.sigma_across_ray_m, 0, 0.5);
-    m->Read("sigma_tilt_deg", &e.sigma_tilt_deg, 0, 45);
-    m->Read("sigma_radius_m", &e.sigma_radius_m, 0, 0.05);
-    m->Read("sigma_fruit_m", &e.sigma_fruit_m, 0, 0.2);
-    m->Read("wrong_association_p", &e.wrong_association_p, 0, 1);
+    ReadFields(*m, StemEstimateFields(), &s.stem_estimate);
     m->Finish();
   }
   if (auto m = root.Child("look")) {
-    LookConfig& l = s.look;
-    m->Read("views", &l.views, 1, 7);
-    m->Read("distance_m", &l.distance_m, 0.15, 3);
-    m->Read("below_deg", &l.below_deg, 0, 75);
-    m->Read("spread_deg", &l.spread_deg, 0, 90);
-    m->Read("height_m", &l.height_m, 0, 5);
-    m->Read("hold_s", &l.hold_s, 0, 5);
-    m->Read("speed_fraction", &l.speed_fraction, 0.05, 1);
-    m->Read("camera", &l.camera);
+    ReadFields(*m, LookFields(), &s.look);
     m->Finish();
   }
   if (auto m = root.Child("thresholds")) {
-    ThresholdConfig& t = s.thresholds;
-    ReadPositive(*m, "grasp_position_m", &t.grasp_position_m, 1);
-    ReadPositive(*m, "grasp_angle_deg", &t.grasp_angle_deg, 180);
-    ReadPositive(*m, "stem_damage_force_N", &t.stem_damage_force_N);
-    ReadPositive(*m, "hold_distance_m", &t.hold_distance_m, 1);
+    ReadFields(*m, ThresholdFields(), &s.thresholds);
     m->Finish();
   }
   if (auto m = root.Child("physics")) {
-    PhysicsConfig& p = s.physics;
-    m->Read("rate_hz", &p.rate_hz, 30, 1000);
-    m->Read("solver_iterations", &p.solver_iterations, 1, 200);
-    m->Read("settle_s", &p.settle_s, 0, 10);
-    m->Read("motor_kp", &p.motor_kp, 0.001, 1);
-    ReadPositive(*m, "grip_force_N", &p.grip_force_N);
-    m->Read("grasp_hold_s", &p.grasp_hold_s, 0, 5);
-    ReadPositive(*m, "max_speed_m_s", &p.max_speed_m_s);
-    ReadPositive(*m, "max_kinetic_energy_J", &p.max_kinetic_energy_J);
-    m->Read("implicit_springs", &p.implicit_springs);
+    ReadFields(*m, PhysicsFields(), &s.physics);
     m->Finish();
   }
   if (root.Has("camera")) {
@@ -305,141 +389,61 @@ Scenario LoadScenarioFile(const std::string& file) {
   return LoadScenario(doc, file);
 }
 
-namespace {
-YAML::Node RangeNode(const Range& r) {
-  YAML::Node n;
-  if (r.lo == r.hi) {
-    n = r.lo;
-  } else {
-    n.push_back(r.lo);
-    n.push_back(r.hi);
-    n.SetStyle(YAML::EmitterStyle::Flow);
-  }
-  return n;
-}
-YAML::Node ListNode(const std::vector<double>& v) {
-  YAML::Node n(YAML::NodeType::Sequence);
-  for (double x : v) n.push_back(x);
-  n.SetStyle(YAML::EmitterStyle::Flow);
-  return n;
-}
-}  // namespace
-
 YAML::Node ScenarioToYaml(const Scenario& s) {
   YAML::Node doc;
   doc["seed"] = s.seed;
-  YAML::Node c;
-  const CropConfig& k = s.crop;
-  c["preset"] = k.preset;
-  c["plants"] = k.plants;
-  c["row_x_m"] = k.row_x_m;
-  c["plant_spacing_m"] = RangeNode(k.plant_spacing_m);
-  c["stem_height_m"] = RangeNode(k.stem_height_m);
-  c["stem_diameter_m"] = RangeNode(k.stem_diameter_m);
-  c["stem_head_diameter_m"] = k.stem_head_diameter_m;
-  c["segment_length_m"] = k.segment_length_m;
-  c["internode_m"] = RangeNode(k.internode_m);
-  c["phyllotaxis_deg"] = k.phyllotaxis_deg;
-  c["phyllotaxis_jitter_deg"] = k.phyllotaxis_jitter_deg;
-  c["leaf_density"] = k.leaf_density;
-  c["leaf_zone_bottom_m"] = k.leaf_zone_bottom_m;
-  c["leaf_length_m"] = RangeNode(k.leaf_length_m);
-  c["leaf_width_ratio"] = k.leaf_width_ratio;
-  c["leaf_thickness_m"] = k.leaf_thickness_m;
-  c["leaf_areal_density_kg_m2"] = k.leaf_areal_density_kg_m2;
-  c["petiole_length_m"] = RangeNode(k.petiole_length_m);
-  c["petiole_pitch_deg"] = RangeNode(k.petiole_pitch_deg);
-  c["fruits_per_plant"] = RangeNode(k.fruits_per_plant);
-  c["fruit_cluster_size"] = RangeNode(k.fruit_cluster_size);
-  c["fruit_height_m"] = RangeNode(k.fruit_height_m);
-  c["fruit_length_m"] = RangeNode(k.fruit_length_m);
-  c["fruit_diameter_m"] = RangeNode(k.fruit_diameter_m);
-  c["fruit_bulk_density_kg_m3"] = RangeNode(k.fruit_bulk_density_kg_m3);
-  c["peduncle_length_m"] = RangeNode(k.peduncle_length_m);
-  c["peduncle_diameter_m"] = RangeNode(k.peduncle_diameter_m);
-  c["fruit_offset_m"] = RangeNode(k.fruit_offset_m);
-  c["fruit_gap_m"] = k.fruit_gap_m;
-  c["peduncle_drop_deg"] = RangeNode(k.peduncle_drop_deg);
-  c["peduncle_break_force_N"] = k.peduncle_break_force_N;
-  c["wire_pin_spacing_m"] = RangeNode(k.wire_pin_spacing_m);
-  c["stems_per_plant"] = k.stems_per_plant;
-  c["stem_tilt_deg"] = RangeNode(k.stem_tilt_deg);
-  c["stem_density_kg_m3"] = k.stem_density_kg_m3;
-  c["petiole_stiffness_Nm_per_rad"] = k.petiole_stiffness_Nm_per_rad;
-  c["petiole_damping_ratio"] = k.petiole_damping_ratio;
-  c["peduncle_stiffness_Nm_per_rad"] = k.peduncle_stiffness_Nm_per_rad;
-  c["peduncle_damping_ratio"] = k.peduncle_damping_ratio;
-  c["stem_stiffness_Nm_per_rad"] = k.stem_stiffness_Nm_per_rad;
-  c["stem_damping_ratio"] = k.stem_damping_ratio;
-  c["stiffness_factor_max"] = k.stiffness_factor_max;
-  c["leaf_droop_rad"] = RangeNode(k.leaf_droop_rad);
-  doc["crop"] = c;
-  YAML::Node r;
-  r["urdf"] = s.robot.urdf;
-  r["base_link"] = s.robot.base_link;
-  r["tip_link"] = s.robot.tip_link;
-  r["base_xy_m"] = ListNode(s.robot.base_xy_m);
-  r["base_yaw_rad"] = s.robot.base_yaw_rad;
-  r["start_q"] = ListNode(s.robot.start_q);
-  doc["robot"] = r;
-  doc["target"]["index"] = s.target.index;
-  doc["target"]["side"] = s.target.side;
-  doc["planner"] = YAML::Clone(s.planner);
-  const StemEstimateConfig& e = s.stem_estimate;
-  doc["stem_estimate"]["mode"] = e.mode;
-  doc["stem_estimate"]["distribution"] = e.distribution;
-  doc["stem_estimate"]["error_m"] = e.error_m;
-  doc["stem_estimate"]["direction"] = e.direction;
-  doc["stem_estimate"]["sigma_along_ray_m"] = e.sigma_along_ray_m;
-  doc["stem_estimate"]["sigma_across_ray_m"] = e.sigma_across_ray_m;
-  doc["stem_estimate"]["sigma_tilt_deg"] = e.sigma_tilt_deg;
-  doc["stem_estimate"]["sigma_radius_m"] = e.sigma_radius_m;
-  doc["stem_estimate"]["sigma_fruit_m"] = e.sigma_fruit_m;
-  doc["stem_estimate"]["wrong_association_p"] = e.wrong_association_p;
-  const LookConfig& l = s.look;
-  doc["look"]["views"] = l.views;
-  doc["look"]["distance_m"] = l.distance_m;
-  doc["look"]["below_deg"] = l.below_deg;
-  doc["look"]["spread_deg"] = l.spread_deg;
-  doc["look"]["height_m"] = l.height_m;
-  doc["look"]["hold_s"] = l.hold_s;
-  doc["look"]["speed_fraction"] = l.speed_fraction;
-  doc["look"]["camera"] = l.camera;
-  const ThresholdConfig& t = s.thresholds;
-  doc["thresholds"]["grasp_position_m"] = t.grasp_position_m;
-  doc["thresholds"]["grasp_angle_deg"] = t.grasp_angle_deg;
-  doc["thresholds"]["stem_damage_force_N"] = t.stem_damage_force_N;
-  doc["thresholds"]["hold_distance_m"] = t.hold_distance_m;
-  const PhysicsConfig& p = s.physics;
-  doc["physics"]["rate_hz"] = p.rate_hz;
-  doc["physics"]["solver_iterations"] = p.solver_iterations;
-  doc["physics"]["settle_s"] = p.settle_s;
-  doc["physics"]["motor_kp"] = p.motor_kp;
-  doc["physics"]["grip_force_N"] = p.grip_force_N;
-  doc["physics"]["grasp_hold_s"] = p.grasp_hold_s;
-  doc["physics"]["max_speed_m_s"] = p.max_speed_m_s;
-  doc["physics"]["max_kinetic_energy_J"] = p.max_kinetic_energy_J;
-  doc["physics"]["implicit_springs"] = p.implicit_springs;
+  doc["crop"]["preset"] = s.crop.preset;
+  YAML::Node crop = doc["crop"];
+  WriteFields(s.crop, CropFields(), &crop);
+  YAML::Node robot = doc["robot"];
+  WriteFields(s.robot, RobotFields(), &robot);
+  YAML::Node target = doc["target"];
+  WriteFields(s.target, TargetFields(), &target);
+  doc["planner"] = ShortestNumbers(s.planner);
+  YAML::Node estimate = doc["stem_estimate"];
+  WriteFields(s.stem_estimate, StemEstimateFields(), &estimate);
+  YAML::Node look = doc["look"];
+  WriteFields(s.look, LookFields(), &look);
+  YAML::Node thresholds = doc["thresholds"];
+  WriteFields(s.thresholds, ThresholdFields(), &thresholds);
+  YAML::Node physics = doc["physics"];
+  WriteFields(s.physics, PhysicsFields(), &physics);
   // Written only when given, so that scenarios without a camera keep their digest.
   for (const CameraConfig& c : s.cameras) {
     YAML::Node n;
-    n["name"] = c.name;
-    n["mount"] = c.mount;
-    n["link"] = c.link;
-    n["position_m"] = ListNode(c.position_m);
-    n["look_at_m"] = ListNode(c.look_at_m);
-    n["width"] = c.intrinsics.width;
-    n["height"] = c.intrinsics.height;
-    n["fx"] = c.intrinsics.fx;
-    n["fy"] = c.intrinsics.fy;
-    n["cx"] = c.intrinsics.cx;
-    n["cy"] = c.intrinsics.cy;
-    n["near_m"] = c.intrinsics.near_m;
-    n["far_m"] = c.intrinsics.far_m;
-    n["noise"] = c.noise;
+    WriteFields(c, CameraFields(), &n);
+    WriteFields(c.intrinsics, ImageSizeFields(), &n);
+    WriteFields(c.intrinsics, PrincipalPointFields(), &n);
+    WriteFields(c, CameraNoiseFields(), &n);
     doc["camera"].push_back(n);
   }
   return doc;
+}
+
+std::vector<std::string> ScenarioKeyDocs() {
+  const Scenario d = DefaultScenario();
+  std::vector<std::string> lines = {
+      "seed  integer >= 0  default 1  seeds every random stream of the trial",
+      "crop.preset  lab|greenhouse  default lab  sets the defaults of the other crop keys"};
+  auto add = [&](std::vector<std::string> more) {
+    lines.insert(lines.end(), more.begin(), more.end());
+  };
+  add(FieldDocs(CropFields(), "crop", d.crop));
+  add(FieldDocs(RobotFields(), "robot", d.robot));
+  add(FieldDocs(TargetFields(), "target", d.target));
+  lines.push_back(
+      "planner.name  heuristic|navfn|straight  default heuristic  the planner; its own keys "
+      "are checked by the planning library");
+  add(FieldDocs(StemEstimateFields(), "stem_estimate", d.stem_estimate));
+  add(FieldDocs(LookFields(), "look", d.look));
+  add(FieldDocs(ThresholdFields(), "thresholds", d.thresholds));
+  add(FieldDocs(PhysicsFields(), "physics", d.physics));
+  const CameraConfig c;
+  add(FieldDocs(CameraFields(), "camera", c));
+  add(FieldDocs(ImageSizeFields(), "camera", c.intrinsics));
+  add(FieldDocs(PrincipalPointFields(), "camera", c.intrinsics));
+  add(FieldDocs(CameraNoiseFields(), "camera", c));
+  return lines;
 }
 
 std::string ScenarioToYamlString(const Scenario& scenario) {

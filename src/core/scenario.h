@@ -12,16 +12,12 @@
 #include <string>
 #include <vector>
 
+#include "core/config_fields.h"  // Range
 #include "core/depth_frame.h"
 
 namespace cropsim {
 
 class YamlMap;
-
-struct Range {
-  double lo = 0;
-  double hi = 0;
-};
 
 /// Crop parameters (parameters.md "The crop" and "compliance"). Defaults are the `lab` preset.
 struct CropConfig {
@@ -197,6 +193,9 @@ Scenario DefaultScenario();
 /// The full effective scenario (defaults included) as YAML; loading it gives the same scenario.
 YAML::Node ScenarioToYaml(const Scenario& scenario);
 std::string ScenarioToYamlString(const Scenario& scenario);
+/// The key reference, one line per key ("crop.row_x_m  number [0.1, 3] [m]  default 0.55  ..."),
+/// from the same field tables that read and write the scenario.
+std::vector<std::string> ScenarioKeyDocs();
 /// FNV-1a 64 of the effective scenario's YAML text, as 16 hex digits.
 std::string ScenarioDigest(const Scenario& scenario);
 

@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "core/number_format.h"
 #include "experiment/report.h"
 
 namespace cropsim::experiment {
@@ -197,10 +198,9 @@ std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& 
     for (const auto& r : a.paired) {
       const auto& c = r.comparison;
       csv << r.factor << "," << r.level << "," << r.baseline << "," << r.stratum << "," << c.pairs
-          << "," << Fmt(c.level_rate, "%.6f") << "," << Fmt(c.baseline_rate, "%.6f") << ","
-          << Fmt(c.difference, "%.6f") << "," << Fmt(c.lo, "%.6f") << "," << Fmt(c.hi, "%.6f")
-          << "," << c.only_level << "," << c.only_baseline << "," << Fmt(c.mcnemar_p, "%.6g")
-          << "\n";
+          << "," << CsvNumber(c.level_rate) << "," << CsvNumber(c.baseline_rate) << ","
+          << CsvNumber(c.difference) << "," << CsvNumber(c.lo) << "," << CsvNumber(c.hi) << ","
+          << c.only_level << "," << c.only_baseline << "," << CsvNumber(c.mcnemar_p) << "\n";
     }
     files.push_back(p.string());
   }
@@ -212,11 +212,10 @@ std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& 
     for (const auto& r : a.logistic) {
       const auto& f = r.fit;
       csv << r.group << "," << f.n << "," << r.excluded << "," << (f.converged ? 1 : 0) << ","
-          << Fmt(f.b0, "%.8g") << "," << Fmt(f.b1, "%.8g") << "," << Fmt(f.se_b0, "%.6g") << ","
-          << Fmt(f.se_b1, "%.6g") << "," << Fmt(r.tolerance.value, "%.6g") << ","
-          << Fmt(r.tolerance.lo, "%.6g") << "," << Fmt(r.tolerance.hi, "%.6g") << ","
-          << (r.tolerance.reached ? 1 : 0) << "," << Fmt(r.x_max_m, "%.6g") << "," << f.note
-          << "\n";
+          << CsvNumber(f.b0) << "," << CsvNumber(f.b1) << "," << CsvNumber(f.se_b0) << ","
+          << CsvNumber(f.se_b1) << "," << CsvNumber(r.tolerance.value) << ","
+          << CsvNumber(r.tolerance.lo) << "," << CsvNumber(r.tolerance.hi) << ","
+          << (r.tolerance.reached ? 1 : 0) << "," << CsvNumber(r.x_max_m) << "," << f.note << "\n";
     }
     files.push_back(p.string());
   }

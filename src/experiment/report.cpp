@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/number_format.h"
 #include "core/process.h"
 #include "experiment/analysis.h"
 #include "experiment/runner.h"
@@ -123,11 +124,11 @@ ReportResult WriteReport(const std::string& dir, const ReportOptions& options) {
     for (const auto& s : result.cells) {
       csv << s.cell;
       for (const auto& p : paths) csv << "," << CsvField(s.factors.at(p));
-      csv << "," << s.trials << "," << s.harvested << "," << Fmt(s.success_rate, "%.6f") << ","
-          << Fmt(s.interval.lo, "%.6f") << "," << Fmt(s.interval.hi, "%.6f");
+      csv << "," << s.trials << "," << s.harvested << "," << CsvNumber(s.success_rate) << ","
+          << CsvNumber(s.interval.lo) << "," << CsvNumber(s.interval.hi);
       for (const auto& o : outcome_names)
         csv << "," << (s.outcomes.count(o) ? s.outcomes.at(o) : 0);
-      csv << "," << Fmt(s.median_stem_error_m, "%.6g") << "," << Fmt(s.median_cycle_time_s, "%.6g")
+      csv << "," << CsvNumber(s.median_stem_error_m) << "," << CsvNumber(s.median_cycle_time_s)
           << "\n";
     }
     result.files.push_back((fs::path(dir) / "summary.csv").string());
@@ -150,11 +151,11 @@ ReportResult WriteReport(const std::string& dir, const ReportOptions& options) {
       const auto& rj = t->at("record");
       const nlohmann::json est = rj.value("estimate", nlohmann::json::object());
       csv << "," << CsvField(rj.value("outcome", "unknown")) << ","
-          << Fmt(Number(rj, "stem_error_m"), "%.6g") << ","
-          << Fmt(Number(est, "stem_error_along_ray_m"), "%.6g") << ","
-          << Fmt(Number(est, "stem_error_across_ray_m"), "%.6g") << ","
+          << CsvNumber(Number(rj, "stem_error_m")) << ","
+          << CsvNumber(Number(est, "stem_error_along_ray_m")) << ","
+          << CsvNumber(Number(est, "stem_error_across_ray_m")) << ","
           << (est.value("stem_detected", true) ? 1 : 0) << ","
-          << Fmt(Number(rj, "cycle_time_s"), "%.6g") << "\n";
+          << CsvNumber(Number(rj, "cycle_time_s")) << "\n";
     }
     result.files.push_back((fs::path(dir) / "trials.csv").string());
   }

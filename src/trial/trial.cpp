@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <memory>
 #include <numbers>
 #include <optional>
@@ -256,24 +257,6 @@ json ContactsJson(const sim::ContactSummary& c) {
         {"peak_episode_impulse_Ns", c[i].peak_episode_impulse_Ns},
         {"peak_frame", c[i].peak_frame}};
   return out;
-}
-
-json MetricsJson(const planning::PlanMetrics& m) {
-  // planning_time_s and total_time_s are wall-clock: they go to timings_s.
-  return {{"path_length_m", m.path_length_m},
-          {"duration_s", m.duration_s},
-          {"min_stem_distance_before_grasp_m", m.min_stem_distance_before_grasp_m},
-          {"min_stem_clearance_before_grasp_m", m.min_stem_clearance_before_grasp_m},
-          {"min_obstacle_clearance_m", m.min_obstacle_clearance_m},
-          {"tcp_swept_area_m2", m.tcp_swept_area_m2},
-          {"arm_swept_area_m2", m.arm_swept_area_m2},
-          {"max_tcp_speed_m_s", m.max_tcp_speed_m_s},
-          {"max_joint_speed_ratio", m.max_joint_speed_ratio},
-          {"time_scaling_rounds", m.time_scaling_rounds},
-          {"entry_radius_m", m.entry_radius_m},
-          {"min_gripper_stem_clearance_m", std::isfinite(m.min_gripper_stem_clearance_m)
-                                               ? json(m.min_gripper_stem_clearance_m)
-                                               : json(nullptr)}};
 }
 
 json IkJson(const planning::PlanResult& plan) {
@@ -532,7 +515,7 @@ bool StagePlan(TrialRun& r) {
   }
   rec.planner_status =
       p.scene_problem.empty() ? planning::PlannerStatusName(p.plan.status) : "invalid_scene";
-  rec.planner_metrics = MetricsJson(p.plan.metrics);
+  rec.planner_metrics = planning::PlanMetricsToJson(p.plan.metrics, *r.robot, false);
   rec.ik = IkJson(p.plan);
   if (p.goal_ik) {
     rec.ik["goal_reachable"] = p.goal_ik->converged();
@@ -757,7 +740,22 @@ json InternalErrorRecord(const Scenario& scenario, const std::string& message) {
   return rec.ToJson();
 }
 
+bool TrialOptions::IsValid(std::string* why) const {
+  std::string out;
+  const std::string snapshot_ext = std::filesystem::path(snapshot_png).extension().string();
+  const std::string video_ext = std::filesystem::path(video_file).extension().string();
+  if (!snapshot_png.empty() && snapshot_ext != ".png")
+    out = "snapshot_png = '" + snapshot_png + "'; expected a file ending in .png";
+  else if (!video_file.empty() && video_file.back() != '/' && video_ext != ".mp4" &&
+           video_ext != ".avi")
+    out = "video_file = '" + video_file + "'; expected .mp4, .avi or a folder ending in /";
+  if (why) *why = out;
+  return out.empty();
+}
+
 TrialRecord RunTrialRecord(const Scenario& scenario, const TrialOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw InputError("trial options: " + why);
   if (scenario.target.index != "each") return RunOne(scenario, options);
   Scenario one = scenario;
   one.target.index = "auto";

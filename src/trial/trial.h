@@ -32,6 +32,10 @@ struct TrialOptions {
   /// Tests only: called with the true scene right after the frames are taken (perceived), to
   /// show that nothing after looking reads the truth.
   std::function<void(SceneSpec*)> after_look;
+  /// False (with the field, its value and what was expected in *why) for a snapshot that is
+  /// not a .png or a video that is not .mp4, .avi or a folder ending in /; checked by
+  /// RunTrialRecord before the trial starts.
+  bool IsValid(std::string* why) const;
 };
 
 /// The robot of a scenario (built-in arm or robot.urdf); throws InputError naming the key

@@ -94,7 +94,7 @@ TEST(Report, SuccessRateAndBreakdownPerCell) {
   EXPECT_NE(md.find("grasp_missed 2, unreachable 1"), std::string::npos) << md;
   const std::string trials = Slurp(dir / "trials.csv");
   EXPECT_NE(trials.find("\n3,0,a,stem_damage,0.003,,,1,5\n"), std::string::npos) << trials;
-  EXPECT_NE(Slurp(dir / "summary.csv").find("\n1,b,4,1,0.250000,"), std::string::npos);
+  EXPECT_NE(Slurp(dir / "summary.csv").find("\n1,b,4,1,0.25,"), std::string::npos);
   fs::remove_all(dir);
 }
 

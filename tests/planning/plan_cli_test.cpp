@@ -1,6 +1,8 @@
 // End-to-end: `cropsim plan` and `cropsim figures` run as a user would.
 #include <gtest/gtest.h>
+
 #include <sys/wait.h>
+#include <cmath>
 
 #include <cstdlib>
 #include <filesystem>
@@ -58,9 +60,17 @@ TEST(CropsimPlan, WritesCsvJsonAndTopViewAndPrintsTheSummary) {
   EXPECT_EQ(header, "s,t,x,y,z,alpha,beta,gamma,q1,q2,q3,q4,q5,q6,q7,q8,q9");
   int rows = 0;
   std::string last;
+  double chord_length_m = 0;  // the TCP path length summed over the CSV's samples
+  std::vector<double> prev;
   while (std::getline(csv, line)) {
     ++rows;
     last = line;
+    std::stringstream cells(line);
+    std::vector<double> row;
+    for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
+    if (!prev.empty())
+      chord_length_m += std::hypot(row[2] - prev[2], row[3] - prev[3], row[4] - prev[4]);
+    prev = row;
   }
   std::ifstream js(out / "path.json");
   const nlohmann::json j = nlohmann::json::parse(js);
@@ -79,6 +89,15 @@ TEST(CropsimPlan, WritesCsvJsonAndTopViewAndPrintsTheSummary) {
   EXPECT_NEAR(v[2], 0.89, 1e-9);
   EXPECT_NEAR(v[3], 0.03, 1e-9);
   EXPECT_NEAR(v[4], 0.95, 1e-9);
+  // The metrics agree with the samples: the path length (from 4001 samples of s) and the
+  // chord sum of the 200 Hz rows differ by the chords' shortfall only; the fastest joint is
+  // one of the CSV's joints; the wall-clock times are there (plan.json, not a record).
+  const nlohmann::json& m = j["metrics"];
+  EXPECT_NEAR(m["path_length_m"].get<double>(), chord_length_m, 1e-3 * chord_length_m);
+  EXPECT_NE(header.find(std::string(",") + m["max_joint_speed_joint"].get<std::string>()),
+            std::string::npos);
+  EXPECT_GT(m["planning_time_s"].get<double>(), 0);
+  EXPECT_GT(m["min_obstacle_clearance_m"].get<double>(), 0);  // the other stems and fruit
   fs::remove_all(out);
 }
 

@@ -195,6 +195,15 @@ TEST(TrajectoryIk, DrivingTheLiftPastItsLimitIsFlagged) {
     EXPECT_EQ(r.samples[k].joint_limit_violated, r.trajectory.q[k][0] > upper + 1e-9) << k;
   EXPECT_FALSE(r.samples.front().joint_limit_violated);
   EXPECT_TRUE(r.samples.back().joint_limit_violated);
+  // The status names the first offending sample and the lift joint.
+  EXPECT_EQ(r.status, TrajectoryIkStatus::kJointLimits);
+  size_t first = 0;
+  while (!r.samples[first].joint_limit_violated) ++first;
+  EXPECT_NE(r.message.find(std::string("sample ") + std::to_string(first) + " "), std::string::npos)
+      << r.message;
+  EXPECT_NE(r.message.find("joint " + model.joints[0].name + " at"), std::string::npos)
+      << r.message;
+  EXPECT_STREQ(TrajectoryIkStatusName(r.status), "joint_limits");
   // The task won: the TCP followed the reference and the lift went past its limit for it.
   // (The stretched arm is singular: the damping costs a little accuracy.)
   EXPECT_LE(r.max_position_error_m, 1e-3);
@@ -225,6 +234,8 @@ TEST(TrajectoryIk, DrivingTheGripperIntoTheColumnIsFlaggedAsSelfCollision) {
   const TrajectoryIkResult r = TrackTcpReference(model, q0, Line(data.X_BT, p_end, 2.0), 2.0, 0.01);
   EXPECT_TRUE(r.any_self_collision);
   EXPECT_FALSE(r.feasible());
+  EXPECT_EQ(r.status, TrajectoryIkStatus::kSelfCollision);
+  EXPECT_NE(r.message.find("self-collision"), std::string::npos) << r.message;
   EXPECT_LT(r.min_self_distance_m, 0);
   EXPECT_FALSE(r.samples.front().self_collision);
   for (size_t k = 0; k < r.samples.size(); ++k) {

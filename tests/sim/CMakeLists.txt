@@ -5,3 +5,7 @@ cropsim_test(sim_tests
           estimate_test.cpp options_test.cpp greenhouse_test.cpp gripper_trial_test.cpp
   LIBS cropsim::sim cropsim::trial cropsim::planning cropsim::experiment cropsim::core)
 add_dependencies(sim_tests cropsim)
+# The CLI's runner-to-pipeline adapter, compiled in from src/cli (it is part of the program).
+cropsim_test(trial_adapter_tests
+  SOURCES trial_adapter_test.cpp ${PROJECT_SOURCE_DIR}/src/cli/trial_adapter.cpp
+  LIBS cropsim::trial cropsim::experiment cropsim::core)

@@ -103,9 +103,10 @@ TEST(LeafCompliance, ProbeDeflectsLeafWithGrowingForceAndLeafSpringsBack) {
     forces.push_back(w.ProbeForce().norm());
     angles.push_back(Angle(LeafDirectionInSegment(w, scene, 0), rest));
     max_angle = std::max(max_angle, angles.back());
-    // The hinge spring balances the probe: F s ≈ k Δθ (lever at the blade centre).
-    EXPECT_GT(forces.back() * s / (leaf.stiffness_Nm_per_rad * angles.back()), 0.5);
-    EXPECT_LT(forces.back() * s / (leaf.stiffness_Nm_per_rad * angles.back()), 2.0);
+    // The hinge spring balances the probe: F s ≈ k Δθ (lever at the blade centre), within
+    // 10 % (measured 1.05-1.07: gravity's moment on the blade changes with its angle).
+    const double balance = forces.back() * s / (leaf.stiffness_Nm_per_rad * angles.back());
+    EXPECT_NEAR(balance, 1.0, 0.10) << "depth " << depth;
   }
   for (size_t i = 1; i < forces.size(); ++i) {
     EXPECT_GT(angles[i], angles[i - 1]) << "deflection grows with probe depth";

@@ -10,7 +10,7 @@ set -u
 root=${1:?usage: include_walls_test.sh SOURCE_DIR}
 cd "$root" || exit 2
 status=0
-bullet='#include *[<"](bt[A-Z][A-Za-z]*\.h|LinearMath/|BulletCollision/|BulletDynamics/|btBulletDynamicsCommon\.h)'
+bullet='#include *[<"](bullet/|bt[A-Z][A-Za-z]*\.h|LinearMath/|BulletCollision/|BulletDynamics/|btBulletDynamicsCommon\.h)'
 check() {  # check FOLDER PATTERN WHY
   hits=$(grep -rnE "$2" "$1" --include='*.h' --include='*.hpp' --include='*.cpp' 2>/dev/null)
   if [ -n "$hits" ]; then
@@ -21,15 +21,15 @@ check() {  # check FOLDER PATTERN WHY
 }
 check planning "$bullet" "planning must run on a real robot: no Bullet"
 check perception "$bullet" "perception must run on a real sensor: no Bullet"
-check planning '#include *"sim/' "planning must not include sim/"
-check perception '#include *"sim/' "perception must not include sim/"
+check planning '#include *[<"](\.\./)*sim/' "planning must not include sim/"
+check perception '#include *[<"](\.\./)*sim/' "perception must not include sim/"
 check planning '#include *[<"](pcl/|opencv2/|octomap/)' "planning: no PCL, OpenCV or OctoMap"
-check src/core '#include *"(planning|sim|perception|datasets|trial|experiment)/' \
+check src/core '#include *[<"](\.\./)*(planning|sim|perception|datasets|trial|experiment)/' \
   "the core is below every module"
-check src/experiment '#include *"(sim|planning)/' "the experiment runner must not reach sim/ or planning/"
+check src/experiment '#include *[<"](\.\./)*(sim|planning)/' "the experiment runner must not reach sim/ or planning/"
 check src/experiment "$bullet" "the experiment runner: no Bullet"
 for dir in planning perception src datasets bench; do
-  check "$dir" '#include *"sim/(plant_joint|plant_tree_solver)\.h"' \
+  check "$dir" '#include *[<"](\.\./)*sim/(plant_joint|plant_tree_solver|world_impl)\.h' \
     "Bullet-typed sim headers are private to sim/"
 done
 [ $status -eq 0 ] && echo "include walls hold"
