@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "core/number_format.h"
 #include "experiment/report.h"
 
 namespace cropsim::experiment {
@@ -245,10 +246,10 @@ std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& 
     for (const auto& r : a.paired) {
       const auto& c = r.comparison;
       csv << r.factor << "," << r.level << "," << r.baseline << "," << r.stratum << "," << c.pairs
-          << "," << Fmt(c.level_rate, "%.6f") << "," << Fmt(c.baseline_rate, "%.6f") << ","
-          << Fmt(c.difference, "%.6f") << "," << Fmt(c.lo, "%.6f") << "," << Fmt(c.hi, "%.6f")
-          << "," << c.only_level << "," << c.only_baseline << "," << Fmt(c.mcnemar_p, "%.6g") << ","
-          << Fmt(Detectable(c), "%.6f") << "\n";
+          << "," << CsvNumber(c.level_rate) << "," << CsvNumber(c.baseline_rate) << ","
+          << CsvNumber(c.difference) << "," << CsvNumber(c.lo) << "," << CsvNumber(c.hi) << ","
+          << c.only_level << "," << c.only_baseline << "," << CsvNumber(c.mcnemar_p) << ","
+          << CsvNumber(Detectable(c)) << "\n";
     }
     files.push_back(p.string());
   }
@@ -260,11 +261,10 @@ std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& 
     for (const auto& r : a.logistic) {
       const auto& f = r.fit;
       csv << r.group << "," << f.n << "," << r.excluded << "," << (f.converged ? 1 : 0) << ","
-          << Fmt(f.b0, "%.8g") << "," << Fmt(f.b1, "%.8g") << "," << Fmt(f.se_b0, "%.6g") << ","
-          << Fmt(f.se_b1, "%.6g") << "," << Fmt(r.tolerance.value, "%.6g") << ","
-          << Fmt(r.tolerance.lo, "%.6g") << "," << Fmt(r.tolerance.hi, "%.6g") << ","
-          << (r.tolerance.reached ? 1 : 0) << "," << Fmt(r.x_max_m, "%.6g") << "," << f.note
-          << "\n";
+          << CsvNumber(f.b0) << "," << CsvNumber(f.b1) << "," << CsvNumber(f.se_b0) << ","
+          << CsvNumber(f.se_b1) << "," << CsvNumber(r.tolerance.value) << ","
+          << CsvNumber(r.tolerance.lo) << "," << CsvNumber(r.tolerance.hi) << ","
+          << (r.tolerance.reached ? 1 : 0) << "," << CsvNumber(r.x_max_m) << "," << f.note << "\n";
     }
     files.push_back(p.string());
   }
@@ -277,11 +277,11 @@ std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& 
     for (const auto& r : a.error_models) {
       const StemErrorModel& m = r.model;
       csv << r.group << "," << r.trials << "," << r.detected << ","
-          << Fmt(m.sigma_along_ray_m, "%.6g") << "," << Fmt(m.bias_along_ray_m, "%.6g") << ","
-          << Fmt(m.sigma_across_ray_m, "%.6g") << "," << Fmt(m.outlier_p, "%.6g") << ","
-          << Fmt(m.sigma_outlier_m, "%.6g") << "," << Fmt(m.sigma_tilt_deg, "%.6g") << ","
-          << Fmt(m.sigma_radius_m, "%.6g") << "," << Fmt(m.sigma_fruit_m, "%.6g") << ","
-          << Fmt(m.wrong_association_p, "%.6g") << "\n";
+          << CsvNumber(m.sigma_along_ray_m) << "," << CsvNumber(m.bias_along_ray_m) << ","
+          << CsvNumber(m.sigma_across_ray_m) << "," << CsvNumber(m.outlier_p) << ","
+          << CsvNumber(m.sigma_outlier_m) << "," << CsvNumber(m.sigma_tilt_deg) << ","
+          << CsvNumber(m.sigma_radius_m) << "," << CsvNumber(m.sigma_fruit_m) << ","
+          << CsvNumber(m.wrong_association_p) << "\n";
     }
     files.push_back(p.string());
   }
