@@ -176,6 +176,7 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
   }
   // Perception's error per crop and estimate level, fitted as the injected control draws it.
   const int estimate = FactorIndex(paths, "stem_estimate.mode");
+  const int noise = FactorIndex(paths, "camera.noise");
   {
     std::map<std::string, ErrorModelRow> groups_by_name;
     std::map<std::string, std::vector<StemErrorSample>> samples;
@@ -183,6 +184,7 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
       if (!r.perceived) continue;
       std::string g = r.crop;
       if (estimate >= 0) g += (g.empty() ? "" : ", ") + r.levels[estimate];
+      if (noise >= 0 && noise != estimate) g += (g.empty() ? "" : ", noise ") + r.levels[noise];
       ErrorModelRow& row = groups_by_name[g];
       row.group = g;
       ++row.trials;

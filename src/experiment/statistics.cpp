@@ -171,15 +171,17 @@ Tolerance ToleranceFromFit(const LogisticFit& fit, double drop, double x_max, ui
 }
 
 double DetectableDifference(int pairs, double discordant) {
-  if (pairs <= 0 || !(discordant > 0)) return 1.0;
+  if (pairs <= 0 || !(discordant >= 0)) return 1.0;
   constexpr double z_alpha = 1.959964, z_beta = 0.841621;  // two-sided 5 %, 80 % power
-  const double psi = std::min(1.0, discordant);
-  // n(δ) falls as δ grows: bisect for n(δ) = pairs on (0, ψ).
+  // A true difference δ makes at least δ of the pairs discordant: ψ = max(observed, δ), so a
+  // comparison with few discordant pairs still has a finite detectable difference.
   auto needed = [&](double d) {
+    const double psi = std::min(1.0, std::max(discordant, d));
     const double a = z_alpha * std::sqrt(psi) + z_beta * std::sqrt(std::max(0.0, psi - d * d));
     return a * a / (d * d);
   };
-  double lo = 1e-6, hi = psi;
+  // n(δ) falls as δ grows: bisect for n(δ) = pairs on (0, 1].
+  double lo = 1e-6, hi = 1.0;
   if (needed(hi) > pairs) return 1.0;
   for (int i = 0; i < 60; ++i) {
     const double mid = 0.5 * (lo + hi);

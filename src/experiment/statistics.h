@@ -64,8 +64,8 @@ Tolerance ToleranceFromFit(const LogisticFit& fit, double drop, double x_max, ui
 
 /// The smallest paired difference in success (a fraction) that an exact-enough McNemar test
 /// at two-sided α = 0.05 detects with 80 % power, for `pairs` pairs of which the share
-/// `discordant` disagree (Connor 1987: n = (z_α·√ψ + z_β·√(ψ − δ²))² / δ², solved for δ).
-/// 1 when nothing is detectable (no pairs, no discordance).
+/// `discordant` disagree (Connor 1987: n = (z_α·√ψ + z_β·√(ψ − δ²))² / δ², solved for δ,
+/// with ψ at least δ since a difference δ makes that share discordant). 1 without pairs.
 double DetectableDifference(int pairs, double discordant);
 
 /// Perception's stem-error sample of one condition, the way the injected control draws it.

@@ -110,7 +110,13 @@ TEST(DetectableDifference, MatchesConnorsSampleSizeAndShrinksWithMorePairs) {
   EXPECT_LT(DetectableDifference(600, 0.2), DetectableDifference(154, 0.2));
   EXPECT_GT(DetectableDifference(154, 0.4), DetectableDifference(154, 0.2));
   EXPECT_EQ(DetectableDifference(0, 0.2), 1.0);
-  EXPECT_EQ(DetectableDifference(100, 0.0), 1.0);
+  // No discordance observed: a true δ would make δ of the pairs discordant, ψ = δ; 60 pairs
+  // then detect (1.96·√δ + 0.8416·√(δ − δ²))² / δ² = 60 at δ ≈ 0.12.
+  const double d = DetectableDifference(60, 0.0);
+  const double n = std::pow(1.959964 * std::sqrt(d) + 0.841621 * std::sqrt(d - d * d), 2) / (d * d);
+  EXPECT_NEAR(n, 60, 0.01);
+  EXPECT_GT(d, 0.05);
+  EXPECT_LT(d, 0.2);
 }
 
 TEST(StemErrorModel, RecoversTheSigmasAndOutliersItWasDrawnFrom) {
