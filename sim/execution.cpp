@@ -125,6 +125,8 @@ const char* OutcomeName(Outcome outcome) {
       return "unreachable";
     case Outcome::kPlannerFailed:
       return "planner_failed";
+    case Outcome::kCutMissed:
+      return "cut_missed";
     case Outcome::kFruitKnockedOff:
       return "fruit_knocked_off";
     case Outcome::kSimulationDiverged:
@@ -193,7 +195,6 @@ ExecutionResult ExecuteTrajectory(World& world, const RobotModel& robot,
 ExecutionResult ExecuteHarvest(World& world, const RobotModel& robot,
                                const JointTrajectory& approach, const FruitRef& target,
                                const ExecutionOptions& o) {
-  (void)robot;
   std::string why;
   if (!o.IsValid(&why)) throw InputError("execution options: " + why);
   ExecutionResult r;
@@ -203,6 +204,7 @@ ExecutionResult ExecuteHarvest(World& world, const RobotModel& robot,
     r.cycle_time_s = world.time_s() - t0;
     r.contacts = world.contacts();
     r.fruits_knocked_off = world.FruitsKnockedOff();
+    r.swept_foliage_m3 = world.SweptFoliageVolume();
     return r;
   };
   auto w0 = Clock::now();
@@ -220,7 +222,8 @@ ExecutionResult ExecuteHarvest(World& world, const RobotModel& robot,
   r.grasp_position_error_m = r.p_TF_grasp.norm();
   // The jaws close along tool y: a fruit between the open fingers is pushed to the middle,
   // one under a finger is not (the overlap stays as error); along x and z nothing corrects.
-  const double free_y = std::max(0.0, 0.5 * (o.jaw_opening_m - world.FruitDiameter(target)));
+  const double opening = world.HasJaws() ? world.JawOpening() : o.jaw_opening_m;
+  const double free_y = std::max(0.0, 0.5 * (opening - world.FruitDiameter(target)));
   const double y_left = std::max(0.0, std::abs(r.p_TF_grasp.y()) - free_y);
   r.grasp_residual_m = std::hypot(r.p_TF_grasp.x(), y_left, r.p_TF_grasp.z());
   const double c = std::clamp(X_WT.linear().col(0).dot(X_WT_plan.linear().col(0)), -1.0, 1.0);
@@ -237,15 +240,31 @@ ExecutionResult ExecuteHarvest(World& world, const RobotModel& robot,
   }
 
   w0 = Clock::now();
+  // Close the jaws and hold while they grip (the fruit still on its peduncle), then cut
+  // where the cutter is, then carry back along the approach.
   world.Grasp(target);
-  world.CutPeduncle(target);
   JointTrajectory hold;
   hold.dt_s = approach.dt_s;
   hold.t_s = {0.0};
   hold.q = {approach.q.back()};
   hold.qdot = {Eigen::VectorXd::Zero(approach.q.back().size())};
-  if (!Track(world, hold, false, o.grasp_hold_s, false, target, o, &r, nullptr, nullptr) ||
-      !Track(world, approach, true, o.arrive_s, false, target, o, &r, nullptr, nullptr)) {
+  if (!Track(world, hold, false, o.grasp_hold_s, false, target, o, &r, nullptr, nullptr)) {
+    r.carry_wall_s = Since(w0);
+    return finish(sq, n);
+  }
+  if (robot.FindLink(o.cutter_link) >= 0) {
+    const Eigen::Vector3d p_WC = world.LinkPoseW(o.cutter_link).translation();
+    r.cut_distance_m = world.PeduncleDistance(target, p_WC);
+    if (r.cut_distance_m > o.cut_reach_m) {
+      r.outcome = Outcome::kCutMissed;
+      r.reason = "the cutter closed " + Fmt(r.cut_distance_m * 1000, 3) +
+                 " mm from the peduncle (reach " + Fmt(o.cut_reach_m * 1000, 3) + " mm)";
+      r.carry_wall_s = Since(w0);
+      return finish(sq, n);
+    }
+  }
+  world.CutPeduncle(target);
+  if (!Track(world, approach, true, o.arrive_s, false, target, o, &r, nullptr, nullptr)) {
     r.carry_wall_s = Since(w0);
     return finish(sq, n);
   }

@@ -20,6 +20,7 @@ enum class Outcome {
   kGraspMissed,
   kUnreachable,
   kPlannerFailed,
+  kCutMissed,
   kFruitKnockedOff,
   kSimulationDiverged,
   kInternalError,  // the trial threw: a bug in cropsim, recorded with its message and retried
@@ -36,9 +37,15 @@ struct ExecutionOptions {
   /// jaws centre a fruit that lies between them along their closing axis (tool y).
   double jaw_opening_m = 0.12;
   double hold_distance_m = 0.03;  // fruit centre to TCP at the drop point: still held
-  double grasp_hold_s = 0.2;      // gripper closing and cutting
-  double arrive_s = 0.1;          // servo settling at the end of the approach
-  int record_every = 0;           // keep every k-th executed configuration (0: none)
+  /// The cut parts the peduncle only where the cutter (this link of the gripper; built-in:
+  /// 45 mm above the TCP on top of the jaws) is within cut_reach_m of it, else cut_missed.
+  /// The reach is half the span of a scissor blade (CROPS' and SWEEPER's cutters close over
+  /// about 30 mm). A robot without the link cuts wherever it is (cut_distance_m −1).
+  std::string cutter_link = "cutter";
+  double cut_reach_m = 0.015;
+  double grasp_hold_s = 0.2;  // gripper closing and cutting
+  double arrive_s = 0.1;      // servo settling at the end of the approach
+  int record_every = 0;       // keep every k-th executed configuration (0: none)
   /// Called after every physics step of the motion (e.g. video frames); only reads.
   std::function<void(const World&)> on_step;
   /// False with the first bad field and its value in *why.
@@ -60,8 +67,10 @@ struct ExecutionResult {
   double cycle_time_s = 0;     // simulated time from the start of the motion to its end
   double approach_wall_s = 0;  // wall time of the approach and of grasp + carry
   double carry_wall_s = 0;
-  int steps = 0;               // physics steps of the motion
-  int fruits_knocked_off = 0;  // peduncles broken (not cut), target included
+  int steps = 0;                // physics steps of the motion
+  int fruits_knocked_off = 0;   // peduncles broken (not cut), target included
+  double cut_distance_m = -1;   // cutter to the peduncle at the cut (−1: no cut or no cutter)
+  double swept_foliage_m3 = 0;  // World::SweptFoliageVolume over the motion
   ContactSummary contacts{};
   std::vector<Eigen::VectorXd> q_executed;  // every record_every-th step
   std::vector<Eigen::Vector3d> p_W_tcp;     // TCP positions, every step

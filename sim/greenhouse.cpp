@@ -91,6 +91,8 @@ PlantSpec GrowStem(const CropConfig& c, const StemAxis& axis, Rng& rng) {
        z += Draw(rng, c.wire_pin_spacing_m))
     plant.wire_pin_z_m.push_back(z);
   plant.wire_pin_z_m.push_back(height - 0.5 * seg_len);
+  plant.wire_stiffness_N_per_m = c.wire_stiffness_N_per_m;
+  plant.wire_damping_ratio = c.wire_damping_ratio;
 
   // Leaves at the nodes, `leaf_density` of them per node on average.
   double phase = rng.Uniform(0, 2 * kPi);

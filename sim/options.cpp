@@ -63,6 +63,7 @@ bool ExecutionOptions::IsValid(std::string* why) const {
   c.Require(NonNegative(grasp_hold_s), "grasp_hold_s", grasp_hold_s, ">= 0 s");
   c.Require(NonNegative(arrive_s), "arrive_s", arrive_s, ">= 0 s");
   c.Require(record_every >= 0, "record_every", record_every, ">= 0");
+  c.Require(Positive(cut_reach_m), "cut_reach_m", cut_reach_m, "> 0 m");
   return c.Done(why);
 }
 

@@ -36,6 +36,20 @@ std::array<bool, 3> PlantJoint::SetImplicitSpring(double k, double c, double h) 
   return implicit_;
 }
 
+void PlantJoint::SetHorizontalPointSpring(double k, double c, double h) {
+  const btVector3 a1 = m_rbA.getCenterOfMassTransform().getBasis() * frame_a_.getOrigin();
+  const btVector3 a2 = m_rbB.getCenterOfMassTransform().getBasis() * frame_b_.getOrigin();
+  point_erp_ = h * k / (h * k + c);
+  for (int i = 0; i < 2; ++i) {
+    btVector3 e(0, 0, 0);
+    e[i] = 1;
+    const btVector3 ra = a1.cross(e), rb = a2.cross(e);
+    const btScalar inv = m_rbA.getInvMass() + ra.dot(m_rbA.getInvInertiaTensorWorld() * ra) +
+                         m_rbB.getInvMass() + rb.dot(m_rbB.getInvInertiaTensorWorld() * rb);
+    point_cfm_[i] = (inv > 0 ? 1 / inv : 0) / (h * (h * k + c));
+  }
+}
+
 void PlantJoint::SetPredicted(const btScalar* impulses, const Row* rows, int n, btScalar step_s) {
   predicted_rows_ = n;
   predicted_force_a_.setZero();
@@ -65,6 +79,10 @@ int PlantJoint::Rows(btScalar fps, btScalar erp, Row* rows) const {
     r.ang_b = -a2.cross(e);
     r.err = fps * erp * gap[i];
     r.cfm = 0;
+    if (point_erp_ >= 0 && i < 2) {
+      r.err = fps * point_erp_ * gap[i];
+      r.cfm = point_cfm_[i];
+    }
   }
   if (rows_ == 3) return 3;
   // Spring rows: (ω_A − ω_B)·axis driven by the rotation vector θ from A's joint frame to

@@ -36,6 +36,11 @@ class PlantJoint : public btTypedConstraint {
   /// the axes that got one.
   std::array<bool, 3> SetImplicitSpring(double k, double c, double h);
 
+  /// Softens the point rows along world x and y (z stays locked) into a backward-Euler
+  /// spring k [N/m] and damper c [N·s/m] about the built position, as SetImplicitSpring does
+  /// for rotations (a clip on a swaying wire).
+  void SetHorizontalPointSpring(double k, double c, double h);
+
   /// This step's rows at the bodies' current state (what the solver will see), at rate fps
   /// [1/s] and the world's ERP; returns their number.
   int Rows(btScalar fps, btScalar erp, Row* rows) const;
@@ -70,6 +75,8 @@ class PlantJoint : public btTypedConstraint {
   int rows_ = 3;
   btScalar erp_ = 0;
   btScalar cfm_[3] = {0, 0, 0};
+  btScalar point_erp_ = -1;         // < 0: the point is locked at the world ERP
+  btScalar point_cfm_[2] = {0, 0};  // x, y
   btJointFeedback feedback_;
   btScalar predicted_[kMaxRows] = {0, 0, 0, 0, 0, 0};
   Row predicted_row_[kMaxRows];

@@ -16,6 +16,7 @@ WorldOptions WorldOptionsFrom(const PhysicsConfig& physics) {
   wo.max_speed_m_s = physics.max_speed_m_s;
   wo.max_kinetic_energy_J = physics.max_kinetic_energy_J;
   wo.implicit_springs = physics.implicit_springs;
+  wo.plant_friction = physics.plant_friction;
   return wo;
 }
 
@@ -50,6 +51,11 @@ void World::SetJointTargets(const Eigen::VectorXd& q_d, const Eigen::VectorXd& q
 bool World::Step() {
   if (impl_->diverged) return false;
   for (const auto& s : impl_->springs) s.Apply();
+  if (impl_->pull_fruit.valid() && impl_->pull_force.squaredNorm() > 0) {
+    btRigidBody* b = impl_->plants[impl_->pull_fruit.plant].fruits[impl_->pull_fruit.fruit];
+    b->activate(true);
+    b->applyCentralForce(Bt(impl_->pull_force));
+  }
   if (impl_->options.exact_plant_joints) impl_->PredictPlantJoints();
   impl_->world->stepSimulation(impl_->dt, 0, impl_->dt);
   impl_->BreakOverloadedPeduncles();
@@ -144,8 +150,20 @@ void World::CutPeduncle(const FruitRef& f) {
 }
 
 void World::Grasp(const FruitRef& f) {
-  CROPSIM_CHECK(impl_->arm && !impl_->grip, "Grasp needs an arm and an open gripper");
+  CROPSIM_CHECK(impl_->arm && !impl_->grip && !impl_->jaws_closed,
+                "Grasp needs an arm and an open gripper");
   btRigidBody* fruit = impl_->plants[f.plant].fruits[f.fruit];
+  fruit->activate(true);
+  if (!impl_->jaw_motors.empty()) {
+    // The jaws close at a set speed until the force limit stalls them on the fruit: it is
+    // then held by friction alone.
+    for (auto* m : impl_->jaw_motors) {
+      m->setPositionTarget(0.0, 0.0);
+      m->setVelocityTarget(kJawSpeed_m_s, 1.0);
+    }
+    impl_->jaws_closed = true;
+    return;
+  }
   const int link = impl_->robot.dof() - 1;
   const btTransform T_WA = impl_->arm->getLink(link).m_cachedWorldTransform;
   const btTransform T_WF = fruit->getWorldTransform();
@@ -158,10 +176,41 @@ void World::Grasp(const FruitRef& f) {
   impl_->world->addMultiBodyConstraint(impl_->grip.get());
 }
 
-bool World::Holding() const { return impl_->grip != nullptr; }
+bool World::Holding() const { return impl_->grip != nullptr || impl_->jaws_closed; }
+
+bool World::HasJaws() const { return !impl_->jaws.empty(); }
+
+double World::JawOpening() const {
+  return impl_->jaws.empty() ? 0.0 : impl_->jaws[0].y_lo_m - impl_->jaws[1].y_hi_m;
+}
+
+void World::SetFruitPull(const FruitRef& f, const Eigen::Vector3d& force_W) {
+  impl_->pull_fruit = f;
+  impl_->pull_force = force_W;
+}
 
 const ContactSummary& World::contacts() const { return impl_->contacts; }
-void World::ResetContacts() { impl_->contacts = {}; }
+void World::ResetContacts() {
+  impl_->contacts = {};
+  impl_->touched_leaves.clear();
+}
+
+double World::SweptFoliageVolume() const {
+  double v = 0;
+  for (const auto& t : impl_->touched_leaves) v += t.area_m2 * t.displacement_m;
+  return v;
+}
+
+double World::PeduncleDistance(const FruitRef& f, const Eigen::Vector3d& p_W) const {
+  const FruitSpec& spec = impl_->scene.fruit(f);
+  const Eigen::Isometry3d X_WF = FruitPose(f);
+  const Eigen::Vector3d a = X_WF * Eigen::Vector3d(0, 0, 0.5 * spec.length_m);
+  const Eigen::Vector3d b = X_WF * Eigen::Vector3d(spec.p_W_attach - spec.p_W_center);
+  const Eigen::Vector3d ab = b - a;
+  const double t =
+      ab.squaredNorm() > 0 ? std::clamp((p_W - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+  return (p_W - (a + t * ab)).norm();
+}
 
 int World::FruitsKnockedOff() const {
   int n = 0;
@@ -176,6 +225,7 @@ void World::SetProbe(const Eigen::Vector3d& p_W, double radius_m) {
   X.translation() = p_W;
   if (!impl_->probe) {
     auto* shape = impl_->MakeShape<btSphereShape>(kPlantMargin_m, radius_m);
+    shape->setUserIndex(kShapeActor);
     impl_->probe_state = std::make_unique<btDefaultMotionState>(Bt(X));
     btRigidBody::btRigidBodyConstructionInfo info(0, impl_->probe_state.get(), shape);
     auto body = std::make_unique<btRigidBody>(info);

@@ -44,6 +44,9 @@ struct WorldOptions {
   double sleep_linear_m_s = 0.02;     // a plant island at rest below these speeds for 2 s
   double sleep_angular_rad_s = 0.05;  // sleeps (Bullet's deactivation) until touched
   bool allow_sleeping = true;         // resting plant parts sleep until touched (Bullet islands)
+  double plant_friction = 0.6;        // Coulomb coefficient of plant parts [-]
+  bool plant_contacts = true;         // false: plant parts never meet each other (tests of the
+                                      // joint solver alone)
   /// False with the first bad field and its value in *why (e.g. rate_hz 0 would divide by 0).
   bool IsValid(std::string* why) const;
 };
@@ -126,14 +129,31 @@ class World {
   Eigen::Vector3d StemAxisAt(int plant, double z) const;
 
   bool PeduncleIntact(const FruitRef& fruit) const;
+  /// Distance from p_W to the fruit's peduncle as it is now: the segment from the fruit's top
+  /// to its node on the stem (both carried by the fruit's pose) [m].
+  double PeduncleDistance(const FruitRef& fruit, const Eigen::Vector3d& p_W) const;
   void CutPeduncle(const FruitRef& fruit);
   /// Closes the gripper: a force-limited fixed constraint from the TCP link to the fruit.
   void Grasp(const FruitRef& fruit);
   bool Holding() const;
+  /// True if the gripper has a jaw pair (two fingers on the TCP's frame, one to each side of
+  /// the approach axis): Grasp closes them as prismatic joints of the arm with the force limit
+  /// options.grip_force_N, and the fruit is held by friction. Otherwise Grasp is a weld
+  /// capped at that force.
+  bool HasJaws() const;
+  /// Free width between the open fingers across y_T, from the URDF (0: no jaws) [m].
+  double JawOpening() const;
+  /// A steady external force on a fruit's centre from the next step on (tests: pull it out
+  /// of the jaws); zero removes it.
+  void SetFruitPull(const FruitRef& fruit, const Eigen::Vector3d& force_W);
 
   /// Contacts of the arm with the world since construction (or the last reset).
   const ContactSummary& contacts() const;
   void ResetContacts();
+  /// Foliage the arm pushed aside since construction (or the last reset) [m³]: for every
+  /// leaf the arm touched, its blade area times the largest displacement of the blade's
+  /// centre from where it was at the first touch. Recorded, never a failure.
+  double SweptFoliageVolume() const;
   /// Number of fruits whose peduncle broke (not cut).
   int FruitsKnockedOff() const;
 

@@ -4,8 +4,43 @@
 
 namespace cropsim::sim {
 
+std::vector<World::Impl::JawSpec> World::Impl::FindJaws(const RobotModel& robot) {
+  // Fingers: boxes on the TCP's moving frame that lie to one side of the approach axis
+  // (their y_T range excludes 0) and reach ahead of the TCP (as planning/gripper.h).
+  const int n = robot.dof();
+  const Eigen::Isometry3d X_TN = robot.X_NT.inverse();
+  std::vector<JawSpec> left, right;
+  for (int li = 0; li < static_cast<int>(robot.links.size()); ++li) {
+    const LinkModel& l = robot.links[li];
+    if (l.frame != n) continue;
+    for (int si = 0; si < static_cast<int>(l.shapes.size()); ++si) {
+      const LinkModel::Shape& s = l.shapes[si];
+      if (s.type != "box") continue;
+      const Eigen::Isometry3d X_TS = X_TN * l.X_FL * s.X_LS;
+      const Eigen::Vector3d half = (X_TS.linear().cwiseAbs() * (0.5 * s.size));
+      const Eigen::Vector3d c = X_TS.translation();
+      if (c.x() + half.x() <= 0) continue;
+      JawSpec jaw{li, si, 0, c.y() - half.y(), c.y() + half.y()};
+      if (jaw.y_lo_m > 0) {
+        jaw.side = 1;
+        left.push_back(jaw);
+      } else if (jaw.y_hi_m < 0) {
+        jaw.side = -1;
+        right.push_back(jaw);
+      }
+    }
+  }
+  if (left.size() != 1 || right.size() != 1) return {};  // no jaw pair: the grasp is a weld
+  return {left[0], right[0]};
+}
+
 void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
   const int n = robot.dof();
+  jaws = FindJaws(robot);
+  auto is_jaw_shape = [&](int li, int si) {
+    return std::any_of(jaws.begin(), jaws.end(),
+                       [&](const JawSpec& j) { return j.link == li && j.shape == si; });
+  };
   // Mass, centre of mass and inertia of every moving frame (links fixed to it lumped).
   std::vector<double> mass(n + 1, 0.0);
   com_F.assign(n + 1, Eigen::Vector3d::Zero());
@@ -34,7 +69,8 @@ void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
     return Bt(I.cwiseMax(1e-6));
   };
   const btVector3 base_inertia = diag(0);
-  arm = std::make_unique<btMultiBody>(n, mass[0], base_inertia, true, false);
+  const int n_links = n + static_cast<int>(jaws.size());
+  arm = std::make_unique<btMultiBody>(n_links, mass[0], base_inertia, true, false);
   Eigen::Isometry3d X_WB0 = scene.X_WB;
   X_WB0.translation() += scene.X_WB.linear() * com_F[0];
   arm->setBaseWorldTransform(Bt(X_WB0));
@@ -52,6 +88,19 @@ void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
       arm->setupRevolute(i, mass[i + 1], I, i - 1, rot_parent_to_this, Bt(j.axis_J),
                          parent_com_to_pivot, pivot_to_com, true);
     }
+  }
+  // The jaws: one prismatic link per finger on the TCP's frame, closing along y_T (the finger
+  // box's centre is the pivot at q = 0, the open pose of the URDF). A token mass each: the
+  // gripper's mass stays on its frame.
+  const Eigen::Vector3d y_N = robot.X_NT.linear().col(1);
+  for (size_t k = 0; k < jaws.size(); ++k) {
+    const LinkModel& l = robot.links[jaws[k].link];
+    const Eigen::Isometry3d X_NS = l.X_FL * l.shapes[jaws[k].shape].X_LS;
+    const btVector3 I(kJawMass_kg * 1e-4, kJawMass_kg * 1e-4, kJawMass_kg * 1e-4);
+    arm->setupPrismatic(n + static_cast<int>(k), kJawMass_kg, I, n - 1, btQuaternion::getIdentity(),
+                        Bt(Eigen::Vector3d(-jaws[k].side * y_N)),
+                        Bt(Eigen::Vector3d(X_NS.translation() - com_F[n])), btVector3(0, 0, 0),
+                        true);
   }
   arm->finalizeMultiDof();
   arm->setHasSelfCollision(true);
@@ -71,9 +120,12 @@ void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
   int rank = 0;
   for (int frame : geometry_frames) {
     auto* compound = MakeShape<btCompoundShape>(kArmMargin_m);
-    for (const auto& l : robot.links) {
+    for (int li = 0; li < static_cast<int>(robot.links.size()); ++li) {
+      const LinkModel& l = robot.links[li];
       if (l.frame != frame) continue;
-      for (const auto& s : l.shapes) {
+      for (int si = 0; si < static_cast<int>(l.shapes.size()); ++si) {
+        if (is_jaw_shape(li, si)) continue;  // on its jaw link below
+        const LinkModel::Shape& s = l.shapes[si];
         btCollisionShape* shape = nullptr;
         if (s.type == "box") {
           shape = MakeShape<btBoxShape>(kArmMargin_m, Bt(Eigen::Vector3d(0.5 * s.size)));
@@ -89,6 +141,7 @@ void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
         }
         Eigen::Isometry3d X_CS = l.X_FL * s.X_LS;  // in the link's centre-of-mass frame C
         X_CS.translation() -= com_F[frame];
+        shape->setUserIndex(kShapeActor);
         compound->addChildShape(Bt(X_CS), shape);
       }
     }
@@ -97,7 +150,7 @@ void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
     col->setUserIndex(kArm);
     col->setUserIndex2(rank++);
     col->setUserIndex3(frame);
-    col->setFriction(0.5);
+    col->setFriction(kArmFriction);
     const btTransform T =
         frame == 0 ? arm->getBaseWorldTransform() : arm->getLink(frame - 1).m_cachedWorldTransform;
     col->setWorldTransform(T);
@@ -107,6 +160,29 @@ void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
     } else {
       arm->getLink(frame - 1).m_collider = col.get();
     }
+    world->addCollisionObject(col.get(), btBroadphaseProxy::DefaultFilter,
+                              btBroadphaseProxy::AllFilter);
+    colliders.push_back(std::move(col));
+  }
+  for (size_t k = 0; k < jaws.size(); ++k) {
+    const LinkModel& l = robot.links[jaws[k].link];
+    const LinkModel::Shape& s = l.shapes[jaws[k].shape];
+    auto* compound = MakeShape<btCompoundShape>(kArmMargin_m);
+    auto* box = MakeShape<btBoxShape>(kArmMargin_m, Bt(Eigen::Vector3d(0.5 * s.size)));
+    box->setUserIndex(kShapeActor);
+    Eigen::Isometry3d X_JS = Eigen::Isometry3d::Identity();  // the link frame sits at the box
+    X_JS.linear() = (l.X_FL * s.X_LS).linear();
+    compound->addChildShape(Bt(X_JS), box);
+    const int link = n + static_cast<int>(k);
+    auto col = std::make_unique<btMultiBodyLinkCollider>(arm.get(), link);
+    col->setCollisionShape(compound);
+    col->setUserIndex(kArm);
+    col->setUserIndex2(rank - 1);  // the gripper's rank: no contact with its palm or wrist
+    col->setSpinningFriction(kJawSpinningFriction);
+    col->setUserIndex3(n);
+    col->setFriction(kArmFriction);
+    col->setWorldTransform(arm->getLink(link).m_cachedWorldTransform);
+    arm->getLink(link).m_collider = col.get();
     world->addCollisionObject(col.get(), btBroadphaseProxy::DefaultFilter,
                               btBroadphaseProxy::AllFilter);
     colliders.push_back(std::move(col));
@@ -128,6 +204,22 @@ void World::Impl::BuildArm(const Eigen::VectorXd& q0) {
       world->addMultiBodyConstraint(limit.get());
       arm_constraints.push_back(std::move(limit));
     }
+  }
+  // Jaw servos: open (held at q = 0) until Grasp closes them with the force limit. The
+  // stroke ends 5 mm short of the middle.
+  for (size_t k = 0; k < jaws.size(); ++k) {
+    const int link = n + static_cast<int>(k);
+    const double stroke = std::max(0.0, std::abs(k == 0 ? jaws[0].y_lo_m : jaws[1].y_hi_m) - 0.005);
+    auto motor =
+        std::make_unique<btMultiBodyJointMotor>(arm.get(), link, 0.0, options.grip_force_N * dt);
+    motor->setPositionTarget(0.0, options.motor_kp);
+    motor->setVelocityTarget(0.0, 1.0);
+    jaw_motors.push_back(motor.get());
+    world->addMultiBodyConstraint(motor.get());
+    arm_constraints.push_back(std::move(motor));
+    auto limit = std::make_unique<btMultiBodyJointLimitConstraint>(arm.get(), link, 0.0, stroke);
+    world->addMultiBodyConstraint(limit.get());
+    arm_constraints.push_back(std::move(limit));
   }
 }
 

@@ -1,3 +1,4 @@
+#include <numbers>
 #include <sstream>
 
 #include "sim/world_impl.h"
@@ -75,12 +76,27 @@ void World::Impl::RecordContacts() {
       arm_part = b;
     }
     if (cat < 0) continue;
+    if (cat == static_cast<int>(ContactCategory::kLeaves)) {
+      const auto* leaf = static_cast<const btRigidBody*>(a->getUserIndex() == kLeaf ? a : b);
+      const bool known = std::any_of(touched_leaves.begin(), touched_leaves.end(),
+                                     [&](const TouchedLeaf& t) { return t.body == leaf; });
+      if (!known) {
+        const LeafSpec& spec = scene.plants[leaf->getUserIndex2()].leaves[leaf->getUserIndex3()];
+        touched_leaves.push_back({leaf,
+                                  std::numbers::pi / 4 * spec.blade_length_m * spec.blade_width_m,
+                                  leaf->getCenterOfMassPosition(), 0.0});
+      }
+    }
     impulse[cat] += sum;
     if (sum > strongest[cat]) {
       strongest[cat] = sum;
       strongest_frame[cat] = arm_part->getUserIndex3();
     }
   }
+  for (auto& t : touched_leaves)  // the blade's centre is the leaf body's centre of mass
+    t.displacement_m =
+        std::max(t.displacement_m,
+                 static_cast<double>((t.body->getCenterOfMassPosition() - t.p_W_first).length()));
   const int gap_steps = std::max(1, static_cast<int>(std::lround(kContactEpisodeGap_s / dt)));
   for (int c = 0; c < kContactCategoryCount; ++c) {
     ContactStats& s = contacts[c];
@@ -176,7 +192,9 @@ void World::Impl::CheckDivergence() {
   if (arm) {
     for (int i = 0; i < arm->getNumLinks(); ++i) {
       if (!std::isfinite(arm->getJointPos(i)) || !std::isfinite(arm->getJointVel(i))) {
-        diverged = "NaN in arm joint " + robot.joints[i].name;
+        diverged =
+            "NaN in arm joint " +
+            (i < robot.dof() ? robot.joints[i].name : "jaw " + std::to_string(i - robot.dof()));
         return;
       }
     }

@@ -4,6 +4,8 @@
 /// world_render.cpp). Private to sim/: Bullet types stay out of the public headers.
 #include <btBulletDynamicsCommon.h>
 
+#include <BulletCollision/CollisionDispatch/btCompoundCollisionAlgorithm.h>
+#include <BulletCollision/CollisionDispatch/btCompoundCompoundCollisionAlgorithm.h>
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -32,6 +34,14 @@ namespace world_detail {
 constexpr double kGravity = 9.81;
 constexpr double kPlantMargin_m = 0.0005;  // thin leaves: Bullet's default 4 cm would swallow them
 constexpr double kArmMargin_m = 0.002;
+constexpr double kArmFriction = 0.5;    // Bullet multiplies it with a plant part's (0.6): 0.3
+constexpr double kJawMass_kg = 0.05;    // each jaw link (the gripper's mass stays on its frame)
+constexpr double kJawSpeed_m_s = 0.15;  // closing speed of each jaw
+// Torsional friction of a finger pad on a fruit (Bullet multiplies the two bodies' spinning
+// friction: 0.05 × 0.06 = 0.003 m, the (2/3) μ r of a pad of radius 15 mm at μ 0.3). Without
+// it a pinch between two pads is a free hinge and the fruit swings about the jaw axis.
+constexpr double kJawSpinningFriction = 0.05;
+constexpr double kFruitSpinningFriction = 0.06;
 
 // What a collision object is (its user index); user index 2 is the arm frame's geometry rank
 // or the plant index, user index 3 the element index within the plant.
@@ -54,9 +64,13 @@ inline Eigen::Isometry3d Ei(const btTransform& T) {
 }
 
 /// Broadphase filter: the arm (and the probe) meets everything; arm links meet each other
-/// only two geometry frames apart (as RobotModel::collision_pairs); plant parts never meet
-/// each other (they are joined or interpenetrate by design), and only fruits (which can fall)
-/// meet the ground: leaves hang well above it, and plane pairs cost a narrowphase each.
+/// only two geometry frames apart (as RobotModel::collision_pairs). Plants touch: fruits meet
+/// stems (their own included), other fruits, leaves and the ground (the support wire runs
+/// inside the stem's cylinder from the clips up to the head, so a fruit meets it as the
+/// stem). Leaves with leaves or stems, and stems with stems, stay off for speed: a blade is
+/// light and sprung, so those contacts would cost narrowphase pairs at every node without
+/// changing where a fruit or a stem is. Leaves hang well above the ground, and plane pairs
+/// cost a narrowphase each.
 struct PartFilter : btOverlapFilterCallback {
   bool needBroadphaseCollision(btBroadphaseProxy* p0, btBroadphaseProxy* p1) const override {
     const auto* a = static_cast<const btCollisionObject*>(p0->m_clientObject);
@@ -71,13 +85,25 @@ struct PartFilter : btOverlapFilterCallback {
       // The arm's base stands on the ground.
       return !(other == kGround && actor->getUserIndex() == kArm && actor->getUserIndex2() == 0);
     }
-    if (ca == kGround || cb == kGround) {
-      const int other = ca == kGround ? cb : ca;
-      return other == kFruit;
-    }
-    return false;
+    if (ca == kGround || cb == kGround) return ca == kFruit || cb == kFruit;
+    return plant_contacts && (ca == kFruit || cb == kFruit);
   }
+  bool plant_contacts = true;
 };
+
+/// Tags on collision shapes (btCollisionShape user index) for the per-child filter.
+enum ShapeTag { kShapePeduncle = 1, kShapeActor = 2 };
+
+/// Per-child filter of compound shapes (Bullet's gCompoundChildShapePairCallback and its
+/// compound-compound twin): the peduncle, child 1 of its fruit's compound, meets only the
+/// arm and the probe. It runs from the fruit's top to the node on its stem, so against plant
+/// parts it would fight the joint it stands for; the fruit's body (child 0) meets its stem.
+inline bool ChildShapesMayCollide(const btCollisionShape* s0, const btCollisionShape* s1) {
+  const int t0 = s0->getUserIndex(), t1 = s1->getUserIndex();
+  if (t0 == kShapePeduncle) return t1 == kShapeActor;
+  if (t1 == kShapePeduncle) return t0 == kShapeActor;
+  return true;
+}
 
 /// Rotational spring damping from a damping ratio: c = 2ζ √(k I) [N·m·s/rad].
 inline double Damping(double ratio, double k, double inertia) {
@@ -135,20 +161,52 @@ struct World::Impl {
   std::vector<std::unique_ptr<btMultiBodyConstraint>> arm_constraints;
   std::vector<btMultiBodyJointMotor*> motors;
   std::vector<Eigen::Vector3d> com_F;  // centre of mass of each moving frame, in that frame
-  std::unique_ptr<btMultiBodyFixedConstraint> grip;
+  std::unique_ptr<btMultiBodyFixedConstraint> grip;  // robots without a jaw pair: a weld
+  /// A finger of the gripper (a box on the TCP's frame to one side of the approach axis),
+  /// driven as a prismatic jaw link after the arm's joints: link and shape indices in the
+  /// robot model, side +1 (+y_T) or −1, and its y_T range in the open pose [m].
+  struct JawSpec {
+    int link = -1, shape = -1;
+    double side = 0;
+    double y_lo_m = 0, y_hi_m = 0;
+  };
+  static std::vector<JawSpec> FindJaws(const RobotModel& robot);
+  std::vector<JawSpec> jaws;  // empty, or {+y finger, −y finger}
+  std::vector<btMultiBodyJointMotor*> jaw_motors;
+  bool jaws_closed = false;
+  FruitRef pull_fruit;
+  Eigen::Vector3d pull_force = Eigen::Vector3d::Zero();
   mutable RobotData data;
 
   FruitRef target;
   ContactSummary contacts{};
+  // Leaves the arm touched: body, blade area [m²], blade centre at the first touch, and the
+  // largest displacement from it so far [m].
+  struct TouchedLeaf {
+    const btRigidBody* body;
+    double area_m2;
+    btVector3 p_W_first;
+    double displacement_m;
+  };
+  std::vector<TouchedLeaf> touched_leaves;
   std::optional<std::string> diverged;
   int steps = 0;
 
   Impl(const SceneSpec& s, const RobotModel& r, const WorldOptions& o)
       : scene(s), robot(r), options(o), data(r) {
     dt = 1.0 / options.rate_hz;
+    // Bullet's per-child filters are process globals: set once (the same pure function for
+    // every world and thread).
+    static const bool filters_set = [] {
+      gCompoundChildShapePairCallback = &ChildShapesMayCollide;
+      gCompoundCompoundChildShapePairCallback = &ChildShapesMayCollide;
+      return true;
+    }();
+    (void)filters_set;
     world = std::make_unique<btMultiBodyDynamicsWorld>(&dispatcher, &broadphase, &solver, &config);
     world->setGravity(btVector3(0, 0, -kGravity));
     world->getSolverInfo().m_numIterations = options.solver_iterations;
+    filter.plant_contacts = options.plant_contacts;
     world->getPairCache()->setOverlapFilterCallback(&filter);
   }
 
@@ -166,7 +224,7 @@ struct World::Impl {
                        const Eigen::Isometry3d& X_W, Part part, int index2, int index3) {
     btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr, shape, Bt(inertia));
     info.m_startWorldTransform = Bt(X_W);
-    info.m_friction = 0.6;
+    info.m_friction = options.plant_friction;
     info.m_linearDamping = 0.05;  // air drag, keeps resting parts from creeping
     info.m_angularDamping = 0.05;
     auto body = std::make_unique<btRigidBody>(info);

@@ -70,6 +70,16 @@ void World::Impl::BuildPlant(int p) {
     btTransform T_WP = btTransform::getIdentity();
     T_WP.setOrigin(Bt(scene.StemAxisAt(p, z)));
     auto pin = std::make_unique<PlantJoint>(*pb.stem[i], nullptr, *anchor, T_WP);
+    if (plant.wire_stiffness_N_per_m > 0) {
+      // Damping from the plant's mass shared out over its clips.
+      double m = 0;
+      for (const auto& s : plant.stem) m += s.mass_kg;
+      for (const auto& f : plant.fruits) m += f.mass_kg;
+      for (const auto& l : plant.leaves) m += l.mass_kg;
+      m /= static_cast<double>(plant.wire_pin_z_m.size());
+      const double k = plant.wire_stiffness_N_per_m;
+      pin->SetHorizontalPointSpring(k, 2 * plant.wire_damping_ratio * std::sqrt(k * m), dt);
+    }
     pin->setOverrideNumSolverIterations(options.plant_solver_iterations);
     world->addConstraint(pin.get(), true);
     joints.push_back(std::move(pin));
@@ -138,6 +148,7 @@ void World::Impl::BuildFruit(int p, int f, PlantBodies* pb) {
     X.translation() = top + 0.5 * ped;
     X.linear() =
         Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ped).toRotationMatrix();
+    peduncle->setUserIndex(kShapePeduncle);
     compound->addChildShape(Bt(X), peduncle);
   }
   const double m = fruit.mass_kg;
@@ -146,6 +157,7 @@ void World::Impl::BuildFruit(int p, int f, PlantBodies* pb) {
   Eigen::Isometry3d X_WF = Eigen::Isometry3d::Identity();
   X_WF.translation() = fruit.p_W_center;
   btRigidBody* body = AddBody(m, inertia, compound, X_WF, kFruit, p, f);
+  body->setSpinningFriction(kFruitSpinningFriction);  // meets only the jaws' (others have 0)
   Eigen::Isometry3d X_WA = Eigen::Isometry3d::Identity();
   X_WA.translation() = fruit.p_W_attach;
   const double k = fruit.stiffness_Nm_per_rad;

@@ -102,6 +102,8 @@ void ReadCrop(YamlMap& m, CropConfig* c) {
   ReadRange(m, "peduncle_drop_deg", &c->peduncle_drop_deg, false, 0, 89);
   ReadPositive(m, "peduncle_break_force_N", &c->peduncle_break_force_N);
   ReadRange(m, "wire_pin_spacing_m", &c->wire_pin_spacing_m, true, 0.05, 5);
+  m.Read("wire_stiffness_N_per_m", &c->wire_stiffness_N_per_m, 0, 1e6);
+  m.Read("wire_damping_ratio", &c->wire_damping_ratio, 0, 10);
   m.Read("stems_per_plant", &c->stems_per_plant, 1, 2);
   ReadRange(m, "stem_tilt_deg", &c->stem_tilt_deg, false, 0, 30);
   ReadPositive(m, "stem_density_kg_m3", &c->stem_density_kg_m3);
@@ -253,6 +255,7 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     ReadPositive(*m, "grasp_angle_deg", &t.grasp_angle_deg, 180);
     ReadPositive(*m, "stem_damage_force_N", &t.stem_damage_force_N);
     ReadPositive(*m, "hold_distance_m", &t.hold_distance_m, 1);
+    ReadPositive(*m, "cut_reach_m", &t.cut_reach_m, 1);
     m->Finish();
   }
   if (auto m = root.Child("physics")) {
@@ -266,6 +269,7 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     ReadPositive(*m, "max_speed_m_s", &p.max_speed_m_s);
     ReadPositive(*m, "max_kinetic_energy_J", &p.max_kinetic_energy_J);
     m->Read("implicit_springs", &p.implicit_springs);
+    m->Read("plant_friction", &p.plant_friction, 0, 10);
     m->Finish();
   }
   if (root.Has("camera")) {
@@ -362,6 +366,8 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   c["peduncle_drop_deg"] = RangeNode(k.peduncle_drop_deg);
   c["peduncle_break_force_N"] = k.peduncle_break_force_N;
   c["wire_pin_spacing_m"] = RangeNode(k.wire_pin_spacing_m);
+  c["wire_stiffness_N_per_m"] = k.wire_stiffness_N_per_m;
+  c["wire_damping_ratio"] = k.wire_damping_ratio;
   c["stems_per_plant"] = k.stems_per_plant;
   c["stem_tilt_deg"] = RangeNode(k.stem_tilt_deg);
   c["stem_density_kg_m3"] = k.stem_density_kg_m3;
@@ -408,6 +414,7 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   const ThresholdConfig& t = s.thresholds;
   doc["thresholds"]["grasp_position_m"] = t.grasp_position_m;
   doc["thresholds"]["grasp_angle_deg"] = t.grasp_angle_deg;
+  doc["thresholds"]["cut_reach_m"] = t.cut_reach_m;
   doc["thresholds"]["stem_damage_force_N"] = t.stem_damage_force_N;
   doc["thresholds"]["hold_distance_m"] = t.hold_distance_m;
   const PhysicsConfig& p = s.physics;
@@ -420,6 +427,7 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   doc["physics"]["max_speed_m_s"] = p.max_speed_m_s;
   doc["physics"]["max_kinetic_energy_J"] = p.max_kinetic_energy_J;
   doc["physics"]["implicit_springs"] = p.implicit_springs;
+  doc["physics"]["plant_friction"] = p.plant_friction;
   // Written only when given, so that scenarios without a camera keep their digest.
   for (const CameraConfig& c : s.cameras) {
     YAML::Node n;

@@ -65,6 +65,12 @@ struct CropConfig {
   Range peduncle_drop_deg{15, 75};     // peduncle below the horizontal, node → fruit top
   double peduncle_break_force_N = 40;  // fruit knocked off above this pull
   Range wire_pin_spacing_m{0.5, 1.0};
+  // The support wire sways: each clip holds the stem on a horizontal spring (vertically it
+  // hangs rigidly). A taut twine of tension T pulled sideways at a from its top hook and b from
+  // its bottom one has k = T (1/a + 1/b); the twine carries the plant, T ≈ 20-40 N for a
+  // 2-4 kg pepper plant, and a clip sits about 1 m from either end: k ≈ 40-80 N/m. 0: rigid.
+  double wire_stiffness_N_per_m = 60;
+  double wire_damping_ratio = 0.3;
   int stems_per_plant = 1;    // 2: a V-system, two stems from one foot, each on its wire
   Range stem_tilt_deg{0, 0};  // V-system: each stem leans this far from vertical, the two
                               // of a plant to opposite sides across the row (±x)
@@ -144,6 +150,7 @@ struct ThresholdConfig {
   /// are recorded (contacts.*), never failures.
   double stem_damage_force_N = 8;
   double hold_distance_m = 0.03;  // fruit centre to TCP at the drop point: still held
+  double cut_reach_m = 0.015;     // cutter to peduncle for the cut to part it (else cut_missed)
 };
 
 struct PhysicsConfig {
@@ -157,6 +164,8 @@ struct PhysicsConfig {
   double max_kinetic_energy_J = 50;  // plants' kinetic energy above: diverged
   bool implicit_springs = true;      // false: explicit spring rows, unstable for stiff parts
                                      // at low rates (exists to test divergence detection)
+  double plant_friction = 0.6;       // Coulomb coefficient of plant parts (Bullet multiplies
+                                     // it by the other body's: the arm's is 0.5)
 };
 
 /// A depth camera (parameters.md "Depth sensor noise"; sim::DepthCamera renders it). In YAML

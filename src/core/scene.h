@@ -56,8 +56,10 @@ struct FruitSpec {
 struct PlantSpec {
   Eigen::Vector2d p_W_base = Eigen::Vector2d::Zero();  // stem foot on the ground (x, y) [m]
   int root = 0;  // the plant this stem grows from: the stems of a V-system share it
-  std::vector<StemSegment> stem;          // bottom → top
-  std::vector<double> wire_pin_z_m;       // heights where the stem is tied [m]
+  std::vector<StemSegment> stem;      // bottom → top
+  std::vector<double> wire_pin_z_m;   // heights where the stem is tied [m]
+  double wire_stiffness_N_per_m = 0;  // each clip's horizontal spring (0: rigid)
+  double wire_damping_ratio = 0.3;
   double stem_stiffness_Nm_per_rad = 10;  // per joint between segments
   double stem_damping_ratio = 0.3;
   std::vector<LeafSpec> leaves;

@@ -116,6 +116,8 @@ const std::vector<Field<TrialRecord>>& RecordFields() {
       {"cycle_time_s", &R::cycle_time_s},
       {"view_time_s", &R::view_time_s},
       {"fruits_knocked_off", &R::fruits_knocked_off},
+      {"cut_distance_m", &R::cut_distance_m},
+      {"swept_foliage_m3", &R::swept_foliage_m3},
   };
   return fields;
 }

@@ -76,8 +76,10 @@ struct TrialRecord {
   double view_time_s = 0;   // simulated time of the viewing motion (perceived)
   nlohmann::json contacts;  // per category, sim's serialisation
   int fruits_knocked_off = 0;
-  nlohmann::json physics;  // rates, bodies, settling
-  nlohmann::json look;     // perceived: the viewing poses, frames and contacts; else null
+  double cut_distance_m = -1;   // cutter to the peduncle when it closed (−1: no cut)
+  double swept_foliage_m3 = 0;  // leaves pushed aside: blade area × displacement, summed
+  nlohmann::json physics;       // rates, bodies, settling
+  nlohmann::json look;          // perceived: the viewing poses, frames and contacts; else null
   /// Wall-clock seconds per stage: the only non-deterministic part; empty when left out.
   std::map<std::string, double> timings_s;
 

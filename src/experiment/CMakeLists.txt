@@ -3,10 +3,11 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/experiments/stem-error.yaml CROPSIM_EXP_ST
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/experiments/smoke.yaml CROPSIM_EXP_SMOKE)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/experiments/reach.yaml CROPSIM_EXP_REACH)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/experiments/stem-detection.yaml CROPSIM_EXP_STEM_DETECTION)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/experiments/sensitivity.yaml CROPSIM_EXP_SENSITIVITY)
 configure_file(builtin_experiments.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_experiments.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   experiments/stem-error.yaml experiments/smoke.yaml experiments/reach.yaml
-  experiments/stem-detection.yaml)
+  experiments/stem-detection.yaml experiments/sensitivity.yaml)
 
 add_library(cropsim_experiment
   experiment.cpp

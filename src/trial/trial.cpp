@@ -585,6 +585,7 @@ bool StageExecute(TrialRun& r) {
   eo.grasp_angle_rad = s.thresholds.grasp_angle_deg * std::numbers::pi / 180;
   eo.stem_damage_force_N = s.thresholds.stem_damage_force_N;
   eo.hold_distance_m = s.thresholds.hold_distance_m;
+  eo.cut_reach_m = s.thresholds.cut_reach_m;
   eo.grasp_hold_s = s.physics.grasp_hold_s;
   if (!r.options.snapshot_png.empty()) eo.record_every = 12;  // the arm as simulated, drawn
   const Planned& p = *r.chosen;
@@ -619,6 +620,8 @@ void StageEvaluate(TrialRun& r) {
   rec.cycle_time_s = rec.view_time_s + ex.cycle_time_s;
   rec.contacts = ContactsJson(ex.contacts);
   rec.fruits_knocked_off = ex.fruits_knocked_off;
+  rec.cut_distance_m = ex.cut_distance_m;
+  rec.swept_foliage_m3 = ex.swept_foliage_m3;
 }
 
 void WriteTrialSnapshot(TrialRun& r) {

@@ -3,5 +3,6 @@
 cropsim_test(sim_tests
   SOURCES world_test.cpp trial_test.cpp convergence_test.cpp depth_camera_test.cpp
           estimate_test.cpp options_test.cpp greenhouse_test.cpp gripper_trial_test.cpp
+          plant_contact_test.cpp
   LIBS cropsim::sim cropsim::trial cropsim::planning cropsim::experiment cropsim::core)
 add_dependencies(sim_tests cropsim)

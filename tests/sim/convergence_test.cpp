@@ -23,7 +23,8 @@ struct Statics {
 SceneSpec Plant(const std::string& preset, uint64_t seed, bool bare) {
   Scenario s = DefaultScenario();
   s.crop = CropPreset(preset);
-  s.crop.stem_tilt_deg = {0, 0};  // the chain statics model a vertical stem
+  s.crop.stem_tilt_deg = {0, 0};      // the chain statics model a vertical stem
+  s.crop.wire_stiffness_N_per_m = 0;  // ... tied rigidly at its clips
   SceneSpec scene = GenerateGreenhouse(s.crop, RobotBasePose(s.robot), seed);
   scene.plants.resize(1);
   if (bare) {  // the stem alone, as the chain statics model it
@@ -36,6 +37,9 @@ SceneSpec Plant(const std::string& preset, uint64_t seed, bool bare) {
 Statics Measure(const SceneSpec& scene, WorldOptions o) {
   o.with_arm = false;
   o.allow_sleeping = false;
+  // The joint solver alone: fruits and leaves resting on each other settle path-dependently
+  // (a blade on one side of a fruit or the other), which is no measure of convergence.
+  o.plant_contacts = false;
   World w(scene, BuiltInArm(), Eigen::VectorXd(), o);
   EXPECT_TRUE(Settle(w, Eigen::VectorXd(), 4.0));
   Statics st;

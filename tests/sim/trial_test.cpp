@@ -226,5 +226,23 @@ TEST(ScenarioBadInput, BinaryExitsWithCode2AndTheMessage) {
   EXPECT_NE(missing.find("/nonexistent/s.yaml"), std::string::npos) << missing;
 }
 
+TEST(TrialCut, PeduncleIsCutOnlyWhereTheCutterReachesItElseCutMissedWithTheDistance) {
+  const std::string base = "seed: 1\ntarget: {side: front}\nplanner: {name: heuristic}\n";
+  const nlohmann::json ok = RunRecord(FromYaml(base));
+  ASSERT_EQ(ok["outcome"], "harvested") << ok["reason"];
+  const double d = ok["cut_distance_m"].get<double>();
+  EXPECT_GE(d, 0.0);
+  EXPECT_LE(d, DefaultScenario().thresholds.cut_reach_m);
+  // The same trial with a cutter that reaches less than that: the same motion and grasp,
+  // and the cut misses at the same distance.
+  const double reach = 0.5 * d;
+  const nlohmann::json missed =
+      RunRecord(FromYaml(base + "thresholds: {cut_reach_m: " + std::to_string(reach) + "}\n"));
+  EXPECT_EQ(missed["outcome"], "cut_missed") << missed["reason"];
+  EXPECT_NEAR(missed["cut_distance_m"].get<double>(), d, 1e-9);
+  EXPECT_NE(missed["reason"].get<std::string>().find("mm from the peduncle"), std::string::npos);
+  EXPECT_EQ(missed["grasp_position_error_m"], ok["grasp_position_error_m"]);
+}
+
 }  // namespace
 }  // namespace cropsim::trial

@@ -141,6 +141,13 @@
     <origin xyz="0.13 0 0" rpy="0 0 0"/>
   </joint>
   <link name="tcp"/>
+  <!-- The cutter: a scissor blade on top of the jaws, 45 mm above the TCP (the grasped fruit's
+       centre), where a level gripper meets the peduncle above a 80-120 mm fruit. -->
+  <joint name="cutter_joint" type="fixed">
+    <parent link="gripper"/><child link="cutter"/>
+    <origin xyz="0.13 0 0.045" rpy="0 0 0"/>
+  </joint>
+  <link name="cutter"/>
   <joint name="camera_joint" type="fixed">
     <parent link="gripper"/><child link="camera_link"/>
     <origin xyz="0.03 0 0.075" rpy="0 0 0"/>
