@@ -31,7 +31,7 @@ TEST(NavfnGripperFootprintInBullet, FrontFruitBesideTheStemIsReachedWithoutTheSt
   // off sideways (Bac et al. 2014: an extrapolated stem): the TCP-only disc (stem + 2 cm)
   // arrives with a finger beside the stem, the footprint with the stem in the fruit's shadow
   // 2.5 cm inside the fingers.
-  int tcp_contacts = 0, tried = 0;
+  int tcp_contacts = 0, tried = 0, brushed_and_harvested = 0;
   for (uint64_t seed = 1; seed <= 400 && tried < 3; ++seed) {
     Scenario s = FromYaml(std::string(kFrontFruit) + "seed: " + std::to_string(seed) + "\n");
     const SceneSpec scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), seed);
@@ -59,6 +59,11 @@ TEST(NavfnGripperFootprintInBullet, FrontFruitBesideTheStemIsReachedWithoutTheSt
             c["steps"].get<int>(), c["peak_force_N"].get<double>());
         EXPECT_EQ(r["fruit_side"], "front");
         EXPECT_NEAR(r["stem_error_m"].get<double>(), std::stod(error), 1e-3);
+        // A brush below the damage threshold is recorded and the trial still succeeds.
+        brushed_and_harvested +=
+            r["outcome"] == "harvested" && c["steps"].get<int>() > 0 &&
+            c["peak_force_N"].get<double>() > 0 &&
+            c["peak_force_N"].get<double>() < DefaultScenario().thresholds.stem_damage_force_N;
         if (std::string(footprint) == "tcp")
           tcp_contacts += c["steps"].get<int>() > 0;
         else if (std::string(error) == "0")
@@ -71,6 +76,7 @@ TEST(NavfnGripperFootprintInBullet, FrontFruitBesideTheStemIsReachedWithoutTheSt
   }
   ASSERT_EQ(tried, 3);
   EXPECT_GE(tcp_contacts, 1) << "the TCP-only disc should let the gripper touch the stem";
+  EXPECT_GE(brushed_and_harvested, 1) << "a recorded brush below the threshold is no failure";
 }
 
 TEST(GripperAwareDefaults, TrialsPlanWithTheGripperUnlessTheScenarioFixesTheEntryRadius) {
