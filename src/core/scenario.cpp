@@ -70,6 +70,9 @@ const std::vector<ConfigField<CropConfig>>& CropFields() {
                "fruit knocked off above this pull"),
       Spread("wire_pin_spacing_m", &C::wire_pin_spacing_m, true, 0.05, 5, "m",
              "distance between the stem's wire clips"),
+      Number("wire_stiffness_N_per_m", &C::wire_stiffness_N_per_m, 0, 1e6, "N/m",
+             "sideways spring of each wire clip (0: rigid)"),
+      Number("wire_damping_ratio", &C::wire_damping_ratio, 0, 10, "", "wire clip damping"),
       Integer("stems_per_plant", &C::stems_per_plant, 1, 2, "2: a V-system, each stem on its wire"),
       Spread("stem_tilt_deg", &C::stem_tilt_deg, false, 0, 30, "deg",
              "V-system: lean of each stem from vertical"),
@@ -173,6 +176,8 @@ const std::vector<ConfigField<ThresholdConfig>>& ThresholdFields() {
                "contact force on a stem that breaks it"),
       Positive("hold_distance_m", &T::hold_distance_m, 1, "m",
                "fruit centre to TCP at the drop point: still held"),
+      Positive("cut_reach_m", &T::cut_reach_m, 1, "m",
+               "cutter to peduncle for the cut to part it (else cut_missed)"),
   };
   return fields;
 }
@@ -186,12 +191,14 @@ const std::vector<ConfigField<PhysicsConfig>>& PhysicsFields() {
       Number("settle_s", &P::settle_s, 0, 10, "s", "minimum settling, then until at rest"),
       Number("motor_kp", &P::motor_kp, 0.001, 1, "",
              "joint servo: position feedback, fraction per step"),
-      Positive("grip_force_N", &P::grip_force_N, "N", "gripper hold: constraint force limit"),
+      Positive("grip_force_N", &P::grip_force_N, "N", "jaw closing force limit (a weld's force limit without jaws)"),
       Number("grasp_hold_s", &P::grasp_hold_s, 0, 5, "s", "closing the gripper and cutting"),
       Positive("max_speed_m_s", &P::max_speed_m_s, "m/s", "any body faster: diverged"),
       Positive("max_kinetic_energy_J", &P::max_kinetic_energy_J, "J",
                "plants' kinetic energy above: diverged"),
       Flag("implicit_springs", &P::implicit_springs, "false: explicit spring rows (tests only)"),
+      Number("plant_friction", &P::plant_friction, 0, 10, "",
+             "Coulomb friction coefficient of plant parts"),
   };
   return fields;
 }
