@@ -17,6 +17,7 @@ add_subdirectory(planning)
 add_subdirectory(sim)
 add_subdirectory(experiment)
 add_subdirectory(perception)
+add_subdirectory(datasets)
 
 # The module walls of architecture.md, checked on every test run.
 add_test(NAME Walls.IncludesStayInsideTheirModules

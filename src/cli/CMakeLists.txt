@@ -17,6 +17,8 @@ add_executable(cropsim
   cmd_perceive.cpp
   cmd_bench_perception.cpp
   cmd_render.cpp
+  cmd_replay.cpp
 )
 target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim::sim cropsim::trial
-  cropsim::experiment cropsim_kdl_peer CLI11::CLI11 cropsim::perception cropsim_perception_peers)
+  cropsim::experiment cropsim_kdl_peer CLI11::CLI11 cropsim::perception cropsim_perception_peers
+  cropsim::datasets)

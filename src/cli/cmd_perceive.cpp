@@ -7,6 +7,8 @@
 
 #include "cli/commands.h"
 #include "core/error.h"
+#include "datasets/import.h"
+#include "datasets/replay.h"
 #include "perception/io.h"
 #include "perception/occupancy.h"
 #include "perception/pipeline.h"
@@ -15,16 +17,19 @@ namespace cropsim::cli {
 namespace {
 
 struct PerceiveArgs {
-  std::string depth, intrinsics, rgb, pose, cloud, from;
+  std::string depth, intrinsics, rgb, pose, cloud, from, tum;
   std::string out = "perceived";
   double voxel_m = perception::OccupancyOptions{}.resolution_m;
   bool exclude_target = false;
 };
 
 void Run(const PerceiveArgs& a) {
-  const int sources = !a.depth.empty() + !a.cloud.empty() + !a.from.empty();
+  const int sources = !a.depth.empty() + !a.cloud.empty() + !a.from.empty() + !a.tum.empty();
   if (sources != 1)
-    throw InputError("perceive: give exactly one of --depth (with --intrinsics), --cloud, --from");
+    throw InputError(
+        "perceive: give exactly one of --depth (with --intrinsics), --cloud, --from, --tum");
+  if (!a.tum.empty() && a.intrinsics.empty())
+    throw InputError("perceive: --tum needs --intrinsics fx,fy,cx,cy,width,height or I.json");
   if (!a.depth.empty() && a.intrinsics.empty())
     throw InputError("perceive: --depth needs --intrinsics I.json");
   const perception::Pipeline pipeline;
@@ -34,15 +39,21 @@ void Run(const PerceiveArgs& a) {
   Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();
   if (!a.pose.empty()) X_WS = perception::LoadPoseJson(a.pose);
   if (!a.cloud.empty()) {
-    const perception::PcdPoints pcd = perception::LoadPcdPoints(a.cloud, X_WS, pipeline.options());
+    const perception::PcdPoints pcd = datasets::LoadCloudPoints(a.cloud, X_WS, pipeline.options());
     points = pcd.points;
     X_WS.translation() = pcd.origin_W;  // the rays of the OctoMap start at the sensor
     scene = pipeline.RunPoints(points);
     scene.frames = 1;
   } else {
-    frames = !a.from.empty() ? perception::LoadRenderFolder(a.from)
-                             : std::vector<DepthFrame>{perception::LoadFrameFiles(
-                                   a.depth, a.intrinsics, a.rgb, a.pose)};
+    if (!a.tum.empty() || std::filesystem::exists(a.from + "/manifest.json")) {
+      datasets::InputOptions in;  // a TUM folder or a cropsim dataset
+      in.intrinsics = a.intrinsics;
+      frames = datasets::OpenInput(a.tum.empty() ? a.from : a.tum, in).frames;
+    } else {
+      frames = !a.from.empty() ? perception::LoadRenderFolder(a.from)
+                               : std::vector<DepthFrame>{perception::LoadFrameFiles(
+                                     a.depth, a.intrinsics, a.rgb, a.pose)};
+    }
     scene = pipeline.Run(frames);
     if (scene.status == perception::SceneStatus::kInvalidInput)
       throw InputError("perceive: " + scene.message);
@@ -107,8 +118,11 @@ void AddPerceiveCommand(CLI::App& app) {
   cmd->add_option("--rgb", a->rgb, "8-bit colour PNG of the same size");
   cmd->add_option("--pose", a->pose, "camera pose JSON {\"matrix\": 4x4 row-major X_WC}");
   cmd->add_option("--cloud", a->cloud,
-                  "PCD cloud (x y z [rgb]) in the sensor frame (--pose maps it to W)");
-  cmd->add_option("--from", a->from, "a `cropsim render` output folder");
+                  "PCD or PLY cloud (x y z [rgb]) in the sensor frame (--pose maps it to W)");
+  cmd->add_option("--from", a->from, "a `cropsim render` output folder or a cropsim dataset");
+  cmd->add_option("--tum", a->tum,
+                  "a TUM RGB-D folder (rgb/, depth/ at 5000 per m, rgb.txt, depth.txt, optional "
+                  "groundtruth.txt); --intrinsics fx,fy,cx,cy,width,height or I.json");
   cmd->add_option("--out", a->out, "output folder (scene.json, occupancy.bt, overlay.png)");
   cmd->add_option("--voxel", a->voxel_m, "OctoMap resolution [m]");
   cmd->add_flag("--exclude-target", a->exclude_target, "leave the first fruit out of the OctoMap");

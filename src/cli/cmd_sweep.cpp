@@ -20,6 +20,7 @@ struct SweepArgs {
   bool check = false;
   bool report = false;
   bool quiet = false;
+  int record_every = 0;  // record every K-th trial as a dataset (0: none)
 };
 
 void PrintReport(const experiment::ReportResult& r, const std::string& dir) {
@@ -57,7 +58,14 @@ void RunSweepCommand(const SweepArgs& a) {
   std::cout << "sweep '" << e.name << "': " << e.num_cells() << " cells x " << e.trials_per_cell
             << " trials, shard " << o.shard.index << "/" << o.shard.count << ", " << threads
             << " threads -> " << o.out_dir << std::endl;
-  const auto s = experiment::RunSweep(e, o, TrialWorkerFactory(), TrialScenarioValidator());
+  if (a.record_every < 0)
+    throw InputError("--record-every " + std::to_string(a.record_every) + " must be >= 0");
+  const std::string record_dir = o.out_dir + "/recordings";
+  if (a.record_every > 0)
+    std::cout << "recording every " << a.record_every << "-th trial into " << record_dir
+              << "/INDEX\n";
+  const auto s = experiment::RunSweep(e, o, TrialWorkerFactory(record_dir, a.record_every),
+                                      TrialScenarioValidator());
   std::cout << "sweep done: " << s.run << " trials run, " << s.already_done << " already on disk"
             << (s.truncated_lines ? " (1 cut-short last line redone)" : "")
             << (s.retried ? " (" + std::to_string(s.retried) + " internal_error records retried)"
@@ -93,6 +101,9 @@ void AddSweepCommands(CLI::App& app) {
   sweep->add_flag("--check", args->check, "validate the experiment and every cell, run nothing");
   sweep->add_flag("--report", args->report, "write the report when the sweep is done");
   sweep->add_flag("--quiet", args->quiet, "no progress output");
+  sweep->add_option("--record-every", args->record_every,
+                    "record every K-th trial (index % K == 0) as a dataset into "
+                    "OUT/recordings/INDEX (datasets/README.md)");
   sweep->callback([args] { RunSweepCommand(*args); });
 
   auto dirs = std::make_shared<std::vector<std::string>>();

@@ -21,6 +21,8 @@ struct TrialArgs {
   std::string snapshot;
   std::string video;
   std::string write_scenario;
+  std::string record;  // a new dataset folder
+  bool record_pcd = false;
   bool no_timings = false;
   std::string from_dir;  // a sweep's --out folder
   int index = -1;        // trial index in it
@@ -53,7 +55,12 @@ void Run(const TrialArgs& a) {
     std::cerr << "wrote the effective scenario to " << a.write_scenario << "\n";
     return;
   }
+  if (!a.record.empty() && std::filesystem::exists(a.record + "/manifest.json"))
+    throw InputError("--record " + a.record +
+                     ": holds a dataset already; record into a new folder");
   trial::TrialOptions options;
+  options.record_dir = a.record;
+  options.record_pcd = a.record_pcd;
   options.include_timings = !a.no_timings;
   options.snapshot_png = a.snapshot;
   options.video_file = a.video;
@@ -88,6 +95,10 @@ void AddTrialCommand(CLI::App& app) {
                   ".mp4, .avi, or a folder ending in / for PNG frames");
   cmd->add_option("--write-scenario", args->write_scenario,
                   "write the full effective scenario (defaults included) to this file and exit");
+  cmd->add_option("--record", args->record,
+                  "write the trial as a dataset into this new folder (frames, truth, outputs; "
+                  "datasets/README.md), for `cropsim replay`");
+  cmd->add_flag("--record-pcd", args->record_pcd, "with --record: a binary PCD per frame too");
   cmd->add_flag("--no-timings", args->no_timings,
                 "leave out timings_s (wall-clock, the only non-deterministic key)");
   cmd->add_option("--from", args->from_dir,

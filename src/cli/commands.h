@@ -19,6 +19,7 @@ void AddBenchSweepCommand(CLI::App& bench);
 void AddPerceiveCommand(CLI::App& app);
 void AddBenchPerceptionCommand(CLI::App& bench);
 void AddRenderCommand(CLI::App& app);
+void AddReplayCommand(CLI::App& app);
 void AddBenchRenderCommand(CLI::App& bench);
 
 }  // namespace cropsim::cli

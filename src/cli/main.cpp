@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   cropsim::cli::AddSweepCommands(app);
   cropsim::cli::AddPerceiveCommand(app);
   cropsim::cli::AddRenderCommand(app);
+  cropsim::cli::AddReplayCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,4 +1,10 @@
 # trial: the pipeline of one trial; the only library that knows both sim and planning.
-add_library(cropsim_trial trial.cpp scene_estimate.cpp look.cpp perceived_estimate.cpp)
+# cropsim_trial_stages: the stages after the frames (estimate from perception, select, plan),
+# without sim, so that replay (datasets/) runs them without Bullet.
+add_library(cropsim_trial_stages stages.cpp estimate_geometry.cpp perceived_estimate.cpp)
+add_library(cropsim::trial_stages ALIAS cropsim_trial_stages)
+target_link_libraries(cropsim_trial_stages PUBLIC cropsim::core cropsim::planning cropsim::perception)
+add_library(cropsim_trial trial.cpp scene_estimate.cpp look.cpp)
 add_library(cropsim::trial ALIAS cropsim_trial)
-target_link_libraries(cropsim_trial PUBLIC cropsim::core PRIVATE cropsim::sim cropsim::planning cropsim::perception)
+target_link_libraries(cropsim_trial PUBLIC cropsim::core cropsim::trial_stages
+  PRIVATE cropsim::sim cropsim::planning cropsim::perception cropsim::datasets)

@@ -11,17 +11,21 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/random.h"
+#include "datasets/dataset.h"
+#include "perception/io.h"
 #include "perception/pipeline.h"
 #include "planning/harvest.h"
 #include "planning/ik.h"
 #include "sim/camera_rig.h"
 #include "sim/execution.h"
+#include "sim/frame_io.h"
 #include "sim/greenhouse.h"
 #include "sim/snapshot.h"
 #include "sim/video.h"
 #include "sim/world.h"
 #include "trial/look.h"
 #include "trial/scene_estimate.h"
+#include "trial/stages.h"
 
 namespace cropsim::trial {
 namespace {
@@ -32,78 +36,6 @@ using nlohmann::json;
 double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
-
-/// The scenario's `planner` mapping in the planning library's layout (`name` is its `planner`).
-YAML::Node PlannerNode(const Scenario& s) {
-  YAML::Node out(YAML::NodeType::Map);
-  if (s.planner.IsMap())  // the user's key nodes, so that messages name their lines
-    for (const auto& kv : s.planner) {
-      const std::string key = kv.first.as<std::string>();
-      if (key == "name") continue;
-      // The maps that get trial defaults below are fresh copies (their children are the
-      // user's nodes, so messages still name their lines); the rest is the user's node.
-      if ((key == "heuristic" || key == "navfn") && kv.second.IsMap()) {
-        YAML::Node m(YAML::NodeType::Map);
-        for (const auto& c : kv.second) m[c.first] = c.second;
-        out[kv.first] = m;
-      } else {
-        out[kv.first] = kv.second;
-      }
-    }
-  out["planner"] = s.planner_name;
-  // Trials plan with the gripper (planning/gripper.h) unless the scenario says otherwise; a
-  // scenario that fixes heuristic.entry_radius_m keeps that r_e.
-  if (!out["heuristic"]) out["heuristic"] = YAML::Node(YAML::NodeType::Map);
-  if (!out["heuristic"]["entry_radius"])
-    out["heuristic"]["entry_radius"] = out["heuristic"]["entry_radius_m"] ? "fixed" : "gripper";
-  if (!out["navfn"]) out["navfn"] = YAML::Node(YAML::NodeType::Map);
-  if (!out["navfn"]["footprint"]) out["navfn"]["footprint"] = "gripper";
-  // The executor interpolates the joint trajectory to the physics rate; 120 Hz samples keep
-  // the planner's IK (half its cost) accurate: same outcomes as 240 Hz on the lab seeds.
-  if (!out["sample_rate_hz"]) out["sample_rate_hz"] = std::min(s.physics.rate_hz, 120.0);
-  return out;
-}
-
-planning::PlannerConfig PlannerFromScenario(const Scenario& s) {
-  YamlMap map(PlannerNode(s), s.source, "planner");
-  return planning::LoadPlannerConfig(map);
-}
-
-Eigen::VectorXd StartConfiguration(const Scenario& s, const RobotModel& robot) {
-  if (s.robot.start_q.empty())
-    return s.robot.urdf.empty() ? BuiltInReadyPose() : robot.MidConfiguration();
-  const Eigen::VectorXd q =
-      Eigen::Map<const Eigen::VectorXd>(s.robot.start_q.data(), s.robot.start_q.size());
-  std::ostringstream out;
-  out << s.source << ": key 'robot.start_q': ";
-  if (q.size() != robot.dof()) {
-    out << "has " << q.size() << " values; robot '" << robot.name << "' has " << robot.dof()
-        << " joints";
-    throw InputError(out.str());
-  }
-  if (!robot.WithinLimits(q, 1e-9)) {
-    for (int i = 0; i < robot.dof(); ++i)
-      if (q[i] < robot.joints[i].lower || q[i] > robot.joints[i].upper) {
-        out << "value " << q[i] << " of joint " << robot.joints[i].name
-            << " is outside its limits [" << robot.joints[i].lower << ", " << robot.joints[i].upper
-            << "]";
-        break;
-      }
-    throw InputError(out.str());
-  }
-  return q;
-}
-
-enum class Side { kFront, kBehind };
-
-/// Front: the fruit is on the robot's side of its stem (horizontally).
-Side FruitSide(const Eigen::Vector3d& p_WF, const Eigen::Vector3d& p_WS,
-               const Eigen::Vector3d& p_Wbase) {
-  const Eigen::Vector2d to_fruit = (p_WF - p_WS).head<2>(), to_robot = (p_Wbase - p_WS).head<2>();
-  return to_fruit.dot(to_robot) > 0 ? Side::kFront : Side::kBehind;
-}
-
-const char* SideName(Side s) { return s == Side::kFront ? "front" : "behind"; }
 
 /// Every real fruit on the requested side, nearest the robot first (target.index = each).
 std::vector<int> Candidates(const Scenario& s, const SceneSpec& scene) {
@@ -132,119 +64,6 @@ std::vector<int> Candidates(const Scenario& s, const SceneSpec& scene) {
   return out;
 }
 
-/// Side of the fruit seen from the robot, against the stem it hangs from (as estimated).
-Side EstimatedSide(const SceneEstimate& e, int fruit, const Eigen::Vector3d& base) {
-  const EstimatedFruit& f = e.fruits[fruit];
-  if (f.stem < 0) return Side::kFront;
-  return FruitSide(f.p_W_center, e.stems[f.stem].AxisAt(f.p_W_center.z()), base);
-}
-
-struct Planned {
-  int index = -1;          // estimated fruit
-  SceneEstimate estimate;  // what the planner was given (injected errors drawn for this target)
-  Side side = Side::kFront;
-  planning::PlanningScene scene;
-  planning::PlanResult plan;
-  std::string scene_problem;  // non-empty: the planner could not be given a valid scene
-  std::optional<planning::IkResult> goal_ik;  // the reachability check of the grasp pose
-  bool unreachable() const { return goal_ik && !goal_ik->converged(); }
-  bool ok() const {
-    return scene_problem.empty() && !unreachable() &&
-           plan.status == planning::PlannerStatus::kSuccess && plan.feasibility.feasible &&
-           !plan.trajectory.empty();
-  }
-};
-
-planning::CylinderObstacle CylinderAt(const EstimatedStem& stem, double z,
-                                      const Eigen::Isometry3d& X_BW) {
-  planning::CylinderObstacle c;
-  c.p_BA = X_BW * stem.AxisAt(z);
-  c.direction = X_BW.linear() * stem.DirectionAt(z);
-  c.radius_m = stem.RadiusAt(z);
-  return c;
-}
-
-/// The planning scene of one estimated fruit, built from the estimate alone.
-planning::PlanningScene PlanningSceneFor(const SceneEstimate& e, int index,
-                                         const Eigen::Isometry3d& X_WB, const Vector6d& w_start) {
-  const Eigen::Isometry3d X_BW = X_WB.inverse();
-  const EstimatedFruit& f = e.fruits[index];
-  const double z = f.p_W_center.z();
-  planning::PlanningScene ps;
-  ps.w_start = w_start;
-  ps.fruit.p_BC = X_BW * f.p_W_center;
-  ps.fruit.radius_m = f.radius_m;
-  ps.stem = CylinderAt(e.stems[f.stem], z, X_BW);
-  for (int k = 0; k < static_cast<int>(e.stems.size()); ++k)
-    if (k != f.stem) ps.other_stems.push_back(CylinderAt(e.stems[k], z, X_BW));
-  for (int k = 0; k < static_cast<int>(e.fruits.size()); ++k) {
-    if (k == index) continue;
-    planning::SphereObstacle o;
-    o.p_BC = X_BW * e.fruits[k].p_W_center;
-    o.radius_m = e.fruits[k].radius_m;
-    ps.other_fruits.push_back(o);
-  }
-  return ps;
-}
-
-Planned PlanFor(const SceneEstimate& estimate, int index, const Eigen::Isometry3d& X_WB,
-                const RobotModel& robot, const Eigen::VectorXd& q0,
-                const planning::PlannerConfig& config) {
-  Planned p;
-  p.index = index;
-  p.estimate = estimate;
-  p.side = EstimatedSide(estimate, index, X_WB.translation());
-  RobotData data(robot);
-  ForwardKinematics(robot, q0, &data);
-  planning::PlanningScene& ps = p.scene;
-  ps = PlanningSceneFor(estimate, index, X_WB, WFromPose(data.X_BT));
-  p.scene_problem = planning::ValidatePlanningScene(ps);
-  // Reachability first ("no IK" = unreachable), with the goal heading the planner will end
-  // on: radial towards the stem (heuristic) or along the straight line; navfn's final
-  // tangent is only known after planning.
-  if (p.scene_problem.empty() && config.planner != planning::PlannerKind::kNavigationFunction) {
-    const Eigen::Vector2d to =
-        config.planner == planning::PlannerKind::kHeuristic
-            ? Eigen::Vector2d((ps.StemCenter() - ps.fruit.p_BC).head<2>())
-            : Eigen::Vector2d((ps.fruit.p_BC - ps.w_start.head<3>()).head<2>());
-    Vector6d w_goal;
-    w_goal << ps.fruit.p_BC, 0, 0, std::atan2(to.y(), to.x());
-    p.goal_ik = planning::SolvePoseIk(robot, PoseFromW(w_goal), q0, config.ik);
-    if (!p.goal_ik->converged()) return p;
-  }
-  if (p.scene_problem.empty()) {
-    try {
-      p.plan = planning::PlanHarvest(robot, q0, ps, config);
-    } catch (const InputError& e) {
-      // The scene is ours, not the user's: a planner that rejects it has failed.
-      p.scene_problem = std::string("the planner rejected it: ") + e.what();
-    }
-  }
-  return p;
-}
-
-/// The joint that leaves its limits furthest along a planned trajectory, e.g.
-/// "q5 by 0.12 at t = 2.3 s"; empty if none does.
-std::string WorstJointLimitExcess(const RobotModel& robot, const JointTrajectory& traj) {
-  double worst = 0, t_worst = 0;
-  int joint = -1;
-  for (size_t k = 0; k < traj.q.size(); ++k)
-    for (int i = 0; i < robot.dof(); ++i) {
-      const double excess =
-          std::max(robot.joints[i].lower - traj.q[k][i], traj.q[k][i] - robot.joints[i].upper);
-      if (excess > worst) {
-        worst = excess;
-        joint = i;
-        t_worst = traj.t_s[k];
-      }
-    }
-  if (joint < 0) return {};
-  std::ostringstream out;
-  out.precision(3);
-  out << robot.joints[joint].name << " by " << worst << " at t = " << t_worst << " s";
-  return out.str();
-}
-
 json ContactsJson(const sim::ContactSummary& c) {
   json out = json::object();
   for (int i = 0; i < sim::kContactCategoryCount; ++i)
@@ -256,37 +75,6 @@ json ContactsJson(const sim::ContactSummary& c) {
         {"peak_episode_impulse_Ns", c[i].peak_episode_impulse_Ns},
         {"peak_frame", c[i].peak_frame}};
   return out;
-}
-
-json MetricsJson(const planning::PlanMetrics& m) {
-  // planning_time_s and total_time_s are wall-clock: they go to timings_s.
-  return {{"path_length_m", m.path_length_m},
-          {"duration_s", m.duration_s},
-          {"min_stem_distance_before_grasp_m", m.min_stem_distance_before_grasp_m},
-          {"min_stem_clearance_before_grasp_m", m.min_stem_clearance_before_grasp_m},
-          {"min_obstacle_clearance_m", m.min_obstacle_clearance_m},
-          {"tcp_swept_area_m2", m.tcp_swept_area_m2},
-          {"arm_swept_area_m2", m.arm_swept_area_m2},
-          {"max_tcp_speed_m_s", m.max_tcp_speed_m_s},
-          {"max_joint_speed_ratio", m.max_joint_speed_ratio},
-          {"time_scaling_rounds", m.time_scaling_rounds},
-          {"entry_radius_m", m.entry_radius_m},
-          {"min_gripper_stem_clearance_m", std::isfinite(m.min_gripper_stem_clearance_m)
-                                               ? json(m.min_gripper_stem_clearance_m)
-                                               : json(nullptr)}};
-}
-
-json IkJson(const planning::PlanResult& plan) {
-  const auto& f = plan.feasibility;
-  return {{"feasible", f.feasible},
-          {"within_joint_limits", f.within_joint_limits},
-          {"self_collision_free", f.self_collision_free},
-          {"ik_residual_ok", f.ik_residual_ok},
-          {"joint_speeds_ok", f.joint_speeds_ok},
-          {"max_position_error_m", plan.metrics.max_position_error_m},
-          {"max_orientation_error_rad", plan.metrics.max_orientation_error_rad},
-          {"min_self_distance_m", plan.metrics.min_self_distance_m},
-          {"reason", f.reason}};
 }
 
 /// The state one trial carries from stage to stage. The stages run in order; each returns
@@ -306,6 +94,9 @@ struct TrialRun {
   Eigen::Vector3d p_W_view = Eigen::Vector3d::Zero();
   LookResult look;  // perceived: the frames and how they were taken
   SceneEstimate estimate;
+  perception::PerceivedScene perceived;  // perceived mode: what perception reported
+  SceneEstimate truth_at_estimate;       // recording: the settled plants when estimated
+  Selection selection;
   std::vector<int> candidates;  // estimated fruits the selector may pick, in order
   std::vector<Planned> tried;
   const Planned* chosen = nullptr;
@@ -341,7 +132,7 @@ bool StageSettle(TrialRun& r) {
     r.robot = &r.owned;
   }
   r.planner = PlannerFromScenario(s);
-  r.q0 = StartConfiguration(s, *r.robot);
+  r.q0 = TrialStartConfiguration(s, *r.robot);
   auto t = Clock::now();
   r.scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
   r.Time("scene", t);
@@ -420,74 +211,36 @@ bool StageEstimate(TrialRun& r) {
   const auto t = Clock::now();
   if (r.s.stem_estimate.mode == "perceived") {
     const perception::Pipeline pipeline(PerceptionOptions(r.s));
-    r.estimate = EstimateFromPerception(pipeline.Run(r.look.frames));
+    r.perceived = pipeline.Run(r.look.frames);
+    r.estimate = EstimateFromPerception(r.perceived);
   } else {
     r.estimate = OracleEstimate(r.scene, *r.world);
     r.estimate.mode = r.s.stem_estimate.mode;
   }
   r.Time("estimate", t);
   r.rec.estimate.note = r.estimate.note;
+  if (!r.options.record_dir.empty()) r.truth_at_estimate = OracleEstimate(r.scene, *r.world);
   return true;
 }
 
 /// Candidate targets from the estimate: the given fruit, or every estimated fruit on the
-/// requested side (against its estimated stem), nearest the robot first.
+/// requested side (against its estimated stem), nearest the robot first (trial/stages.h).
 bool StageSelectCandidates(TrialRun& r) {
   const Scenario& s = r.s;
-  const SceneEstimate& e = r.estimate;
-  const Eigen::Vector3d base = r.scene.X_WB.translation();
-  const int n = static_cast<int>(e.fruits.size());
+  std::optional<Eigen::Vector3d> p_W_numbered;
   if (s.target.index != "auto" && s.target.index != "each") {
-    // A numbered target names a real fruit (the experimenter's choice); the oracle and
-    // injected estimates list the scene's fruits in the same order.
+    // A numbered target names a real fruit (the experimenter's choice).
     const int index = std::stoi(s.target.index);
     const int count = r.scene.FruitCount();
     if (index >= count)
       throw InputError(s.source + ": key 'target.index': value " + s.target.index +
                        " does not exist; the scene has " + std::to_string(count) + " fruits (0.." +
                        std::to_string(count - 1) + ")");
-    if (e.mode != "perceived") {
-      r.candidates = {index};
-      return true;
-    }
-    // Perceived: the estimated fruit that shows it, if perception found one.
-    const FruitRef ref = r.scene.FruitByIndex(index);
-    const Eigen::Vector3d p = r.world->FruitPose(ref).translation();
-    int best = -1;
-    double best_d = 0.05;
-    for (int i = 0; i < n; ++i)
-      if ((e.fruits[i].p_W_center - p).norm() < best_d) {
-        best_d = (e.fruits[i].p_W_center - p).norm();
-        best = i;
-      }
-    if (best < 0)
-      return r.Fail("fruit_not_detected", "perception found no fruit within 5 cm of fruit " +
-                                              s.target.index + " (" + e.note + ")");
-    if (e.fruits[best].stem < 0)
-      return r.Fail("stem_not_detected",
-                    "perception tied fruit " + s.target.index + " to no stem (" + e.note + ")");
-    r.candidates = {best};
-    return true;
+    p_W_numbered = r.world->FruitPose(r.scene.FruitByIndex(index)).translation();
   }
-  if (n == 0) return r.Fail("fruit_not_detected", "the estimate has no fruit (" + e.note + ")");
-  std::vector<std::pair<double, int>> order;
-  for (int i = 0; i < n; ++i) {
-    if (e.fruits[i].stem < 0) continue;
-    const Side side = EstimatedSide(e, i, base);
-    if (s.target.side != "any" && s.target.side != SideName(side)) continue;
-    order.emplace_back((e.fruits[i].p_W_center - base).head<2>().norm(), i);
-  }
-  std::stable_sort(order.begin(), order.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (const auto& o : order) r.candidates.push_back(o.second);
-  if (r.candidates.empty() && std::none_of(e.fruits.begin(), e.fruits.end(),
-                                           [](const EstimatedFruit& f) { return f.stem >= 0; }))
-    return r.Fail("stem_not_detected", "no estimated fruit is tied to a stem among " +
-                                           std::to_string(n) + " fruits (" + e.note + ")");
-  if (r.candidates.empty())
-    return r.Fail(sim::Outcome::kUnreachable, "no fruit on side '" + s.target.side +
-                                                  "' of its stem among " + std::to_string(n) +
-                                                  " fruits");
+  r.selection = SelectCandidates(s, r.estimate, r.scene.X_WB.translation(), p_W_numbered);
+  r.candidates = r.selection.candidates;
+  if (r.candidates.empty()) return r.Fail(r.selection.outcome, r.selection.reason);
   return true;
 }
 
@@ -495,15 +248,15 @@ bool StageSelectCandidates(TrialRun& r) {
 /// given one. The injected error is drawn for each candidate's stem.
 bool StagePlan(TrialRun& r) {
   const auto t = Clock::now();
-  for (int index : r.candidates) {
-    SceneEstimate e = r.estimate;
-    if (r.s.stem_estimate.mode == "injected")
-      InjectError(r.s.stem_estimate, r.s.seed, index, r.p_W_view, &e);
-    r.tried.push_back(PlanFor(e, index, r.scene.X_WB, *r.robot, r.q0, r.planner));
-    if (r.tried.back().ok()) break;
-  }
+  std::function<void(int, SceneEstimate*)> perturb;
+  if (r.s.stem_estimate.mode == "injected")
+    perturb = [&r](int index, SceneEstimate* e) {
+      InjectError(r.s.stem_estimate, r.s.seed, index, r.p_W_view, e);
+    };
+  r.tried =
+      PlanCandidates(r.candidates, r.estimate, r.scene.X_WB, *r.robot, r.q0, r.planner, perturb);
   r.Time("plan", t);
-  r.chosen = r.tried.back().ok() ? &r.tried.back() : &r.tried.front();
+  r.chosen = &ChosenPlan(r.tried);
   double plan_wall = 0;
   for (const auto& c : r.tried) plan_wall += c.plan.metrics.total_time_s;
   r.rec.timings_s["planner_internal"] = plan_wall;
@@ -533,13 +286,7 @@ bool StagePlan(TrialRun& r) {
   rec.planner_status =
       p.scene_problem.empty() ? planning::PlannerStatusName(p.plan.status) : "invalid_scene";
   rec.planner_metrics = MetricsJson(p.plan.metrics);
-  rec.ik = IkJson(p.plan);
-  if (p.goal_ik) {
-    rec.ik["goal_reachable"] = p.goal_ik->converged();
-    rec.ik["goal_status"] = planning::IkStatusName(p.goal_ik->status);
-    rec.ik["goal_position_error_m"] = p.goal_ik->position_error_m;
-    rec.ik["goal_attempts"] = p.goal_ik->attempts;
-  }
+  rec.ik = IkJson(p);
   if (!r.target_truth.valid())
     return r.Fail("fruit_not_detected", "the selected fruit " + std::to_string(p.index) +
                                             " of the estimate matches no real fruit within 5 cm");
@@ -586,7 +333,8 @@ bool StageExecute(TrialRun& r) {
   eo.stem_damage_force_N = s.thresholds.stem_damage_force_N;
   eo.hold_distance_m = s.thresholds.hold_distance_m;
   eo.grasp_hold_s = s.physics.grasp_hold_s;
-  if (!r.options.snapshot_png.empty()) eo.record_every = 12;  // the arm as simulated, drawn
+  if (!r.options.snapshot_png.empty() || !r.options.record_dir.empty())
+    eo.record_every = 12;  // the arm as simulated, drawn or recorded
   const Planned& p = *r.chosen;
   std::unique_ptr<sim::TrialVideo> video;
   if (!r.options.video_file.empty()) {
@@ -641,6 +389,77 @@ void WriteTrialSnapshot(TrialRun& r) {
   r.Time("snapshot", t);
 }
 
+/// The trial as a dataset (datasets/README.md): what replay needs to rerun the stages after
+/// the frames, and what it compares against.
+void RecordTrial(const TrialRun& r, bool estimated) {
+  const Scenario& s = r.s;
+  datasets::Dataset d;
+  d.provenance = {{"source", "cropsim trial"},
+                  {"seed", s.seed},
+                  {"scenario_digest", r.rec.scenario_digest},
+                  {"scene_digest", r.rec.scene_digest},
+                  {"crop_preset", s.crop.preset},
+                  {"stem_estimate_mode", s.stem_estimate.mode}};
+  d.scenario_yaml = ScenarioToYamlString(s);
+  d.effective_scenario = EffectiveScenarioYaml(s);
+  if (s.stem_estimate.mode == "perceived") {
+    const perception::PipelineOptions o = PerceptionOptions(s);
+    d.perception = {{"stem_radius_min_m", o.stem_radius_min_m},
+                    {"stem_radius_max_m", o.stem_radius_max_m},
+                    {"depth_sigma_per_m2", o.depth_sigma_per_m2},
+                    {"seed", o.seed}};
+  }
+  d.X_WB = r.scene.X_WB;
+  d.frames = r.look.frames;
+  if (estimated) {
+    json truth = EstimateToJson(r.truth_at_estimate);
+    for (int i = 0; i < r.scene.FruitCount(); ++i) {
+      const FruitRef ref = r.scene.FruitByIndex(i);
+      truth["fruits"][i]["plant"] = ref.plant;
+      truth["fruits"][i]["fruit"] = ref.fruit;
+      truth["fruits"][i]["diameter_m"] = r.scene.fruit(ref).diameter_m;
+    }
+    json leaves = json::array();
+    for (int p = 0; p < static_cast<int>(r.scene.plants.size()); ++p)
+      for (const LeafSpec& l : r.scene.plants[p].leaves)
+        leaves.push_back({{"plant", p},
+                          {"attach_m", {l.p_W_attach.x(), l.p_W_attach.y(), l.p_W_attach.z()}},
+                          {"azimuth_rad", l.azimuth_rad},
+                          {"pitch_down_rad", l.pitch_down_rad},
+                          {"blade_length_m", l.blade_length_m},
+                          {"blade_width_m", l.blade_width_m}});
+    truth["leaves_as_generated"] = leaves;
+    truth["mode"] = "truth";
+    truth["note"] = "settled stems and fruits when the estimate was made; leaves as generated";
+    truth["X_WB"] = datasets::PoseToJson(r.scene.X_WB);
+    d.ground_truth = truth;
+    d.outputs = PlanOutputsJson(r.estimate, r.selection, r.tried);
+    if (s.stem_estimate.mode == "perceived") {
+      json p = perception::SceneToJson(r.perceived);
+      p.erase("timings_ms");
+      d.outputs["perceived_scene"] = p;
+    }
+  }
+  d.record = r.rec.ToJson();
+  json q = json::array(), tcp = json::array();
+  for (const auto& qk : r.executed.q_executed)
+    q.push_back(std::vector<double>(qk.data(), qk.data() + qk.size()));
+  for (size_t k = 0; k < r.executed.p_W_tcp.size(); k += 12) {
+    const Eigen::Vector3d& p = r.executed.p_W_tcp[k];
+    tcp.push_back({p.x(), p.y(), p.z()});
+  }
+  d.executed = {{"q_every_12_steps", q},
+                {"p_W_tcp_every_12_steps", tcp},
+                {"outcome", r.rec.outcome},
+                {"reason", r.rec.reason}};
+  datasets::WriteOptions wo;
+  if (r.options.record_pcd)
+    wo.write_cloud = [](const DepthFrame& f, const std::string& file) {
+      sim::WritePcd(FrameToCloud(f, true), f.X_WC, file);
+    };
+  datasets::WriteDataset(r.options.record_dir, d, wo);
+}
+
 TrialRecord RunOne(const Scenario& s, const TrialOptions& options) {
   TrialRun r(s, options);
   const bool executed = StageSettle(r) && StageLook(r) && StageEstimate(r) &&
@@ -657,34 +476,16 @@ TrialRecord RunOne(const Scenario& s, const TrialOptions& options) {
     r.rec.timings_s["total"] = Since(r.t_total);
   else
     r.rec.timings_s.clear();
+  if (!options.record_dir.empty()) RecordTrial(r, !r.tried.empty() || !r.selection.outcome.empty());
   return r.rec;
 }
 
 }  // namespace
 
-Eigen::VectorXd BuiltInReadyPose() {
-  Eigen::VectorXd q(9);
-  q << 0.9887, -1.1521, -0.3677, -0.4183, 2.0617, -1.4514, -0.7456, -0.1784, -1.2115;
-  return q;
-}
-
-RobotModel LoadTrialRobot(const Scenario& s) {
-  if (s.robot.urdf.empty()) return BuiltInArm();
-  try {
-    return LoadRobotModel(s.robot.urdf, s.robot.base_link, s.robot.tip_link);
-  } catch (const InputError& e) {
-    throw InputError(s.source + ": key 'robot.urdf': value '" + s.robot.urdf + "': " + e.what());
-  }
-}
-
 void ValidateScenario(const Scenario& s, const RobotModel& robot) {
   PlannerFromScenario(s);
-  StartConfiguration(s, robot);
+  TrialStartConfiguration(s, robot);
   for (const CameraConfig& c : s.cameras) sim::ValidateCamera(c, robot, s.source);
-}
-
-Eigen::VectorXd TrialStartConfiguration(const Scenario& s, const RobotModel& robot) {
-  return StartConfiguration(s, robot);
 }
 
 std::string EffectiveScenarioYaml(const Scenario& s) {
@@ -779,6 +580,7 @@ std::vector<json> RunTrials(const Scenario& scenario, const TrialOptions& option
     TrialOptions o = options;
     if (!o.snapshot_png.empty()) o.snapshot_png.clear();
     o.video_file.clear();  // one trial per file
+    if (!o.record_dir.empty()) o.record_dir += "/target_" + std::to_string(index);
     out.push_back(RunOne(one, o).ToJson());
   }
   return out;

@@ -29,6 +29,10 @@ struct TrialOptions {
   std::string snapshot_png;           // non-empty: draw the trial into this PNG
   std::string video_file;             // non-empty: a video of the motion (.mp4, .avi, dir/)
   const RobotModel* robot = nullptr;  // shared model; null: loaded from the scenario
+  /// Non-empty: write the trial as a dataset (datasets/README.md) into this new folder:
+  /// frames, ground truth at planning time, outputs, record and executed motion.
+  std::string record_dir;
+  bool record_pcd = false;  // with record_dir: a binary PCD per frame too (≈ 6 MB at VGA)
   /// Tests only: called with the true scene right after the frames are taken (perceived), to
   /// show that nothing after looking reads the truth.
   std::function<void(SceneSpec*)> after_look;

@@ -5,6 +5,7 @@
 #   planning/: no PCL, OpenCV or OctoMap either
 #   src/core/: nothing of planning/, sim/, perception/, datasets/, src/trial/, src/experiment/
 #   src/experiment/: no sim/, planning/ or Bullet (it runs trials through the TrialWorker seam)
+#   datasets/ and the trial's stages library (replay runs them without a world): no sim/, Bullet
 #   Bullet-typed sim headers (plant_joint.h, plant_tree_solver.h) only inside sim/
 set -u
 root=${1:?usage: include_walls_test.sh SOURCE_DIR}
@@ -28,6 +29,12 @@ check src/core '#include *"(planning|sim|perception|datasets|trial|experiment)/'
   "the core is below every module"
 check src/experiment '#include *"(sim|planning)/' "the experiment runner must not reach sim/ or planning/"
 check src/experiment "$bullet" "the experiment runner: no Bullet"
+check datasets '#include *"sim/' "datasets: replay runs without Bullet, no sim/"
+check datasets "$bullet" "datasets: no Bullet"
+for f in stages.cpp stages.h estimate_geometry.cpp perceived_estimate.cpp; do
+  check src/trial/$f '#include *"(sim|datasets)/' "the trial's stages library is Bullet-free"
+  check src/trial/$f "$bullet" "the trial's stages library is Bullet-free"
+done
 for dir in planning perception src datasets bench; do
   check "$dir" '#include *"sim/(plant_joint|plant_tree_solver)\.h"' \
     "Bullet-typed sim headers are private to sim/"

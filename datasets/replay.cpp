@@ -1,0 +1,244 @@
+#include "datasets/replay.h"
+
+#include <yaml-cpp/yaml.h>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "core/scenario.h"
+#include "datasets/import.h"
+#include "perception/io.h"
+#include "perception/pipeline.h"
+#include "trial/stages.h"
+#include "trial/trial.h"
+
+namespace cropsim::datasets {
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+Scenario ReplayScenario(const Dataset& d, const ReplayOptions& o) {
+  std::string source = d.dir + "/scenario.yaml";
+  YAML::Node doc;
+  try {
+    if (!d.scenario_yaml.empty()) {
+      doc = YAML::Load(d.scenario_yaml);
+    } else if (!o.scenario_file.empty()) {
+      source = o.scenario_file;
+      doc = YAML::LoadFile(o.scenario_file);
+    } else {
+      source = "the built-in lab scenario";
+      doc = YAML::Load(ScenarioToYamlString(DefaultScenario()));
+    }
+    if (d.scenario_yaml.empty()) {  // an import: perception on its frames
+      doc = WithValueAt(doc, "stem_estimate.mode", YAML::Node("perceived"));
+    }
+  } catch (const YAML::Exception& e) {
+    throw InputError(source + ": not valid YAML: " + e.what());
+  }
+  if (!o.planner.empty()) doc = WithValueAt(doc, "planner.name", YAML::Node(o.planner));
+  for (const std::string& kv : o.overrides) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw InputError("--set '" + kv + "': expected key=value (a dotted scenario key)");
+    YAML::Node value;
+    try {
+      value = YAML::Load(kv.substr(eq + 1));
+    } catch (const YAML::Exception& e) {
+      throw InputError("--set '" + kv + "': the value is not valid YAML: " + e.what());
+    }
+    doc = WithValueAt(doc, kv.substr(0, eq), value);
+  }
+  if (!o.planner.empty() || !o.overrides.empty()) source += " with the replay's --planner/--set";
+  return LoadScenario(doc, source);
+}
+
+perception::PipelineOptions PerceptionOptions(const Dataset& d) {
+  perception::PipelineOptions o;
+  const json& p = d.perception;
+  if (p.is_object()) {
+    const std::string where = d.dir + "/manifest.json: perception";
+    auto number = [&](const char* key, double* out) {
+      if (!p.contains(key)) return;
+      if (!p[key].is_number())
+        throw InputError(where + ": key '" + key + "' = " + p[key].dump() + ": expected a number");
+      *out = p[key].get<double>();
+    };
+    number("stem_radius_min_m", &o.stem_radius_min_m);
+    number("stem_radius_max_m", &o.stem_radius_max_m);
+    number("depth_sigma_per_m2", &o.depth_sigma_per_m2);
+    if (p.contains("seed")) {
+      if (!p["seed"].is_number_unsigned())
+        throw InputError(where + ": key 'seed': expected a whole number >= 0");
+      o.seed = p["seed"].get<uint64_t>();
+    }
+  }
+  return o;
+}
+
+std::optional<Eigen::Vector3d> NumberedTruth(const Dataset& d, const Scenario& s) {
+  if (s.target.index == "auto" || s.target.index == "each") return std::nullopt;
+  const std::string where = d.dir + "/ground_truth.json";
+  const json& gt = d.ground_truth;
+  if (!gt.is_object() || !gt.contains("fruits") || !gt["fruits"].is_array())
+    throw InputError(where + ": target.index " + s.target.index +
+                     " names a true fruit, but the dataset has no ground-truth fruits");
+  const size_t index = std::stoul(s.target.index);
+  if (index >= gt["fruits"].size())
+    throw InputError(where + ": target.index " + s.target.index + " does not exist; " +
+                     std::to_string(gt["fruits"].size()) + " fruits");
+  const json& c = gt["fruits"][index]["center_m"];
+  return Eigen::Vector3d(c[0].get<double>(), c[1].get<double>(), c[2].get<double>());
+}
+
+perception::PerceivedScene RunOnCloud(const perception::Pipeline& pipeline, const std::string& file,
+                                      const Eigen::Isometry3d& X_WS) {
+  perception::PerceivedScene scene =
+      pipeline.RunPoints(LoadCloudPoints(file, X_WS, pipeline.options()).points);
+  scene.frames = 1;
+  return scene;
+}
+
+std::string Show(const json& j) {
+  std::string s = j.dump();
+  return s.size() > 60 ? s.substr(0, 57) + "..." : s;
+}
+
+void Compare(const json& a, const json& b, const std::string& path, double tol,
+             std::vector<Difference>* out) {
+  if (out->size() >= 1000) return;
+  auto differ = [&](const std::string& what) { out->push_back({path, what}); };
+  if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    if (std::isnan(x) && std::isnan(y)) return;
+    const double d = std::abs(x - y);
+    if (!(d <= tol)) {
+      std::ostringstream m;
+      m.precision(17);
+      m << "recorded " << x << ", replayed " << y << " (|difference| " << d << " > " << tol << ")";
+      differ(m.str());
+    }
+    return;
+  }
+  if (a.type() != b.type()) {
+    differ("recorded " + Show(a) + ", replayed " + Show(b));
+    return;
+  }
+  if (a.is_object()) {
+    for (const auto& [key, value] : b.items()) {
+      const std::string p = path.empty() ? key : path + "." + key;
+      if (p == "perceived_scene.timings_ms") continue;
+      if (!a.contains(key))
+        out->push_back({p, "not in the recorded outputs"});
+      else
+        Compare(a[key], value, p, tol, out);
+    }
+    for (const auto& [key, value] : a.items())
+      if (!b.contains(key))
+        out->push_back({path.empty() ? key : path + "." + key, "recorded but not replayed"});
+    return;
+  }
+  if (a.is_array()) {
+    if (a.size() != b.size()) {
+      differ("recorded " + std::to_string(a.size()) + " entries, replayed " +
+             std::to_string(b.size()));
+      return;
+    }
+    for (size_t i = 0; i < a.size(); ++i)
+      Compare(a[i], b[i], path + "[" + std::to_string(i) + "]", tol, out);
+    return;
+  }
+  if (a != b) differ("recorded " + Show(a) + ", replayed " + Show(b));
+}
+
+}  // namespace
+
+ReplayResult Replay(const Dataset& d, const ReplayOptions& o) {
+  const Scenario s = ReplayScenario(d, o);
+  const RobotModel robot = trial::LoadTrialRobot(s);
+  const Eigen::VectorXd q0 = trial::TrialStartConfiguration(s, robot);
+  const planning::PlannerConfig planner = trial::PlannerFromScenario(s);
+  ReplayResult r;
+  r.frames = static_cast<int>(d.frames.size());
+  std::string mode = s.stem_estimate.mode;
+  if (mode == "injected")
+    throw InputError(d.dir +
+                     "/scenario.yaml: stem_estimate.mode injected: replay reruns the "
+                     "stages after the frames; an injected error is drawn from the "
+                     "truth, so replay a perceived or oracle recording");
+  auto t = Clock::now();
+  trial::SceneEstimate estimate;
+  json perceived;
+  if (mode == "oracle") {
+    if (!d.outputs.is_object() || !d.outputs.contains("estimate"))
+      throw InputError(d.dir + "/outputs.json: an oracle recording needs its recorded estimate");
+    estimate = trial::EstimateFromJson(d.outputs["estimate"], d.dir + "/outputs.json: estimate");
+  } else {
+    if (d.frames.empty() && d.cloud_file.empty())
+      throw InputError(d.dir + "/manifest.json: no frames to perceive");
+    const perception::Pipeline pipeline(PerceptionOptions(d));
+    const perception::PerceivedScene scene =
+        d.frames.empty() ? RunOnCloud(pipeline, d.cloud_file, d.X_WS) : pipeline.Run(d.frames);
+    if (scene.status == perception::SceneStatus::kInvalidInput)
+      throw InputError(d.dir + ": " + scene.message);
+    estimate = trial::EstimateFromPerception(scene);
+    perceived = perception::SceneToJson(scene);
+    perceived.erase("timings_ms");
+  }
+  r.perception_s = Since(t);
+  t = Clock::now();
+  const trial::Selection selection =
+      trial::SelectCandidates(s, estimate, d.X_WB.translation(), NumberedTruth(d, s));
+  const std::vector<trial::Planned> tried =
+      trial::PlanCandidates(selection.candidates, estimate, d.X_WB, robot, q0, planner);
+  r.outputs = trial::PlanOutputsJson(estimate, selection, tried);
+  if (!perceived.is_null()) r.outputs["perceived_scene"] = perceived;
+  r.plan_s = Since(t);
+  return r;
+}
+
+perception::PcdPoints LoadCloudPoints(const std::string& file, const Eigen::Isometry3d& X_WS,
+                                      const perception::PipelineOptions& options) {
+  namespace fs = std::filesystem;
+  if (!file.ends_with(".ply")) return perception::LoadPcdPoints(file, X_WS, options);
+  // PLY: our reader, then perception's PCD path (normals, sensor origin) on a temporary copy.
+  const std::vector<CloudPointRgb> points = ReadPly(file);
+  if (points.empty()) throw InputError(file + ": the cloud has no vertices");
+  const fs::path tmp = fs::temp_directory_path() /
+                       ("cropsim-ply-" + std::to_string(std::hash<std::string>{}(file)) + "-" +
+                        std::to_string(reinterpret_cast<uintptr_t>(&points)) + ".pcd");
+  WritePcdXyzRgb(points, Eigen::Vector3d::Zero(), tmp.string());
+  try {
+    perception::PcdPoints out = perception::LoadPcdPoints(tmp.string(), X_WS, options);
+    fs::remove(tmp);
+    return out;
+  } catch (...) {
+    fs::remove(tmp);
+    throw;
+  }
+}
+
+std::vector<Difference> CompareOutputs(const json& recorded, const json& replayed,
+                                       double tolerance) {
+  std::vector<Difference> out;
+  Compare(recorded, replayed, "", tolerance, &out);
+  return out;
+}
+
+std::string FreeReplayDir(const std::string& dir) {
+  namespace fs = std::filesystem;
+  if (!fs::exists(fs::path(dir) / "replay")) return dir + "/replay";
+  for (int k = 2;; ++k)
+    if (!fs::exists(fs::path(dir) / ("replay-" + std::to_string(k))))
+      return dir + "/replay-" + std::to_string(k);
+}
+
+}  // namespace cropsim::datasets

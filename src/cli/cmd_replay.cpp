@@ -1,0 +1,111 @@
+// `cropsim replay DIR`: reruns perception, target selection, planning and IK on a dataset's
+// frames without Bullet (datasets/replay.h), writes the new outputs beside the recorded ones
+// and, with --check, compares them with the recorded outputs.
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "datasets/dataset.h"
+#include "datasets/import.h"
+#include "datasets/replay.h"
+#include "perception/io.h"
+
+namespace cropsim::cli {
+namespace {
+
+struct ReplayArgs {
+  std::string dir;
+  std::string planner;
+  std::vector<std::string> sets;
+  std::string scenario;
+  std::string out;
+  std::string intrinsics, pose, base_pose;
+  bool check = false;
+  double tolerance = 0;
+};
+
+void Run(const ReplayArgs& a) {
+  datasets::InputOptions in;
+  in.intrinsics = a.intrinsics;
+  if (!a.pose.empty()) in.X_WS = perception::LoadPoseJson(a.pose);
+  if (!a.base_pose.empty()) in.X_WB = perception::LoadPoseJson(a.base_pose);
+  const datasets::Dataset d = datasets::OpenInput(a.dir, in);
+  if (!std::filesystem::exists(a.dir + "/manifest.json") && a.out.empty())
+    throw InputError(a.dir + ": an import: give --out DIR for the replay's outputs");
+  datasets::ReplayOptions o;
+  o.planner = a.planner;
+  o.overrides = a.sets;
+  o.scenario_file = a.scenario;
+  const datasets::ReplayResult r = datasets::Replay(d, o);
+  const std::string out = a.out.empty() ? datasets::FreeReplayDir(a.dir) : a.out;
+  std::filesystem::create_directories(out);
+  datasets::WriteNewFile(out + "/outputs.json", r.outputs.dump(1) + "\n");
+  const nlohmann::json& x = r.outputs;
+  std::cout << "replay " << a.dir << ": " << r.frames << " frames, "
+            << x["estimate"]["stems"].size() << " stems, " << x["estimate"]["fruits"].size()
+            << " fruits; ";
+  if (x.contains("target_index"))
+    std::cout << "target " << x["target_index"] << " (" << x["fruit_side"].get<std::string>()
+              << "), planner " << x["planner_status"].get<std::string>() << ", feasible "
+              << x["ik"]["feasible"] << ", " << x["joint_trajectory"]["t_s"].size()
+              << " trajectory samples";
+  else
+    std::cout << x["selection_outcome"].get<std::string>() << ": "
+              << x["selection_reason"].get<std::string>();
+  std::cout << "\n  perception " << 1000 * r.perception_s << " ms, selection+planning+IK "
+            << 1000 * r.plan_s << " ms\n  wrote " << out << "/outputs.json\n";
+  if (!a.check) return;
+  if (!d.outputs.is_object())
+    throw InputError(a.dir + "/manifest.json: --check needs recorded outputs (files.outputs)");
+  const auto diffs = datasets::CompareOutputs(d.outputs, r.outputs, a.tolerance);
+  nlohmann::json report = {{"tolerance", a.tolerance}, {"differences", nlohmann::json::array()}};
+  for (const auto& df : diffs)
+    report["differences"].push_back({{"field", df.field}, {"what", df.message}});
+  datasets::WriteNewFile(out + "/check.json", report.dump(1) + "\n");
+  if (diffs.empty()) {
+    std::cout << "check: the replayed outputs equal the recorded ones (tolerance " << a.tolerance
+              << ")\n";
+    return;
+  }
+  std::cout << "check: " << diffs.size() << (diffs.size() >= 1000 ? "+" : "")
+            << " differences beyond tolerance " << a.tolerance << " (all in " << out
+            << "/check.json):\n";
+  for (size_t i = 0; i < diffs.size() && i < 20; ++i)
+    std::cout << "  " << diffs[i].field << ": " << diffs[i].message << "\n";
+  throw std::runtime_error("replay --check: the outputs differ from the recording, first at '" +
+                           diffs[0].field + "'");
+}
+
+}  // namespace
+
+void AddReplayCommand(CLI::App& app) {
+  auto a = std::make_shared<ReplayArgs>();
+  auto* cmd = app.add_subcommand(
+      "replay",
+      "Rerun perception, target selection, planning and IK on a dataset without physics; "
+      "--check compares with the recorded outputs");
+  cmd->add_option("input", a->dir,
+                  "dataset folder (manifest.json; datasets/README.md), TUM RGB-D folder, or a "
+                  ".pcd / .ply cloud")
+      ->required();
+  cmd->add_option("--planner", a->planner, "plan with this planner: heuristic, navfn, straight");
+  cmd->add_option("--set", a->sets, "override a scenario key: dotted.key=value (repeatable)");
+  cmd->add_option("--scenario", a->scenario,
+                  "scenario YAML for data without one (imports); default: the lab scenario");
+  cmd->add_option("--intrinsics", a->intrinsics,
+                  "TUM folders: fx,fy,cx,cy,width,height or an intrinsics JSON file");
+  cmd->add_option("--pose", a->pose, "clouds: X_WS JSON {\"matrix\": 4x4} placing it in W");
+  cmd->add_option("--base-pose", a->base_pose,
+                  "imports: the robot base X_WB JSON {\"matrix\": 4x4} (default identity)");
+  cmd->add_option("--out", a->out, "output folder (default: DIR/replay, DIR/replay-2, ...)");
+  cmd->add_flag("--check", a->check,
+                "compare with the recorded outputs; exit 1 naming the first field that differs");
+  cmd->add_option("--tolerance", a->tolerance,
+                  "absolute tolerance on numbers for --check (default 0: exact)")
+      ->capture_default_str();
+  cmd->callback([a] { Run(*a); });
+}
+
+}  // namespace cropsim::cli

@@ -1,0 +1,430 @@
+#include "trial/stages.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "trial/trial.h"
+
+namespace cropsim::trial {
+namespace {
+
+using nlohmann::json;
+
+/// The scenario's `planner` mapping in the planning library's layout (`name` is its `planner`).
+YAML::Node PlannerNode(const Scenario& s) {
+  YAML::Node out(YAML::NodeType::Map);
+  if (s.planner.IsMap())  // the user's key nodes, so that messages name their lines
+    for (const auto& kv : s.planner) {
+      const std::string key = kv.first.as<std::string>();
+      if (key == "name") continue;
+      // The maps that get trial defaults below are fresh copies (their children are the
+      // user's nodes, so messages still name their lines); the rest is the user's node.
+      if ((key == "heuristic" || key == "navfn") && kv.second.IsMap()) {
+        YAML::Node m(YAML::NodeType::Map);
+        for (const auto& c : kv.second) m[c.first] = c.second;
+        out[kv.first] = m;
+      } else {
+        out[kv.first] = kv.second;
+      }
+    }
+  out["planner"] = s.planner_name;
+  // Trials plan with the gripper (planning/gripper.h) unless the scenario says otherwise; a
+  // scenario that fixes heuristic.entry_radius_m keeps that r_e.
+  if (!out["heuristic"]) out["heuristic"] = YAML::Node(YAML::NodeType::Map);
+  if (!out["heuristic"]["entry_radius"])
+    out["heuristic"]["entry_radius"] = out["heuristic"]["entry_radius_m"] ? "fixed" : "gripper";
+  if (!out["navfn"]) out["navfn"] = YAML::Node(YAML::NodeType::Map);
+  if (!out["navfn"]["footprint"]) out["navfn"]["footprint"] = "gripper";
+  // The executor interpolates the joint trajectory to the physics rate; 120 Hz samples keep
+  // the planner's IK (half its cost) accurate: same outcomes as 240 Hz on the lab seeds.
+  if (!out["sample_rate_hz"]) out["sample_rate_hz"] = std::min(s.physics.rate_hz, 120.0);
+  return out;
+}
+
+planning::CylinderObstacle CylinderAt(const EstimatedStem& stem, double z,
+                                      const Eigen::Isometry3d& X_BW) {
+  planning::CylinderObstacle c;
+  c.p_BA = X_BW * stem.AxisAt(z);
+  c.direction = X_BW.linear() * stem.DirectionAt(z);
+  c.radius_m = stem.RadiusAt(z);
+  return c;
+}
+
+json Vec(const Eigen::VectorXd& v) {
+  json a = json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+Eigen::Vector3d Vec3(const json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() || !j[2].is_number())
+    throw InputError(where + ": expected an array of 3 numbers, got " + j.dump());
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+const json& Key(const json& j, const std::string& key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) throw InputError(where + ": missing key '" + key + "'");
+  return j[key];
+}
+
+double Number(const json& j, const std::string& key, const std::string& where) {
+  const json& v = Key(j, key, where);
+  if (!v.is_number()) throw InputError(where + ": key '" + key + "': expected a number");
+  return v.get<double>();
+}
+
+}  // namespace
+
+planning::PlannerConfig PlannerFromScenario(const Scenario& s) {
+  YamlMap map(PlannerNode(s), s.source, "planner");
+  return planning::LoadPlannerConfig(map);
+}
+
+Side FruitSide(const Eigen::Vector3d& p_WF, const Eigen::Vector3d& p_WS,
+               const Eigen::Vector3d& p_Wbase) {
+  const Eigen::Vector2d to_fruit = (p_WF - p_WS).head<2>(), to_robot = (p_Wbase - p_WS).head<2>();
+  return to_fruit.dot(to_robot) > 0 ? Side::kFront : Side::kBehind;
+}
+
+const char* SideName(Side s) { return s == Side::kFront ? "front" : "behind"; }
+
+Side EstimatedSide(const SceneEstimate& e, int fruit, const Eigen::Vector3d& base) {
+  const EstimatedFruit& f = e.fruits[fruit];
+  if (f.stem < 0) return Side::kFront;
+  return FruitSide(f.p_W_center, e.stems[f.stem].AxisAt(f.p_W_center.z()), base);
+}
+
+planning::PlanningScene PlanningSceneFor(const SceneEstimate& e, int index,
+                                         const Eigen::Isometry3d& X_WB, const Vector6d& w_start) {
+  const Eigen::Isometry3d X_BW = X_WB.inverse();
+  const EstimatedFruit& f = e.fruits[index];
+  const double z = f.p_W_center.z();
+  planning::PlanningScene ps;
+  ps.w_start = w_start;
+  ps.fruit.p_BC = X_BW * f.p_W_center;
+  ps.fruit.radius_m = f.radius_m;
+  ps.stem = CylinderAt(e.stems[f.stem], z, X_BW);
+  for (int k = 0; k < static_cast<int>(e.stems.size()); ++k)
+    if (k != f.stem) ps.other_stems.push_back(CylinderAt(e.stems[k], z, X_BW));
+  for (int k = 0; k < static_cast<int>(e.fruits.size()); ++k) {
+    if (k == index) continue;
+    planning::SphereObstacle o;
+    o.p_BC = X_BW * e.fruits[k].p_W_center;
+    o.radius_m = e.fruits[k].radius_m;
+    ps.other_fruits.push_back(o);
+  }
+  return ps;
+}
+
+Planned PlanFor(const SceneEstimate& estimate, int index, const Eigen::Isometry3d& X_WB,
+                const RobotModel& robot, const Eigen::VectorXd& q0,
+                const planning::PlannerConfig& config) {
+  Planned p;
+  p.index = index;
+  p.estimate = estimate;
+  p.side = EstimatedSide(estimate, index, X_WB.translation());
+  RobotData data(robot);
+  ForwardKinematics(robot, q0, &data);
+  planning::PlanningScene& ps = p.scene;
+  ps = PlanningSceneFor(estimate, index, X_WB, WFromPose(data.X_BT));
+  p.scene_problem = planning::ValidatePlanningScene(ps);
+  // Reachability first ("no IK" = unreachable), with the goal heading the planner will end
+  // on: radial towards the stem (heuristic) or along the straight line; navfn's final
+  // tangent is only known after planning.
+  if (p.scene_problem.empty() && config.planner != planning::PlannerKind::kNavigationFunction) {
+    const Eigen::Vector2d to =
+        config.planner == planning::PlannerKind::kHeuristic
+            ? Eigen::Vector2d((ps.StemCenter() - ps.fruit.p_BC).head<2>())
+            : Eigen::Vector2d((ps.fruit.p_BC - ps.w_start.head<3>()).head<2>());
+    Vector6d w_goal;
+    w_goal << ps.fruit.p_BC, 0, 0, std::atan2(to.y(), to.x());
+    p.goal_ik = planning::SolvePoseIk(robot, PoseFromW(w_goal), q0, config.ik);
+    if (!p.goal_ik->converged()) return p;
+  }
+  if (p.scene_problem.empty()) {
+    try {
+      p.plan = planning::PlanHarvest(robot, q0, ps, config);
+    } catch (const InputError& e) {
+      // The scene is ours, not the user's: a planner that rejects it has failed.
+      p.scene_problem = std::string("the planner rejected it: ") + e.what();
+    }
+  }
+  return p;
+}
+
+Selection SelectCandidates(const Scenario& s, const SceneEstimate& e, const Eigen::Vector3d& base,
+                           const std::optional<Eigen::Vector3d>& p_W_numbered_target) {
+  Selection out;
+  auto fail = [&out](const std::string& outcome, const std::string& reason) {
+    out.candidates.clear();
+    out.outcome = outcome;
+    out.reason = reason;
+    return out;
+  };
+  const int n = static_cast<int>(e.fruits.size());
+  if (s.target.index != "auto" && s.target.index != "each") {
+    if (e.mode != "perceived" && e.mode != "external") {
+      // The oracle and injected estimates list the scene's fruits in the same order.
+      out.candidates = {std::stoi(s.target.index)};
+      return out;
+    }
+    // Perceived: the estimated fruit that shows it, if perception found one.
+    int best = -1;
+    double best_d = 0.05;
+    for (int i = 0; p_W_numbered_target && i < n; ++i)
+      if ((e.fruits[i].p_W_center - *p_W_numbered_target).norm() < best_d) {
+        best_d = (e.fruits[i].p_W_center - *p_W_numbered_target).norm();
+        best = i;
+      }
+    if (best < 0)
+      return fail("fruit_not_detected", "perception found no fruit within 5 cm of fruit " +
+                                            s.target.index + " (" + e.note + ")");
+    if (e.fruits[best].stem < 0)
+      return fail("stem_not_detected",
+                  "perception tied fruit " + s.target.index + " to no stem (" + e.note + ")");
+    out.candidates = {best};
+    return out;
+  }
+  if (n == 0) return fail("fruit_not_detected", "the estimate has no fruit (" + e.note + ")");
+  std::vector<std::pair<double, int>> order;
+  for (int i = 0; i < n; ++i) {
+    if (e.fruits[i].stem < 0) continue;
+    const Side side = EstimatedSide(e, i, base);
+    if (s.target.side != "any" && s.target.side != SideName(side)) continue;
+    order.emplace_back((e.fruits[i].p_W_center - base).head<2>().norm(), i);
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& o : order) out.candidates.push_back(o.second);
+  if (out.candidates.empty() && std::none_of(e.fruits.begin(), e.fruits.end(),
+                                             [](const EstimatedFruit& f) { return f.stem >= 0; }))
+    return fail("stem_not_detected", "no estimated fruit is tied to a stem among " +
+                                         std::to_string(n) + " fruits (" + e.note + ")");
+  if (out.candidates.empty())
+    return fail("unreachable", "no fruit on side '" + s.target.side + "' of its stem among " +
+                                   std::to_string(n) + " fruits");
+  return out;
+}
+
+std::vector<Planned> PlanCandidates(const std::vector<int>& candidates,
+                                    const SceneEstimate& estimate, const Eigen::Isometry3d& X_WB,
+                                    const RobotModel& robot, const Eigen::VectorXd& q0,
+                                    const planning::PlannerConfig& config,
+                                    const std::function<void(int, SceneEstimate*)>& perturb) {
+  std::vector<Planned> tried;
+  for (int index : candidates) {
+    SceneEstimate e = estimate;
+    if (perturb) perturb(index, &e);
+    tried.push_back(PlanFor(e, index, X_WB, robot, q0, config));
+    if (tried.back().ok()) break;
+  }
+  return tried;
+}
+
+const Planned& ChosenPlan(const std::vector<Planned>& tried) {
+  return tried.back().ok() ? tried.back() : tried.front();
+}
+
+std::string WorstJointLimitExcess(const RobotModel& robot, const JointTrajectory& traj) {
+  double worst = 0, t_worst = 0;
+  int joint = -1;
+  for (size_t k = 0; k < traj.q.size(); ++k)
+    for (int i = 0; i < robot.dof(); ++i) {
+      const double excess =
+          std::max(robot.joints[i].lower - traj.q[k][i], traj.q[k][i] - robot.joints[i].upper);
+      if (excess > worst) {
+        worst = excess;
+        joint = i;
+        t_worst = traj.t_s[k];
+      }
+    }
+  if (joint < 0) return {};
+  std::ostringstream out;
+  out.precision(3);
+  out << robot.joints[joint].name << " by " << worst << " at t = " << t_worst << " s";
+  return out.str();
+}
+
+json MetricsJson(const planning::PlanMetrics& m) {
+  // planning_time_s and total_time_s are wall-clock: they go to timings_s.
+  return {{"path_length_m", m.path_length_m},
+          {"duration_s", m.duration_s},
+          {"min_stem_distance_before_grasp_m", m.min_stem_distance_before_grasp_m},
+          {"min_stem_clearance_before_grasp_m", m.min_stem_clearance_before_grasp_m},
+          {"min_obstacle_clearance_m", m.min_obstacle_clearance_m},
+          {"tcp_swept_area_m2", m.tcp_swept_area_m2},
+          {"arm_swept_area_m2", m.arm_swept_area_m2},
+          {"max_tcp_speed_m_s", m.max_tcp_speed_m_s},
+          {"max_joint_speed_ratio", m.max_joint_speed_ratio},
+          {"time_scaling_rounds", m.time_scaling_rounds},
+          {"entry_radius_m", m.entry_radius_m},
+          {"min_gripper_stem_clearance_m", std::isfinite(m.min_gripper_stem_clearance_m)
+                                               ? json(m.min_gripper_stem_clearance_m)
+                                               : json(nullptr)}};
+}
+
+json IkJson(const Planned& p) {
+  const auto& f = p.plan.feasibility;
+  json out = {{"feasible", f.feasible},
+              {"within_joint_limits", f.within_joint_limits},
+              {"self_collision_free", f.self_collision_free},
+              {"ik_residual_ok", f.ik_residual_ok},
+              {"joint_speeds_ok", f.joint_speeds_ok},
+              {"max_position_error_m", p.plan.metrics.max_position_error_m},
+              {"max_orientation_error_rad", p.plan.metrics.max_orientation_error_rad},
+              {"min_self_distance_m", p.plan.metrics.min_self_distance_m},
+              {"reason", f.reason}};
+  if (p.goal_ik) {
+    out["goal_reachable"] = p.goal_ik->converged();
+    out["goal_status"] = planning::IkStatusName(p.goal_ik->status);
+    out["goal_position_error_m"] = p.goal_ik->position_error_m;
+    out["goal_attempts"] = p.goal_ik->attempts;
+  }
+  return out;
+}
+
+json EstimateToJson(const SceneEstimate& e) {
+  json stems = json::array(), fruits = json::array();
+  for (const EstimatedStem& s : e.stems) {
+    json axis = json::array();
+    for (const auto& p : s.axis_W) axis.push_back(Vec(p));
+    stems.push_back({{"axis_m", axis},
+                     {"radius_m", s.radius_m},
+                     {"radii_m", s.radii_m},
+                     {"fit_quality", s.fit_quality}});
+  }
+  for (const EstimatedFruit& f : e.fruits)
+    fruits.push_back({{"center_m", Vec(f.p_W_center)},
+                      {"radius_m", f.radius_m},
+                      {"stem", f.stem},
+                      {"association_confidence", f.association_confidence}});
+  return {{"mode", e.mode}, {"note", e.note}, {"stems", stems}, {"fruits", fruits}};
+}
+
+SceneEstimate EstimateFromJson(const json& j, const std::string& source) {
+  SceneEstimate e;
+  const json& mode = Key(j, "mode", source);
+  if (!mode.is_string()) throw InputError(source + ": key 'mode': expected a string");
+  e.mode = mode.get<std::string>();
+  if (j.contains("note") && j["note"].is_string()) e.note = j["note"].get<std::string>();
+  const json& stems = Key(j, "stems", source);
+  const json& fruits = Key(j, "fruits", source);
+  if (!stems.is_array() || !fruits.is_array())
+    throw InputError(source + ": keys 'stems' and 'fruits' must be arrays");
+  for (size_t i = 0; i < stems.size(); ++i) {
+    const std::string where = source + ": stems[" + std::to_string(i) + "]";
+    EstimatedStem s;
+    const json& axis = Key(stems[i], "axis_m", where);
+    if (!axis.is_array() || axis.size() < 2)
+      throw InputError(where + ": key 'axis_m': expected at least two points");
+    for (size_t k = 0; k < axis.size(); ++k)
+      s.axis_W.push_back(Vec3(axis[k], where + ".axis_m[" + std::to_string(k) + "]"));
+    s.radius_m = Number(stems[i], "radius_m", where);
+    if (stems[i].contains("radii_m")) {
+      const json& r = stems[i]["radii_m"];
+      if (!r.is_array()) throw InputError(where + ": key 'radii_m': expected an array");
+      for (const auto& v : r) {
+        if (!v.is_number()) throw InputError(where + ": key 'radii_m': expected numbers");
+        s.radii_m.push_back(v.get<double>());
+      }
+    }
+    if (stems[i].contains("fit_quality")) s.fit_quality = Number(stems[i], "fit_quality", where);
+    e.stems.push_back(std::move(s));
+  }
+  for (size_t i = 0; i < fruits.size(); ++i) {
+    const std::string where = source + ": fruits[" + std::to_string(i) + "]";
+    EstimatedFruit f;
+    f.p_W_center = Vec3(Key(fruits[i], "center_m", where), where + ".center_m");
+    f.radius_m = Number(fruits[i], "radius_m", where);
+    const double stem = Number(fruits[i], "stem", where);
+    if (stem != std::floor(stem) || stem < -1 || stem >= static_cast<double>(e.stems.size()))
+      throw InputError(where + ": key 'stem': value " + std::to_string(stem) +
+                       " is not -1 or a stem index below " + std::to_string(e.stems.size()));
+    f.stem = static_cast<int>(stem);
+    if (fruits[i].contains("association_confidence"))
+      f.association_confidence = Number(fruits[i], "association_confidence", where);
+    e.fruits.push_back(f);
+  }
+  return e;
+}
+
+json PlanOutputsJson(const SceneEstimate& estimate, const Selection& selection,
+                     const std::vector<Planned>& tried) {
+  json out = {{"estimate", EstimateToJson(estimate)}, {"candidates", selection.candidates}};
+  if (tried.empty()) {
+    out["selection_outcome"] = selection.outcome;
+    out["selection_reason"] = selection.reason;
+    return out;
+  }
+  json t = json::array();
+  for (const Planned& p : tried)
+    t.push_back({{"index", p.index},
+                 {"side", SideName(p.side)},
+                 {"scene_problem", p.scene_problem},
+                 {"goal_reachable", p.goal_ik ? json(p.goal_ik->converged()) : json(nullptr)},
+                 {"planner_status", planning::PlannerStatusName(p.plan.status)},
+                 {"feasible", p.ok()}});
+  out["tried"] = t;
+  const Planned& p = ChosenPlan(tried);
+  out["target_index"] = p.index;
+  out["fruit_side"] = SideName(p.side);
+  out["planner_status"] =
+      p.scene_problem.empty() ? planning::PlannerStatusName(p.plan.status) : "invalid_scene";
+  out["planner_metrics"] = MetricsJson(p.plan.metrics);
+  out["ik"] = IkJson(p);
+  const JointTrajectory& traj = p.plan.trajectory;
+  json q = json::array(), qdot = json::array(), w = json::array();
+  for (size_t k = 0; k < traj.t_s.size(); ++k) {
+    q.push_back(Vec(traj.q[k]));
+    if (k < traj.qdot.size()) qdot.push_back(Vec(traj.qdot[k]));
+    if (k < traj.w_d.size()) w.push_back(Vec(traj.w_d[k]));
+  }
+  out["tcp_path"] = {{"frame", "B"}, {"w_d", w}};
+  out["joint_trajectory"] = {{"dt_s", traj.dt_s}, {"t_s", traj.t_s}, {"q", q}, {"qdot", qdot}};
+  return out;
+}
+
+Eigen::VectorXd BuiltInReadyPose() {
+  Eigen::VectorXd q(9);
+  q << 0.9887, -1.1521, -0.3677, -0.4183, 2.0617, -1.4514, -0.7456, -0.1784, -1.2115;
+  return q;
+}
+
+RobotModel LoadTrialRobot(const Scenario& s) {
+  if (s.robot.urdf.empty()) return BuiltInArm();
+  try {
+    return LoadRobotModel(s.robot.urdf, s.robot.base_link, s.robot.tip_link);
+  } catch (const InputError& e) {
+    throw InputError(s.source + ": key 'robot.urdf': value '" + s.robot.urdf + "': " + e.what());
+  }
+}
+
+Eigen::VectorXd TrialStartConfiguration(const Scenario& s, const RobotModel& robot) {
+  if (s.robot.start_q.empty())
+    return s.robot.urdf.empty() ? BuiltInReadyPose() : robot.MidConfiguration();
+  const Eigen::VectorXd q =
+      Eigen::Map<const Eigen::VectorXd>(s.robot.start_q.data(), s.robot.start_q.size());
+  std::ostringstream out;
+  out << s.source << ": key 'robot.start_q': ";
+  if (q.size() != robot.dof()) {
+    out << "has " << q.size() << " values; robot '" << robot.name << "' has " << robot.dof()
+        << " joints";
+    throw InputError(out.str());
+  }
+  if (!robot.WithinLimits(q, 1e-9)) {
+    for (int i = 0; i < robot.dof(); ++i)
+      if (q[i] < robot.joints[i].lower || q[i] > robot.joints[i].upper) {
+        out << "value " << q[i] << " of joint " << robot.joints[i].name
+            << " is outside its limits [" << robot.joints[i].lower << ", " << robot.joints[i].upper
+            << "]";
+        break;
+      }
+    throw InputError(out.str());
+  }
+  return q;
+}
+
+}  // namespace cropsim::trial
