@@ -18,6 +18,12 @@ namespace cropsim::datasets {
 inline constexpr int kDatasetSchemaVersion = 1;
 inline constexpr const char* kDatasetFormat = "cropsim-dataset";
 
+/// A point of an unorganised cloud, in the file's frame.
+struct CloudPointRgb {
+  Eigen::Vector3f p = Eigen::Vector3f::Zero();
+  uint8_t r = 0, g = 0, b = 0;
+  bool has_rgb = false;
+};
 /// What a recording holds, in memory. Every JSON block is optional (null: not written).
 struct Dataset {
   std::string dir;                 // where it was read from / written to
@@ -33,6 +39,9 @@ struct Dataset {
   /// Instead of frames (an imported cloud): a PCD or PLY file in frame S, and X_WS.
   std::string cloud_file;
   Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();
+  /// Or an imported cloud already in W (a bag's), with its sensor origin.
+  std::vector<CloudPointRgb> cloud_points;
+  Eigen::Vector3d cloud_origin_W = Eigen::Vector3d::Zero();
   nlohmann::json ground_truth;  // ground_truth.json
   nlohmann::json outputs;       // outputs.json (estimate, selection, plan; perceived scene)
   nlohmann::json record;        // record.json: the TrialRecord

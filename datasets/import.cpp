@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 #include "core/error.h"
+#include "datasets/bag.h"
 
 namespace cropsim::datasets {
 namespace {
@@ -415,6 +416,7 @@ void WritePcdXyzRgb(const std::vector<CloudPointRgb>& points, const Eigen::Vecto
                     const std::string& file) {
   std::ofstream out(file, std::ios::binary);
   if (!out) throw InputError(file + ": cannot open for writing");
+  out.precision(9);
   out << "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z rgb\n"
          "SIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH "
       << points.size() << "\nHEIGHT 1\nVIEWPOINT " << viewpoint.x() << " " << viewpoint.y() << " "
@@ -460,6 +462,37 @@ Dataset OpenInput(const std::string& path, const InputOptions& o) {
     d.X_WB = o.X_WB;
     d.provenance = {{"source", std::string("import ") + (path.ends_with(".ply") ? "ply" : "pcd")},
                     {"file", path}};
+    return d;
+  }
+  if (fs::is_regular_file(path) && path.ends_with(".bag")) {
+    if (o.bag_topic.empty())
+      throw InputError(path +
+                       ": a bag needs --topic (a PointCloud2 or a depth Image topic; "
+                       "`cropsim bag info` lists them)");
+    BagOptions b;
+    b.topic = o.bag_topic;
+    b.fixed_frame = o.bag_fixed_frame;
+    b.index = o.bag_index;
+    Dataset d;
+    d.dir = fs::path(path).parent_path().string();
+    if (d.dir.empty()) d.dir = ".";
+    d.X_WB = o.X_WB;
+    d.provenance = {{"source", "import bag"},
+                    {"file", path},
+                    {"topic", b.topic},
+                    {"fixed_frame", b.fixed_frame},
+                    {"index", b.index}};
+    std::string type;
+    for (const BagTopic& t : BagInfo(path))
+      if (t.topic == b.topic) type = t.type;
+    if (type == "sensor_msgs/Image") {
+      d.frames.push_back(ReadBagDepth(path, b));
+    } else {
+      BagCloud c = ReadBagCloud(path, b);
+      if (c.points.empty()) throw InputError(path + ": " + b.topic + ": the cloud has no points");
+      d.cloud_points = std::move(c.points);
+      d.cloud_origin_W = c.origin_W;
+    }
     return d;
   }
   if (IsTumFolder(path)) {

@@ -29,12 +29,6 @@ Dataset ImportTum(const std::string& dir, const TumOptions& options);
 /// True if `dir` looks like a TUM folder (depth.txt and rgb.txt, no manifest.json).
 bool IsTumFolder(const std::string& dir);
 
-/// A point of an unorganised cloud, in the file's frame.
-struct CloudPointRgb {
-  Eigen::Vector3f p = Eigen::Vector3f::Zero();
-  uint8_t r = 0, g = 0, b = 0;
-  bool has_rgb = false;
-};
 /// A PLY cloud (ascii, binary_little_endian or binary_big_endian) of vertices with float or
 /// double x, y, z and optional uchar red, green, blue (or r, g, b); other properties and
 /// elements are skipped; faces are ignored. Throws naming the file if the header is not PLY,
@@ -53,12 +47,17 @@ void WritePcdXyzRgb(const std::vector<CloudPointRgb>& points, const Eigen::Vecto
 CameraIntrinsics ParseIntrinsicsArg(const std::string& arg);
 
 /// What `cropsim replay` and `cropsim perceive` accept: a dataset folder (manifest.json), a
-/// TUM RGB-D folder (needs intrinsics), or a .pcd / .ply cloud (X_WS maps it into W).
+/// TUM RGB-D folder (needs intrinsics), a .pcd / .ply cloud (X_WS maps it into W), or a ROS 1 .bag
+/// (bag_topic).
 struct InputOptions {
   std::string intrinsics;  // ParseIntrinsicsArg, for TUM
   Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();  // robot base for imports
   TumOptions tum;
+  // Bags: the cloud or depth topic, the fixed frame W, which message.
+  std::string bag_topic;
+  std::string bag_fixed_frame = "world";
+  int bag_index = 0;
 };
 Dataset OpenInput(const std::string& path, const InputOptions& options);
 

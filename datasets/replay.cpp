@@ -1,6 +1,8 @@
 #include "datasets/replay.h"
 
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -107,6 +109,15 @@ perception::PerceivedScene RunOnCloud(const perception::Pipeline& pipeline, cons
   return scene;
 }
 
+perception::PerceivedScene RunOnPoints(const perception::Pipeline& pipeline,
+                                       const std::vector<CloudPointRgb>& points,
+                                       const Eigen::Vector3d& origin_W) {
+  perception::PerceivedScene scene =
+      pipeline.RunPoints(PointsWithNormals(points, origin_W, pipeline.options()).points);
+  scene.frames = 1;
+  return scene;
+}
+
 std::string Show(const json& j) {
   std::string s = j.dump();
   return s.size() > 60 ? s.substr(0, 57) + "..." : s;
@@ -182,11 +193,13 @@ ReplayResult Replay(const Dataset& d, const ReplayOptions& o) {
       throw InputError(d.dir + "/outputs.json: an oracle recording needs its recorded estimate");
     estimate = trial::EstimateFromJson(d.outputs["estimate"], d.dir + "/outputs.json: estimate");
   } else {
-    if (d.frames.empty() && d.cloud_file.empty())
+    if (d.frames.empty() && d.cloud_file.empty() && d.cloud_points.empty())
       throw InputError(d.dir + "/manifest.json: no frames to perceive");
     const perception::Pipeline pipeline(PerceptionOptions(d));
     const perception::PerceivedScene scene =
-        d.frames.empty() ? RunOnCloud(pipeline, d.cloud_file, d.X_WS) : pipeline.Run(d.frames);
+        !d.frames.empty()         ? pipeline.Run(d.frames)
+        : !d.cloud_points.empty() ? RunOnPoints(pipeline, d.cloud_points, d.cloud_origin_W)
+                                  : RunOnCloud(pipeline, d.cloud_file, d.X_WS);
     if (scene.status == perception::SceneStatus::kInvalidInput)
       throw InputError(d.dir + ": " + scene.message);
     estimate = trial::EstimateFromPerception(scene);
@@ -209,15 +222,27 @@ perception::PcdPoints LoadCloudPoints(const std::string& file, const Eigen::Isom
                                       const perception::PipelineOptions& options) {
   namespace fs = std::filesystem;
   if (!file.ends_with(".ply")) return perception::LoadPcdPoints(file, X_WS, options);
-  // PLY: our reader, then perception's PCD path (normals, sensor origin) on a temporary copy.
+  // PLY: our reader, then perception's PCD path (normals facing the origin).
   const std::vector<CloudPointRgb> points = ReadPly(file);
   if (points.empty()) throw InputError(file + ": the cloud has no vertices");
-  const fs::path tmp = fs::temp_directory_path() /
-                       ("cropsim-ply-" + std::to_string(std::hash<std::string>{}(file)) + "-" +
-                        std::to_string(reinterpret_cast<uintptr_t>(&points)) + ".pcd");
-  WritePcdXyzRgb(points, Eigen::Vector3d::Zero(), tmp.string());
+  std::vector<CloudPointRgb> in_W = points;
+  for (CloudPointRgb& p : in_W) p.p = (X_WS * p.p.cast<double>()).cast<float>();
+  return PointsWithNormals(in_W, X_WS.translation(), options);
+}
+
+perception::PcdPoints PointsWithNormals(const std::vector<CloudPointRgb>& points_W,
+                                        const Eigen::Vector3d& origin_W,
+                                        const perception::PipelineOptions& options) {
+  namespace fs = std::filesystem;
+  // Through a temporary binary PCD, so that clouds from every source get perception's own
+  // normals and colour classes (perception::LoadPcdPoints).
+  const fs::path tmp =
+      fs::temp_directory_path() / ("cropsim-cloud-" + std::to_string(::getpid()) + "-" +
+                                   std::to_string(reinterpret_cast<uintptr_t>(&points_W)) + ".pcd");
+  WritePcdXyzRgb(points_W, origin_W, tmp.string());
   try {
-    perception::PcdPoints out = perception::LoadPcdPoints(tmp.string(), X_WS, options);
+    perception::PcdPoints out =
+        perception::LoadPcdPoints(tmp.string(), Eigen::Isometry3d::Identity(), options);
     fs::remove(tmp);
     return out;
   } catch (...) {

@@ -56,6 +56,11 @@ namespace cropsim::datasets {
 perception::PcdPoints LoadCloudPoints(const std::string& file, const Eigen::Isometry3d& X_WS,
                                       const perception::PipelineOptions& options);
 
+/// Points already in W with their sensor origin, with perception's normals and classes.
+perception::PcdPoints PointsWithNormals(const std::vector<CloudPointRgb>& points_W,
+                                        const Eigen::Vector3d& origin_W,
+                                        const perception::PipelineOptions& options);
+
 /// The next free output folder beside the recorded outputs: DIR/replay, DIR/replay-2, ...
 std::string FreeReplayDir(const std::string& dataset_dir);
 

@@ -14,6 +14,7 @@ void AddBenchCommand(CLI::App& app) {
   AddBenchSweepCommand(*bench);
   AddBenchRenderCommand(*bench);
   AddBenchPerceptionCommand(*bench);
+  AddBenchReplayCommand(*bench);
 }
 
 }  // namespace cropsim::cli

@@ -7,6 +7,7 @@
 
 #include "cli/commands.h"
 #include "core/error.h"
+#include "datasets/bag.h"
 #include "datasets/dataset.h"
 #include "datasets/import.h"
 #include "datasets/replay.h"
@@ -21,7 +22,7 @@ struct ReplayArgs {
   std::vector<std::string> sets;
   std::string scenario;
   std::string out;
-  std::string intrinsics, pose, base_pose;
+  std::string intrinsics, pose, base_pose, topic, fixed_frame = "world";
   bool check = false;
   double tolerance = 0;
 };
@@ -29,6 +30,8 @@ struct ReplayArgs {
 void Run(const ReplayArgs& a) {
   datasets::InputOptions in;
   in.intrinsics = a.intrinsics;
+  in.bag_topic = a.topic;
+  in.bag_fixed_frame = a.fixed_frame;
   if (!a.pose.empty()) in.X_WS = perception::LoadPoseJson(a.pose);
   if (!a.base_pose.empty()) in.X_WB = perception::LoadPoseJson(a.base_pose);
   const datasets::Dataset d = datasets::OpenInput(a.dir, in);
@@ -87,8 +90,8 @@ void AddReplayCommand(CLI::App& app) {
       "Rerun perception, target selection, planning and IK on a dataset without physics; "
       "--check compares with the recorded outputs");
   cmd->add_option("input", a->dir,
-                  "dataset folder (manifest.json; datasets/README.md), TUM RGB-D folder, or a "
-                  ".pcd / .ply cloud")
+                  "dataset folder (manifest.json; datasets/README.md), TUM RGB-D folder, a "
+                  ".pcd / .ply cloud or a ROS 1 .bag")
       ->required();
   cmd->add_option("--planner", a->planner, "plan with this planner: heuristic, navfn, straight");
   cmd->add_option("--set", a->sets, "override a scenario key: dotted.key=value (repeatable)");
@@ -96,6 +99,9 @@ void AddReplayCommand(CLI::App& app) {
                   "scenario YAML for data without one (imports); default: the lab scenario");
   cmd->add_option("--intrinsics", a->intrinsics,
                   "TUM folders: fx,fy,cx,cy,width,height or an intrinsics JSON file");
+  cmd->add_option("--topic", a->topic, "bags: the PointCloud2 or depth Image topic");
+  cmd->add_option("--fixed-frame", a->fixed_frame, "bags: the /tf frame that is W")
+      ->capture_default_str();
   cmd->add_option("--pose", a->pose, "clouds: X_WS JSON {\"matrix\": 4x4} placing it in W");
   cmd->add_option("--base-pose", a->base_pose,
                   "imports: the robot base X_WB JSON {\"matrix\": 4x4} (default identity)");
@@ -106,6 +112,73 @@ void AddReplayCommand(CLI::App& app) {
                   "absolute tolerance on numbers for --check (default 0: exact)")
       ->capture_default_str();
   cmd->callback([a] { Run(*a); });
+}
+
+}  // namespace cropsim::cli
+
+namespace cropsim::cli {
+namespace {
+
+struct BenchReplayArgs {
+  std::string dir = "datasets/samples/lab-perceived";
+  int repeat = 5;
+};
+
+/// Replays the dataset `repeat` times per planner on this thread and prints frames per second
+/// (frames replayed / wall-clock of perception + selection + planning + IK), side by side.
+void RunBenchReplay(const BenchReplayArgs& a) {
+  if (a.repeat < 1) throw InputError("--repeat " + std::to_string(a.repeat) + " must be >= 1");
+  const datasets::Dataset d = datasets::ReadDataset(a.dir);
+  std::printf("bench replay: %s, %zu frames, %d repeats per planner, one thread\n", a.dir.c_str(),
+              d.frames.size(), a.repeat);
+  std::printf("%-10s %14s %18s %12s %10s\n", "planner", "perception_ms", "select_plan_ik_ms",
+              "frames/s", "goal 20");
+  for (const char* planner : {"heuristic", "navfn", "straight"}) {
+    datasets::ReplayOptions o;
+    o.planner = planner;
+    double perception = 0, plan = 0;
+    for (int k = 0; k < a.repeat; ++k) {
+      const datasets::ReplayResult r = datasets::Replay(d, o);
+      perception += r.perception_s;
+      plan += r.plan_s;
+    }
+    const double fps = a.repeat * static_cast<double>(d.frames.size()) / (perception + plan);
+    std::printf("%-10s %14.1f %18.1f %12.2f %10s\n", planner, 1000 * perception / a.repeat,
+                1000 * plan / a.repeat, fps, fps >= 20 ? "met" : "missed");
+  }
+}
+
+}  // namespace
+
+void AddBenchReplayCommand(CLI::App& bench) {
+  auto a = std::make_shared<BenchReplayArgs>();
+  auto* cmd = bench.add_subcommand(
+      "replay", "Frames per second of replay (perception + selection + planning + IK)");
+  cmd->add_option("dir", a->dir, "dataset folder")->capture_default_str();
+  cmd->add_option("--repeat", a->repeat, "replays per planner")->capture_default_str();
+  cmd->callback([a] { RunBenchReplay(*a); });
+}
+
+}  // namespace cropsim::cli
+
+namespace cropsim::cli {
+
+void AddBagCommand(CLI::App& app) {
+  auto* bag = app.add_subcommand("bag", "ROS 1 bags: what they hold");
+  bag->require_subcommand(1);
+  auto file = std::make_shared<std::string>();
+  auto* info = bag->add_subcommand("info", "List a bag's topics, types, message counts and frames");
+  info->add_option("bag", *file, "a ROS 1 .bag file")->required();
+  info->callback([file] {
+    const auto topics = datasets::BagInfo(*file);
+    std::printf("%s: %zu topics\n", file->c_str(), topics.size());
+    for (const auto& t : topics) {
+      std::printf("  %-32s %-28s %6ld messages  frames:", t.topic.c_str(), t.type.c_str(),
+                  t.messages);
+      for (const auto& f : t.frames) std::printf(" %s", f.c_str());
+      std::printf("\n");
+    }
+  });
 }
 
 }  // namespace cropsim::cli

@@ -12,3 +12,11 @@ target_compile_definitions(datasets_mutation_test PRIVATE CROPSIM_SOURCE_DIR="${
 add_custom_target(datasets_mutation_long
   COMMAND ${CMAKE_COMMAND} -E env CROPSIM_MUTATIONS=1000000 $<TARGET_FILE:datasets_mutation_test>
   DEPENDS datasets_mutation_test USES_TERMINAL)
+# ROS 1 bags written with the rosbag writer API (C++17: the ROS 1 message headers).
+cropsim_test(datasets_bag_test SOURCES bag_test.cpp LIBS cropsim::datasets cropsim::perception
+  rosbag_storage roslz4 rostime roscpp_serialization cpp_common console_bridge boost_filesystem
+  class_loader ament_index_cpp)
+target_compile_definitions(datasets_bag_test PRIVATE CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_include_directories(datasets_bag_test SYSTEM PRIVATE /usr/include/pluginlib
+  /usr/include/class_loader /usr/include/rcpputils /usr/include/rcutils /usr/include/ament_index_cpp)
+set_target_properties(datasets_bag_test PROPERTIES CXX_STANDARD 17)
