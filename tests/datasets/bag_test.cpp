@@ -80,7 +80,10 @@ struct BagFixture : ::testing::Test {
   void SetUp() override {
     sample = ReadDataset(kSample);
     frame = sample.frames.at(0);
-    dir = fs::temp_directory_path() / "cropsim-bag-test";
+    // One folder per test: ctest runs them in parallel.
+    dir = fs::temp_directory_path() /
+          ("cropsim-bag-test-" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir);
     fs::create_directories(dir);
     // world → rig static, rig → camera_optical on /tf at two stamps around the message.
