@@ -1,0 +1,22 @@
+add_test(NAME Datasets.RecordReplayCheckAndBadInput
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/record_replay_test.sh $<TARGET_FILE:cropsim>)
+set_tests_properties(Datasets.RecordReplayCheckAndBadInput PROPERTIES TIMEOUT 600)
+
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+cropsim_test(datasets_import_test SOURCES import_test.cpp
+  LIBS cropsim::datasets cropsim::perception opencv_core opencv_imgproc opencv_imgcodecs)
+target_compile_definitions(datasets_import_test PRIVATE CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+cropsim_test(datasets_mutation_test SOURCES mutation_test.cpp mutation.cpp LIBS cropsim::datasets)
+target_compile_definitions(datasets_mutation_test PRIVATE CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The long run (not in ctest): a million mutated inputs per reader.
+add_custom_target(datasets_mutation_long
+  COMMAND ${CMAKE_COMMAND} -E env CROPSIM_MUTATIONS=1000000 $<TARGET_FILE:datasets_mutation_test>
+  DEPENDS datasets_mutation_test USES_TERMINAL)
+# ROS 1 bags written with the rosbag writer API (C++17: the ROS 1 message headers).
+cropsim_test(datasets_bag_test SOURCES bag_test.cpp LIBS cropsim::datasets cropsim::perception
+  rosbag_storage roslz4 rostime roscpp_serialization cpp_common console_bridge boost_filesystem
+  class_loader ament_index_cpp)
+target_compile_definitions(datasets_bag_test PRIVATE CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_include_directories(datasets_bag_test SYSTEM PRIVATE /usr/include/pluginlib
+  /usr/include/class_loader /usr/include/rcpputils /usr/include/rcutils /usr/include/ament_index_cpp)
+set_target_properties(datasets_bag_test PROPERTIES CXX_STANDARD 17)
