@@ -164,6 +164,20 @@ rosbag::MessageInstance NthMessage(rosbag::View& view, const std::string& file,
   throw InputError(out.str());
 }
 
+/// Message `index` of `topic` as a Msg; an error naming the file, topic and both types if it
+/// is another type.
+template <typename Msg>
+boost::shared_ptr<Msg> ReadMessage(rosbag::Bag& bag, const std::string& file,
+                                   const std::string& topic, int index,
+                                   const std::vector<BagTopic>& topics, const char* type) {
+  rosbag::View view(bag, rosbag::TopicQuery(topic));
+  const rosbag::MessageInstance m = NthMessage(view, file, topic, index, topics);
+  auto msg = m.instantiate<Msg>();
+  if (!msg)
+    throw InputError(file + ": topic '" + topic + "' is " + m.getDataType() + ", expected " + type);
+  return msg;
+}
+
 double FieldValue(const uint8_t* p, uint8_t datatype, bool big) {
   uint8_t b[8];
   const int n =
@@ -250,12 +264,8 @@ BagCloud ReadBagCloud(const std::string& file, const BagOptions& o) {
     rosbag::Bag bag;
     bag.open(file, rosbag::bagmode::Read);
     const TfTree tf = ReadTf(bag);
-    rosbag::View view(bag, rosbag::TopicQuery(o.topic));
-    const rosbag::MessageInstance m = NthMessage(view, file, o.topic, o.index, topics);
-    const auto cloud = m.instantiate<sensor_msgs::PointCloud2>();
-    if (!cloud)
-      throw InputError(file + ": topic '" + o.topic + "' is " + m.getDataType() +
-                       ", expected sensor_msgs/PointCloud2");
+    const auto cloud = ReadMessage<sensor_msgs::PointCloud2>(bag, file, o.topic, o.index, topics,
+                                                             "sensor_msgs/PointCloud2");
     const std::string where = file + ": " + o.topic + " message " + std::to_string(o.index);
     int ix = -1, iy = -1, iz = -1, irgb = -1;
     for (int i = 0; i < static_cast<int>(cloud->fields.size()); ++i) {
@@ -323,20 +333,13 @@ DepthFrame ReadBagDepth(const std::string& file, const BagOptions& o) {
     rosbag::Bag bag;
     bag.open(file, rosbag::bagmode::Read);
     const TfTree tf = ReadTf(bag);
-    rosbag::View view(bag, rosbag::TopicQuery(o.topic));
-    const rosbag::MessageInstance m = NthMessage(view, file, o.topic, o.index, topics);
-    const auto image = m.instantiate<sensor_msgs::Image>();
-    if (!image)
-      throw InputError(file + ": topic '" + o.topic + "' is " + m.getDataType() +
-                       ", expected sensor_msgs/Image");
+    const auto image =
+        ReadMessage<sensor_msgs::Image>(bag, file, o.topic, o.index, topics, "sensor_msgs/Image");
     const std::string where = file + ": " + o.topic + " message " + std::to_string(o.index);
     std::string info_topic = o.camera_info_topic;
     if (info_topic.empty()) info_topic = o.topic.substr(0, o.topic.rfind('/') + 1) + "camera_info";
-    rosbag::View info_view(bag, rosbag::TopicQuery(info_topic));
-    const auto info =
-        NthMessage(info_view, file, info_topic, 0, topics).instantiate<sensor_msgs::CameraInfo>();
-    if (!info)
-      throw InputError(file + ": topic '" + info_topic + "' is not sensor_msgs/CameraInfo");
+    const auto info = ReadMessage<sensor_msgs::CameraInfo>(bag, file, info_topic, 0, topics,
+                                                           "sensor_msgs/CameraInfo");
     DepthFrame f;
     CameraIntrinsics& K = f.intrinsics;
     K.width = static_cast<int>(info->width);
