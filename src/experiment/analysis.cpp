@@ -74,13 +74,22 @@ int FactorIndex(const std::vector<std::string>& paths, const std::string& needle
   return -1;
 }
 
-/// Pairs of rows that differ only in factor f (level vs baseline), restricted to rows where
-/// factor `split` (if ≥ 0) has level `split_level`.
+/// A restriction of the rows to one level of one factor.
+struct Stratum {
+  int factor = -1;  // index into the factors; < 0: no restriction
+  std::string level;
+};
+
+/// Pairs of rows that differ only in factor f (level vs baseline), restricted to the rows
+/// inside every stratum.
 PairedComparison Compare(const std::vector<Row>& rows, size_t f, const std::string& level,
-                         const std::string& baseline, int split, const std::string& split_level) {
+                         const std::string& baseline, const std::vector<Stratum>& strata = {}) {
   std::map<std::string, std::pair<int, int>> by_key;  // key → (level outcome, baseline outcome)
   for (const Row& r : rows) {
-    if (split >= 0 && r.levels[split] != split_level) continue;
+    bool inside = true;
+    for (const Stratum& s : strata)
+      if (s.factor >= 0 && r.levels[s.factor] != s.level) inside = false;
+    if (!inside) continue;
     if (r.levels[f] != level && r.levels[f] != baseline) continue;
     std::string key = std::to_string(r.repetition);
     for (size_t k = 0; k < r.levels.size(); ++k)
@@ -92,6 +101,12 @@ PairedComparison Compare(const std::vector<Row>& rows, size_t f, const std::stri
   for (const auto& [key, p] : by_key)
     if (p.first >= 0 && p.second >= 0) pairs.push_back({p.first == 1, p.second == 1});
   return ComparePaired(pairs);
+}
+
+/// "−26 points (−38 to −14, p 0.001)": a paired difference in one phrase.
+std::string DifferencePhrase(const PairedComparison& c) {
+  return Fmt(100 * c.difference, "%+.0f") + " points (" + Fmt(100 * c.lo, "%+.0f") + " to " +
+         Fmt(100 * c.hi, "%+.0f") + ", p " + Fmt(c.mcnemar_p, "%.2g") + ")";
 }
 
 }  // namespace
@@ -143,12 +158,12 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
     if (!paired[f] || levels[f].size() < 2) continue;
     for (size_t l = 1; l < levels[f].size(); ++l) {
       PairedRow row{labels[f], levels[f][l], levels[f][0], "all", {}};
-      row.comparison = Compare(rows, f, levels[f][l], levels[f][0], -1, "");
+      row.comparison = Compare(rows, f, levels[f][l], levels[f][0]);
       a.paired.push_back(row);
       if (planner >= 0 && static_cast<int>(f) != planner)
         for (const auto& pl : levels[planner]) {
           PairedRow split{labels[f], levels[f][l], levels[f][0], labels[planner] + " = " + pl, {}};
-          split.comparison = Compare(rows, f, levels[f][l], levels[f][0], planner, pl);
+          split.comparison = Compare(rows, f, levels[f][l], levels[f][0], {{planner, pl}});
           a.paired.push_back(split);
         }
     }
@@ -200,37 +215,89 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
   }
   // The answer, when the experiment varies the planner and what the planner knows.
   if (planner >= 0 && estimate >= 0) {
+    const int crop = FactorIndex(paths, "crop.preset");
+    const std::vector<std::string>& est = levels[estimate];
+    auto success = [&](const std::vector<Stratum>& strata, std::vector<double>* err) {
+      int n = 0, k = 0;
+      for (const Row& r : rows) {
+        bool inside = true;
+        for (const Stratum& s : strata)
+          if (s.factor >= 0 && r.levels[s.factor] != s.level) inside = false;
+        if (!inside) continue;
+        ++n;
+        k += r.harvested;
+        if (err) err->push_back(r.stem_error_m);
+      }
+      return std::pair<int, int>{k, n};
+    };
     std::ostringstream md;
-    md << "**The answer.** Success with each stem estimate (pooled over the other factors, "
-          "Wilson 95 % intervals), the measured stem error at fruit height (median / 95th "
-          "percentile) and the stem-error tolerance (the error at which the fitted success "
-          "has dropped 5 points below its zero-error value):\n\n";
+    md << "**The answer.** For each planner, the success with each stem estimate (pooled over "
+          "the other factors; Wilson 95 % interval), its paired difference against "
+       << est[0]
+       << " on the same plants (Newcombe 95 % interval, exact McNemar p), the measured stem "
+          "error at fruit height (median / 95th percentile) and the stem-error tolerance (the "
+          "error at which the fitted success has dropped 5 points below its zero-error "
+          "value):\n\n";
+    double detect_lo = INFINITY, detect_hi = 0;
+    int pairs_min = 0;
     for (size_t pi = 0; pi < levels[planner].size(); ++pi) {
       const std::string& pl = levels[planner][pi];
       md << "- **" << pl << "**:";
-      for (const auto& lv : levels[estimate]) {
-        int n = 0, k = 0;
+      for (size_t li = 0; li < est.size(); ++li) {
         std::vector<double> err;
-        for (const Row& r : rows)
-          if (r.levels[planner] == pl && r.levels[estimate] == lv) {
-            ++n;
-            k += r.harvested;
-            err.push_back(r.stem_error_m);
-          }
+        const auto [k, n] = success({{planner, pl}, {estimate, est[li]}}, &err);
         const Interval w = WilsonInterval(k, n);
-        md << " " << lv << " " << Fmt(n ? 100.0 * k / n : NAN, "%.0f") << " % ("
-           << Fmt(100 * w.lo, "%.0f") << "–" << Fmt(100 * w.hi, "%.0f") << ", n = " << n
-           << "; error " << Fmt(1000 * Quantile(err, 0.5), "%.1f") << " / "
-           << Fmt(1000 * Quantile(err, 0.95), "%.1f") << " mm);";
+        md << (li ? "; " : " ") << est[li] << " " << Fmt(n ? 100.0 * k / n : NAN, "%.0f") << " % ("
+           << Fmt(100 * w.lo, "%.0f") << "–" << Fmt(100 * w.hi, "%.0f") << ", n = " << n << ")";
+        if (li) {
+          const PairedComparison c = Compare(rows, estimate, est[li], est[0], {{planner, pl}});
+          md << ", " << DifferencePhrase(c);
+          const double d = Detectable(c);
+          detect_lo = std::min(detect_lo, d);
+          detect_hi = std::max(detect_hi, d);
+          pairs_min = pairs_min ? std::min(pairs_min, c.pairs) : c.pairs;
+        }
+        if (Quantile(err, 0.95) > 0)
+          md << ", error " << Fmt(1000 * Quantile(err, 0.5), "%.1f") << " / "
+             << Fmt(1000 * Quantile(err, 0.95), "%.1f") << " mm";
       }
       const LogisticRow& lr = a.logistic[pi];
       if (lr.fit.converged)
-        md << " tolerance " << Fmt(1000 * lr.tolerance.value, "%.1f") << " mm ("
+        md << "; tolerance " << Fmt(1000 * lr.tolerance.value, "%.1f") << " mm ("
            << Fmt(1000 * lr.tolerance.lo, "%.1f") << "–" << Fmt(1000 * lr.tolerance.hi, "%.1f")
            << ")" << (lr.tolerance.reached ? "" : ", not reached within the measured errors");
       else
-        md << " tolerance not estimable (" << lr.fit.note << ")";
+        md << "; tolerance not estimable (" << lr.fit.note << ")";
       md << ".\n";
+    }
+    if (pairs_min > 0)
+      md << "\nWith at least " << pairs_min
+         << " pairs per planner and level, these comparisons detect a difference of "
+         << Fmt(100 * detect_lo, "%.0f") << "–" << Fmt(100 * detect_hi, "%.0f")
+         << " points with 80 % power at their observed discordance (Connor 1987).\n";
+    if (crop >= 0) {
+      // Pooling over the crop hides that the lab and the greenhouse differ: one row each.
+      md << "\n| crop | planner |";
+      for (const auto& lv : est) md << " " << lv << " |";
+      md << "\n|---|---|";
+      for (size_t li = 0; li < est.size(); ++li) md << "---|";
+      md << "\n";
+      for (const auto& cr : levels[crop])
+        for (const auto& pl : levels[planner]) {
+          md << "| " << cr << " | " << pl << " |";
+          for (size_t li = 0; li < est.size(); ++li) {
+            const auto [k, n] = success({{crop, cr}, {planner, pl}, {estimate, est[li]}}, nullptr);
+            md << " " << Fmt(n ? 100.0 * k / n : NAN, "%.0f") << " %";
+            if (li) {
+              const PairedComparison c =
+                  Compare(rows, estimate, est[li], est[0], {{crop, cr}, {planner, pl}});
+              md << " (" << Fmt(100 * c.difference, "%+.0f") << ", p " << Fmt(c.mcnemar_p, "%.2g")
+                 << ")";
+            }
+            md << " |";
+          }
+          md << "\n";
+        }
     }
     a.answer_md = md.str();
   }
