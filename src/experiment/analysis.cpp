@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "core/number_format.h"
@@ -196,17 +197,27 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
   {
     std::map<std::string, ErrorModelRow> groups_by_name;
     std::map<std::string, std::vector<StemErrorSample>> samples;
+    std::set<std::string> crops;
+    for (const Row& r : rows)
+      if (r.perceived) crops.insert(r.crop);
     for (const Row& r : rows) {
       if (!r.perceived) continue;
-      std::string g = r.crop;
-      if (estimate >= 0) g += (g.empty() ? "" : ", ") + r.levels[estimate];
-      if (noise >= 0 && noise != estimate) g += (g.empty() ? "" : ", noise ") + r.levels[noise];
-      ErrorModelRow& row = groups_by_name[g];
-      row.group = g;
-      ++row.trials;
-      if (!r.stem_detected) continue;
-      ++row.detected;
-      samples[g].push_back(r.sample);
+      std::string level;
+      if (estimate >= 0) level = r.levels[estimate];
+      if (noise >= 0 && noise != estimate)
+        level += (level.empty() ? "noise " : ", noise ") + r.levels[noise];
+      // Per crop, and pooled over the crops: one injected control serves every crop.
+      std::vector<std::string> names{r.crop + (level.empty() ? "" : ", ") + level};
+      if (crops.size() > 1)
+        names.push_back(std::string("all crops") + (level.empty() ? "" : ", ") + level);
+      for (const std::string& g : names) {
+        ErrorModelRow& row = groups_by_name[g];
+        row.group = g;
+        ++row.trials;
+        if (!r.stem_detected) continue;
+        ++row.detected;
+        samples[g].push_back(r.sample);
+      }
     }
     for (auto& [g, row] : groups_by_name) {
       row.model = FitStemErrorModel(samples[g]);

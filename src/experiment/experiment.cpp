@@ -12,11 +12,7 @@
 
 namespace cropsim::experiment {
 
-int Experiment::num_cells() const {
-  int n = 1;
-  for (const auto& f : factors) n *= static_cast<int>(f.levels.size());  // bounded by Parse
-  return n;
-}
+int Experiment::num_cells() const { return static_cast<int>(cells.size()); }
 
 namespace {
 
@@ -26,6 +22,13 @@ bool ValidPathSyntax(const std::string& p) {
   for (char c : p)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.')) return false;
   return true;
+}
+
+/// A YAML value as one line of flow text ("[perceived, d435]"), whatever style it was written in.
+std::string FlowText(const YAML::Node& n) {
+  YAML::Emitter out;
+  out << YAML::Flow << n;
+  return out.c_str();
 }
 
 Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::path& dir) {
@@ -123,6 +126,57 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
       m.Fail("trials_per_cell", product + " gives more than " + std::to_string(kMaxTrials) +
                                     " trials, the most an experiment can hold; split it");
   }
+  // Combinations left out: each entry names factors (by label or path) and one level each.
+  if (m.Has("exclude")) {
+    YAML::Node list = m.Raw("exclude");
+    if (!list.IsSequence())
+      m.Fail("exclude", "must be a list of mappings {factor label or path: level}");
+    for (const auto& entry : list) {
+      if (!entry.IsMap() || entry.size() == 0)
+        m.Fail("exclude", "each entry must be a non-empty mapping {factor label or path: level}");
+      std::vector<std::pair<int, int>> match;
+      for (const auto& kv : entry) {
+        const std::string key = kv.first.as<std::string>();
+        int fi = -1;
+        std::string names;
+        for (size_t i = 0; i < e.factors.size(); ++i) {
+          if (e.factors[i].label == key || e.factors[i].path == key) fi = static_cast<int>(i);
+          names += (names.empty() ? "'" : ", '") + e.factors[i].label + "'";
+        }
+        if (fi < 0) m.Fail("exclude", "'" + key + "' is not a factor; the factors are " + names);
+        const Factor& f = e.factors[fi];
+        const std::string wanted = FlowText(kv.second);
+        int li = -1;
+        std::string levels;
+        for (size_t l = 0; l < f.levels.size(); ++l) {
+          if (FlowText(f.levels[l]) == wanted) li = static_cast<int>(l);
+          levels += (levels.empty() ? "" : ", ") + FlowText(f.levels[l]);
+        }
+        if (li < 0)
+          m.Fail("exclude", "'" + key + ": " + wanted + "' is not a level of factor '" + f.label +
+                                "'; its levels are " + levels);
+        match.emplace_back(fi, li);
+      }
+      e.exclude.push_back(std::move(match));
+    }
+  }
+  for (int c = 0; c < static_cast<int>(total / e.trials_per_cell); ++c) {
+    std::vector<int> level(e.factors.size());
+    int rest = c;
+    for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
+      const int n = static_cast<int>(e.factors[i].levels.size());
+      level[i] = rest % n;
+      rest /= n;
+    }
+    bool excluded = false;
+    for (const auto& entry : e.exclude) {
+      bool all = true;
+      for (const auto& [fi, li] : entry) all = all && level[fi] == li;
+      excluded = excluded || all;
+    }
+    if (!excluded) e.cells.push_back(c);
+  }
+  if (e.cells.empty()) m.Fail("exclude", "leaves no cell to run");
   m.Finish();
   if (e.name.empty()) e.name = std::filesystem::path(source).stem().string();
 
@@ -142,7 +196,18 @@ Experiment Parse(YamlMap& m, const std::string& source, const std::filesystem::p
     for (const auto& l : f.levels) out << l;
     out << YAML::EndSeq << YAML::EndMap;
   }
-  out << YAML::EndSeq << YAML::EndMap;
+  out << YAML::EndSeq;
+  if (!e.exclude.empty()) {  // only when given, so the digests of other experiments stay
+    out << YAML::Key << "exclude" << YAML::Value << YAML::BeginSeq;
+    for (const auto& entry : e.exclude) {
+      out << YAML::Flow << YAML::BeginMap;
+      for (const auto& [fi, li] : entry)
+        out << YAML::Key << e.factors[fi].path << YAML::Value << e.factors[fi].levels[li];
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+  }
+  out << YAML::EndMap;
   e.canonical_text = std::string(out.c_str()) + "\n";
   e.digest = HexDigest(e.canonical_text);
   return e;
@@ -249,7 +314,7 @@ nlohmann::json YamlToJson(const YAML::Node& node) {
 
 nlohmann::json CellFactors(const Experiment& e, int cell) {
   nlohmann::json f = nlohmann::json::object();
-  int rest = cell;
+  int rest = e.cells.at(cell);
   for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
     const int n = static_cast<int>(e.factors[i].levels.size());
     f[e.factors[i].path] = YamlToJson(e.factors[i].levels[rest % n]);
@@ -269,7 +334,7 @@ TrialSpec MakeTrial(const Experiment& e, int index, bool keep_lines) {
   // Paired design (common random numbers): the seed depends on the repetition and on the
   // levels of unpaired factors only, so every level of a paired factor sees the same plants.
   uint64_t unpaired_cell = 0, unpaired_radix = 1;
-  int rest = t.cell;
+  int rest = e.cells.at(t.cell);
   for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
     const int n = static_cast<int>(e.factors[i].levels.size());
     if (!e.factors[i].paired) {
@@ -290,7 +355,7 @@ TrialSpec MakeTrial(const Experiment& e, int index, bool keep_lines) {
     else
       SetPath(t.scenario, path, value);
   };
-  rest = t.cell;
+  rest = e.cells.at(t.cell);
   for (int i = static_cast<int>(e.factors.size()) - 1; i >= 0; --i) {
     const int n = static_cast<int>(e.factors[i].levels.size());
     const Factor& f = e.factors[i];

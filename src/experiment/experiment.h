@@ -34,8 +34,15 @@ struct Experiment {
   int trials_per_cell = 10;     // repetitions of each cell, each with its own seed
   YAML::Node base_scenario;     // a scenario document (mapping)
   std::vector<Factor> factors;  // crossed; the last factor varies fastest
-  std::string canonical_text;   // the experiment re-emitted canonically (for the digest)
-  std::string digest;           // 16 hex digits of FNV-1a over canonical_text
+  /// Combinations left out of the cross product (`exclude:`): each entry maps factor
+  /// indices to the level index it matches; a combination matching every pair of an entry
+  /// is not run (fewer cells, e.g. a costly condition measured on one crop only).
+  std::vector<std::vector<std::pair<int, int>>> exclude;
+  /// The cross-product index of each cell that is run, ascending (all of them without
+  /// `exclude`); cell c of the sweep is combination cells[c].
+  std::vector<int> cells;
+  std::string canonical_text;  // the experiment re-emitted canonically (for the digest)
+  std::string digest;          // 16 hex digits of FNV-1a over canonical_text
 
   int num_cells() const;
   int num_trials() const { return num_cells() * trials_per_cell; }

@@ -67,6 +67,51 @@ TEST(Experiment, PairedCellsShareTheSeedOfEachRepetition) {
   EXPECT_EQ(seeds.size(), 4u);  // one per repetition
 }
 
+TEST(Experiment, ExcludeDropsMatchingCellsAndKeepsThePlantsOfTheRest) {
+  const Experiment full = LoadExperimentString(kExperiment, "t.yaml");
+  const Experiment e =
+      LoadExperimentString(std::string(kExperiment) +
+                               "exclude:\n  - {planner.name: navfn, stem_estimate.error_m: 0}\n"
+                               "  - {planner.name: straight}\n",
+                           "x.yaml");
+  // 6 combinations less navfn/0 and both straight cells.
+  ASSERT_EQ(e.num_cells(), 3);
+  EXPECT_EQ(e.num_trials(), 12);
+  EXPECT_EQ(CellFactors(e, 0), CellFactors(full, 0));
+  EXPECT_EQ(CellFactors(e, 1), CellFactors(full, 1));
+  EXPECT_EQ(CellFactors(e, 2), CellFactors(full, 3));  // navfn, 0.01
+  for (int k = 0; k < e.num_trials(); ++k) {
+    const TrialSpec t = MakeTrial(e, k);
+    EXPECT_NE(t.factors["planner.name"], "straight");
+    // Same repetition, same plants as in the full cross product.
+    EXPECT_EQ(t.seed, MakeTrial(full, k % e.trials_per_cell).seed);
+  }
+  EXPECT_NE(e.digest, full.digest);
+  // Without `exclude` the digest is what it was before the key existed.
+  EXPECT_EQ(full.canonical_text.find("exclude"), std::string::npos);
+}
+
+TEST(Experiment, ExcludeNamingAnUnknownFactorOrLevelIsAnError) {
+  const std::string base = kExperiment;
+  std::string msg =
+      InputErrorOf([&] { LoadExperimentString(base + "exclude:\n  - {crop: lab}\n", "x.yaml"); });
+  EXPECT_NE(msg.find("'crop' is not a factor"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'planner.name'"), std::string::npos) << msg;
+  msg = InputErrorOf(
+      [&] { LoadExperimentString(base + "exclude:\n  - {planner.name: rrt}\n", "x.yaml"); });
+  EXPECT_NE(msg.find("'planner.name: rrt' is not a level"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("heuristic, navfn, straight"), std::string::npos) << msg;
+  msg = InputErrorOf([&] {
+    LoadExperimentString(base +
+                             "exclude:\n  - {stem_estimate.error_m: 0}\n  - "
+                             "{stem_estimate.error_m: 0.01}\n",
+                         "x.yaml");
+  });
+  EXPECT_NE(msg.find("leaves no cell"), std::string::npos) << msg;
+  msg = InputErrorOf([&] { LoadExperimentString(base + "exclude: navfn\n", "x.yaml"); });
+  EXPECT_NE(msg.find("exclude"), std::string::npos) << msg;
+}
+
 TEST(Experiment, UnpairedFactorDrawsItsOwnSeedsPerLevel) {
   std::string text = kExperiment;
   text.replace(text.find("    levels: [heuristic"), 4, "    paired: false\n    ");
