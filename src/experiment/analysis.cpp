@@ -172,11 +172,23 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
   // Logistic regression of success on the measured stem error, per planner.
   std::vector<std::string> groups =
       planner >= 0 ? levels[planner] : std::vector<std::string>{"all"};
+  // Strata of the adjusted fit: the factors that change success but are not the stem error.
+  std::vector<size_t> strata_factors;
+  std::string adjusted_for;
+  for (size_t f = 0; f < paths.size(); ++f) {
+    if (static_cast<int>(f) == planner || paths[f].find("stem_estimate.") != std::string::npos ||
+        paths[f].find("camera.") != std::string::npos)
+      continue;
+    strata_factors.push_back(f);
+    adjusted_for += (adjusted_for.empty() ? "" : ", ") + labels[f];
+  }
   for (const auto& g : groups) {
     LogisticRow lr;
     lr.group = g;
+    lr.adjusted_for = adjusted_for;
     std::vector<double> x;
-    std::vector<int> y;
+    std::vector<int> y, stratum;
+    std::map<std::string, int> stratum_ids;
     for (const Row& r : rows) {
       if (planner >= 0 && r.levels[planner] != g) continue;
       if (!std::isfinite(r.stem_error_m)) {
@@ -185,10 +197,15 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
       }
       x.push_back(r.stem_error_m);
       y.push_back(r.harvested ? 1 : 0);
+      std::string key;
+      for (size_t f : strata_factors) key += r.levels[f] + "|";
+      stratum.push_back(
+          stratum_ids.try_emplace(key, static_cast<int>(stratum_ids.size())).first->second);
     }
     lr.fit = FitLogistic(x, y);
+    lr.adjusted = FitLogisticStratified(x, y, stratum);
     lr.x_max_m = x.empty() ? 0.0 : *std::max_element(x.begin(), x.end());
-    lr.tolerance = ToleranceFromFit(lr.fit, 0.05, lr.x_max_m);
+    lr.tolerance = ToleranceFromFit(lr.adjusted, 0.05, lr.x_max_m);
     a.logistic.push_back(lr);
   }
   // Perception's error per crop and estimate level, fitted as the injected control draws it.
@@ -273,12 +290,12 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
              << Fmt(1000 * Quantile(err, 0.95), "%.1f") << " mm";
       }
       const LogisticRow& lr = a.logistic[pi];
-      if (lr.fit.converged)
+      if (lr.adjusted.converged)
         md << "; tolerance " << Fmt(1000 * lr.tolerance.value, "%.1f") << " mm ("
            << Fmt(1000 * lr.tolerance.lo, "%.1f") << "–" << Fmt(1000 * lr.tolerance.hi, "%.1f")
            << ")" << (lr.tolerance.reached ? "" : ", not reached within the measured errors");
       else
-        md << "; tolerance not estimable (" << lr.fit.note << ")";
+        md << "; tolerance not estimable (" << lr.adjusted.note << ")";
       md << ".\n";
     }
     if (pairs_min > 0)
@@ -336,16 +353,34 @@ std::vector<std::string> WriteAnalysisCsv(const Analysis& a, const std::string& 
   {
     const fs::path p = fs::path(dir) / "logistic.csv";
     std::ofstream csv(p);
-    csv << "group,n,excluded,converged,b0,b1_per_m,se_b0,se_b1,tolerance_m,tolerance_lo_m,"
-           "tolerance_hi_m,tolerance_reached,x_max_m,note\n";
+    csv << "group,n,excluded,converged,b0,b1_per_m,se_b0,se_b1,adjusted_for,adjusted_converged,"
+           "adjusted_strata,adjusted_constant_strata,adjusted_b1_per_m,adjusted_se_b1,"
+           "tolerance_m,tolerance_lo_m,tolerance_hi_m,tolerance_reached,x_max_m,note\n";
     for (const auto& r : a.logistic) {
       const auto& f = r.fit;
+      const auto& g = r.adjusted;
       csv << r.group << "," << f.n << "," << r.excluded << "," << (f.converged ? 1 : 0) << ","
           << CsvNumber(f.b0) << "," << CsvNumber(f.b1) << "," << CsvNumber(f.se_b0) << ","
-          << CsvNumber(f.se_b1) << "," << CsvNumber(r.tolerance.value) << ","
+          << CsvNumber(f.se_b1) << ",\"" << r.adjusted_for << "\"," << (g.converged ? 1 : 0) << ","
+          << g.strata << "," << g.constant_strata << "," << CsvNumber(g.b) << ","
+          << CsvNumber(g.se_b) << "," << CsvNumber(r.tolerance.value) << ","
           << CsvNumber(r.tolerance.lo) << "," << CsvNumber(r.tolerance.hi) << ","
-          << (r.tolerance.reached ? 1 : 0) << "," << CsvNumber(r.x_max_m) << "," << f.note << "\n";
+          << (r.tolerance.reached ? 1 : 0) << "," << CsvNumber(r.x_max_m) << ",\""
+          << (g.converged ? f.note : g.note) << "\"\n";
     }
+    files.push_back(p.string());
+  }
+  {
+    // The adjusted fit's marginal success against the error, for the plot.
+    const fs::path p = fs::path(dir) / "logistic_curve.csv";
+    std::ofstream csv(p);
+    csv << "group,stem_error_m,success\n";
+    for (const auto& r : a.logistic)
+      if (r.adjusted.converged)
+        for (int i = 0; i <= 100; ++i) {
+          const double x = r.x_max_m * i / 100;
+          csv << r.group << "," << CsvNumber(x) << "," << CsvNumber(r.adjusted.Marginal(x)) << "\n";
+        }
     files.push_back(p.string());
   }
   {
@@ -389,19 +424,30 @@ void WriteAnalysisMarkdown(const Analysis& a, std::ostream& md) {
     }
   }
   if (!a.logistic.empty()) {
+    const std::string& by = a.logistic.front().adjusted_for;
     md << "\n## Success against the measured stem error\n\nLogistic regression of success on "
-          "the measured stem error at fruit height (trials where a stem was estimated); the "
-          "tolerance is the error where the fitted success is 5 points below its value at "
-          "zero error, with a parametric-bootstrap 95 % interval.\n\n"
-          "| planner | trials | b0 | b1 [per mm] | tolerance [mm] | 95 % CI [mm] | note |\n"
-          "|---|---|---|---|---|---|---|\n";
+          "the measured stem error at fruit height (trials where a stem was estimated), pooled "
+          "(b0, b1) and "
+       << (by.empty() ? std::string("adjusted (the same: no other factor)")
+                      : "adjusted for " + by + " (one intercept per stratum, common slope b1)")
+       << "; the tolerance is the error where the adjusted fit's success, averaged over the "
+          "trials' strata, is 5 points below its value at zero error, with a "
+          "parametric-bootstrap 95 % interval. Strata whose trials all succeeded or all "
+          "failed say nothing on the slope and count as constants.\n\n"
+          "| planner | trials | pooled b0 | pooled b1 [per mm] | adjusted b1 [per mm] | "
+          "strata (constant) | tolerance [mm] | 95 % CI [mm] | note |\n"
+          "|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : a.logistic) {
       const auto& f = r.fit;
+      const auto& g = r.adjusted;
       md << "| " << r.group << " | " << f.n << " | " << Fmt(f.b0, "%.2f") << " | "
-         << Fmt(f.b1 / 1000, "%.3f") << " | " << Fmt(1000 * r.tolerance.value, "%.1f") << " | "
-         << Fmt(1000 * r.tolerance.lo, "%.1f") << "–" << Fmt(1000 * r.tolerance.hi, "%.1f") << " | "
-         << (f.converged ? (r.tolerance.reached ? "" : "not reached below the largest error")
-                         : f.note)
+         << Fmt(f.b1 / 1000, "%.3f") << " | "
+         << (g.converged ? Fmt(g.b / 1000, "%.3f") + " ± " + Fmt(g.se_b / 1000, "%.3f") : "—")
+         << " | " << g.strata << " (" << g.constant_strata << ") | "
+         << Fmt(1000 * r.tolerance.value, "%.1f") << " | " << Fmt(1000 * r.tolerance.lo, "%.1f")
+         << "–" << Fmt(1000 * r.tolerance.hi, "%.1f") << " | "
+         << (g.converged ? (r.tolerance.reached ? "" : "not reached below the largest error")
+                         : g.note)
          << " |\n";
     }
   }

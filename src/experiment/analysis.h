@@ -24,10 +24,15 @@ struct PairedRow {
 
 struct LogisticRow {
   std::string group;  // planner (or "all")
-  LogisticFit fit;
-  Tolerance tolerance;  // [m]
-  double x_max_m = 0;   // the largest measured error in the fit
-  int excluded = 0;     // trials without a measured stem error (not detected, not run)
+  LogisticFit fit;    // pooled over the other factors
+  /// One intercept per stratum of the factors that are neither the planner nor about the
+  /// stem estimate (crop, fruit side): the slope without their confounding. The tolerance
+  /// is taken from this fit.
+  StratifiedLogisticFit adjusted;
+  std::string adjusted_for;  // the strata's factor labels, e.g. "crop, fruit side"
+  Tolerance tolerance;       // [m]
+  double x_max_m = 0;        // the largest measured error in the fit
+  int excluded = 0;          // trials without a measured stem error (not detected, not run)
 };
 
 /// Perception's measured stem error in one condition (crop, stem-estimate level), fitted as

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include "core/random.h"
 #include "experiment/report.h"
@@ -163,6 +164,152 @@ Tolerance ToleranceFromFit(const LogisticFit& fit, double drop, double x_max, ui
     const double z0 = rng.Normal(), z1 = rng.Normal();
     bool reached = false;
     v.push_back(ToleranceOf(fit.b0 + s0 * z0, fit.b1 + r * z0 + s1 * z1, drop, x_max, &reached));
+  }
+  std::sort(v.begin(), v.end());
+  t.lo = v[static_cast<size_t>(0.025 * (draws - 1))];
+  t.hi = v[static_cast<size_t>(0.975 * (draws - 1))];
+  return t;
+}
+
+double StratifiedLogisticFit::Marginal(double x) const {
+  double p = constant_success;
+  for (size_t s = 0; s < a.size(); ++s) p += weight[s] / (1 + std::exp(-(a[s] + b * x)));
+  return p;
+}
+
+StratifiedLogisticFit FitLogisticStratified(const std::vector<double>& x, const std::vector<int>& y,
+                                            const std::vector<int>& stratum) {
+  StratifiedLogisticFit f;
+  const size_t n_all = std::min({x.size(), y.size(), stratum.size()});
+  if (n_all < 3) {
+    f.note = "fewer than 3 trials";
+    return f;
+  }
+  // Strata with both outcomes are fitted; the others are constants of the marginal.
+  std::map<int, std::pair<int, int>> count;  // stratum → (trials, successes)
+  for (size_t i = 0; i < n_all; ++i) {
+    ++count[stratum[i]].first;
+    count[stratum[i]].second += y[i] != 0;
+  }
+  std::map<int, int> column;
+  for (const auto& [s, c] : count) {
+    if (c.second == 0 || c.second == c.first) {
+      ++f.constant_strata;
+      f.constant_success += static_cast<double>(c.second) / n_all;
+      continue;
+    }
+    column[s] = static_cast<int>(f.a.size());
+    f.a.push_back(std::log(static_cast<double>(c.second) / (c.first - c.second)));
+    f.weight.push_back(static_cast<double>(c.first) / n_all);
+  }
+  f.strata = static_cast<int>(f.a.size());
+  std::vector<int> rows;
+  double x_min = INFINITY, x_max = -INFINITY;
+  for (size_t i = 0; i < n_all; ++i)
+    if (column.count(stratum[i])) {
+      rows.push_back(static_cast<int>(i));
+      x_min = std::min(x_min, x[i]);
+      x_max = std::max(x_max, x[i]);
+    }
+  f.n = static_cast<int>(rows.size());
+  if (f.strata == 0) {
+    f.note = "every stratum has only successes or only failures";
+    return f;
+  }
+  if (x_max - x_min < 1e-12) {
+    f.note = "the covariate does not vary";
+    return f;
+  }
+  const int k = f.strata;
+  Eigen::VectorXd beta(k + 1);
+  for (int s = 0; s < k; ++s) beta[s] = f.a[s];
+  beta[k] = 0;
+  Eigen::MatrixXd info(k + 1, k + 1);
+  auto accumulate = [&](Eigen::VectorXd* grad, double* log_likelihood) {
+    info.setZero();
+    if (grad) grad->setZero();
+    for (int i : rows) {
+      const int s = column.at(stratum[i]);
+      const double p = 1 / (1 + std::exp(-(beta[s] + beta[k] * x[i])));
+      const double w = p * (1 - p);
+      // The design row is e_s + x·e_k: four entries of the information matrix.
+      info(s, s) += w;
+      info(s, k) += w * x[i];
+      info(k, s) += w * x[i];
+      info(k, k) += w * x[i] * x[i];
+      if (grad) {
+        (*grad)[s] += y[i] - p;
+        (*grad)[k] += (y[i] - p) * x[i];
+      }
+      if (log_likelihood) *log_likelihood += y[i] ? std::log(p) : std::log(1 - p);
+    }
+  };
+  Eigen::VectorXd grad(k + 1);
+  for (int it = 1; it <= 100; ++it) {
+    accumulate(&grad, nullptr);
+    const Eigen::VectorXd step = info.ldlt().solve(grad);
+    beta += step;
+    if (!beta.allFinite() || std::abs(beta[k]) > 1e8) {
+      f.note = "no finite maximum (the outcomes are separated by the covariate)";
+      break;
+    }
+    if (step.norm() < 1e-10 * (1 + beta.norm())) {
+      f.converged = true;
+      break;
+    }
+  }
+  for (int i : rows)
+    if (f.converged && std::abs(beta[column.at(stratum[i])] + beta[k] * x[i]) > 30) {
+      f.converged = false;
+      f.note = "no finite maximum (the outcomes are separated by the covariate)";
+    }
+  for (int s = 0; s < k; ++s) f.a[s] = beta[s];
+  f.b = beta[k];
+  if (f.converged) {
+    accumulate(nullptr, nullptr);
+    const Eigen::MatrixXd cov = info.inverse();
+    f.se_b = std::sqrt(cov(k, k));
+    f.covariance.assign(cov.data(), cov.data() + cov.size());  // symmetric: order irrelevant
+  }
+  return f;
+}
+
+Tolerance ToleranceFromFit(const StratifiedLogisticFit& fit, double drop, double x_max,
+                           uint64_t seed, int draws) {
+  Tolerance t;
+  if (!fit.converged) {
+    t.value = t.lo = t.hi = NAN;
+    return t;
+  }
+  // The marginal falls monotonically in x when b < 0: bisect for P̄(x) = P̄(0) − drop.
+  auto tolerance_of = [&](const StratifiedLogisticFit& f, bool* reached) {
+    const double target = f.Marginal(0) - drop;
+    *reached = false;
+    if (f.b >= 0 || f.Marginal(x_max) > target) return x_max;
+    double lo = 0, hi = x_max;
+    for (int i = 0; i < 60; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (f.Marginal(mid) > target ? lo : hi) = mid;
+    }
+    *reached = true;
+    return hi;
+  };
+  t.value = tolerance_of(fit, &t.reached);
+  const int m = fit.strata + 1;
+  const Eigen::Map<const Eigen::MatrixXd> cov(fit.covariance.data(), m, m);
+  const Eigen::MatrixXd L = cov.llt().matrixL();
+  Rng rng(DeriveSeed(seed, "tolerance"));
+  std::vector<double> v;
+  v.reserve(draws);
+  StratifiedLogisticFit draw = fit;
+  Eigen::VectorXd z(m);
+  for (int d = 0; d < draws; ++d) {
+    for (int i = 0; i < m; ++i) z[i] = rng.Normal();
+    const Eigen::VectorXd delta = L * z;
+    for (int s = 0; s < fit.strata; ++s) draw.a[s] = fit.a[s] + delta[s];
+    draw.b = fit.b + delta[fit.strata];
+    bool reached = false;
+    v.push_back(tolerance_of(draw, &reached));
   }
   std::sort(v.begin(), v.end());
   t.lo = v[static_cast<size_t>(0.025 * (draws - 1))];

@@ -62,6 +62,31 @@ struct Tolerance {
 Tolerance ToleranceFromFit(const LogisticFit& fit, double drop, double x_max, uint64_t seed = 2026,
                            int draws = 2000);
 
+/// Logistic regression with one intercept per stratum and a common slope,
+/// P(y = 1 | x, s) = 1 / (1 + exp(−(a_s + b·x))): the slope adjusted for factors (crop, fruit
+/// side) that move success and the measured error together, which a pooled fit confounds.
+/// Strata whose trials all succeeded or all failed carry no information on b (their a_s is
+/// infinite): they are left out of the fit and enter Marginal() as constants.
+struct StratifiedLogisticFit {
+  int n = 0;                       // trials in the fit
+  int strata = 0;                  // strata in the fit
+  int constant_strata = 0;         // strata left out: all successes or all failures
+  std::vector<double> a;           // intercept of each fitted stratum
+  std::vector<double> weight;      // share of all trials, per fitted stratum
+  double constant_success = 0;     // the left-out strata's share of all trials that succeeded
+  double b = 0, se_b = 0;          // common slope [per unit of x]
+  std::vector<double> covariance;  // of (a_1 … a_k, b), row-major, (k + 1)²
+  bool converged = false;
+  std::string note;
+  /// The success averaged over all trials' strata at covariate x (what a pooled rate is).
+  double Marginal(double x) const;
+};
+StratifiedLogisticFit FitLogisticStratified(const std::vector<double>& x, const std::vector<int>& y,
+                                            const std::vector<int>& stratum);
+/// As ToleranceFromFit, on the marginal success of a stratified fit.
+Tolerance ToleranceFromFit(const StratifiedLogisticFit& fit, double drop, double x_max,
+                           uint64_t seed = 2026, int draws = 2000);
+
 /// The smallest paired difference in success (a fraction) that an exact-enough McNemar test
 /// at two-sided α = 0.05 detects with 80 % power, for `pairs` pairs of which the share
 /// `discordant` disagree (Connor 1987: n = (z_α·√ψ + z_β·√(ψ − δ²))² / δ², solved for δ,

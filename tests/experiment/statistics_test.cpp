@@ -103,6 +103,56 @@ TEST(Tolerance, IsWhereTheFittedSuccessHasDroppedFivePoints) {
   EXPECT_FALSE(ToleranceFromFit(flat, 0.05, 0.045).reached);
 }
 
+// The data set above in three strata of 20 trials (trials 0–9 stratum 0, 10–19 stratum 1,
+// 20–29 stratum 2, 30–39 stratum 0 …).
+const std::vector<int> kStratum = [] {
+  std::vector<int> s;
+  for (int k = 0; k < 60; ++k) s.push_back((k / 10) % 3);
+  return s;
+}();
+
+TEST(Logistic, StratifiedFitMatchesStatsmodelsWithOneInterceptPerStratum) {
+  // statsmodels.api.Logit(y, [1{s = 0}, 1{s = 1}, 1{s = 2}, x]).fit(): params, bse, cov.
+  const StratifiedLogisticFit f = FitLogisticStratified(kX, kY, kStratum);
+  ASSERT_TRUE(f.converged) << f.note;
+  ASSERT_EQ(f.strata, 3);
+  EXPECT_NEAR(f.a[0], 3.2747728045, 1e-6);
+  EXPECT_NEAR(f.a[1], 3.9588297574, 1e-6);
+  EXPECT_NEAR(f.a[2], 3.6104779528, 1e-6);
+  EXPECT_NEAR(f.b, -116.5162078423, 1e-5);
+  EXPECT_NEAR(f.se_b, 30.5979277307, 1e-5);
+  EXPECT_NEAR(f.covariance[1 * 4 + 3], -28.022118753, 1e-5);
+  // One stratum: the same as the pooled fit.
+  const StratifiedLogisticFit one = FitLogisticStratified(kX, kY, std::vector<int>(60, 7));
+  const LogisticFit pooled = FitLogistic(kX, kY);
+  EXPECT_NEAR(one.a[0], pooled.b0, 1e-9);
+  EXPECT_NEAR(one.b, pooled.b1, 1e-7);
+}
+
+TEST(Logistic, StratumWithOneOutcomeIsAConstantOfTheMarginal) {
+  std::vector<double> x = kX;
+  std::vector<int> y = kY, s = kStratum;
+  for (int k = 0; k < 20; ++k) {  // a fourth stratum that always fails
+    x.push_back(0.001 * k);
+    y.push_back(0);
+    s.push_back(9);
+  }
+  const StratifiedLogisticFit f = FitLogisticStratified(x, y, s);
+  ASSERT_TRUE(f.converged) << f.note;
+  EXPECT_EQ(f.strata, 3);
+  EXPECT_EQ(f.constant_strata, 1);
+  EXPECT_NEAR(f.b, -116.5162078423, 1e-5);  // the failing stratum says nothing on the slope
+  // The marginal at 0 averages the three fitted strata (weight ¼ each) and the constant 0.
+  double p0 = 0;
+  for (double a : f.a) p0 += 0.25 / (1 + std::exp(-a));
+  EXPECT_NEAR(f.Marginal(0), p0, 1e-12);
+  const Tolerance t = ToleranceFromFit(f, 0.05, 0.045);
+  ASSERT_TRUE(t.reached);
+  EXPECT_NEAR(f.Marginal(t.value), f.Marginal(0) - 0.05, 1e-9);
+  EXPECT_LE(t.lo, t.value);
+  EXPECT_GE(t.hi, t.value);
+}
+
 TEST(DetectableDifference, MatchesConnorsSampleSizeAndShrinksWithMorePairs) {
   // Connor (1987) by hand: δ = 0.10, ψ = 0.20 needs n = (1.96·√0.2 + 0.8416·√0.19)² / 0.01
   // = 154.3 pairs; so 154 pairs detect about 10 points.

@@ -131,13 +131,13 @@ def main(d):
     print("wrote " + out)
 
     # 3. Success against the measured stem error of each trial, binned, with the fits.
-    fits = {}
-    lpath = os.path.join(d, "logistic.csv")
+    curves = {}  # the report's adjusted logistic fit: marginal success against the error
+    lpath = os.path.join(d, "logistic_curve.csv")
     if os.path.exists(lpath):
         with open(lpath, newline="") as f:
             for row in csv.DictReader(f):
-                if row["converged"] == "1":
-                    fits[row["group"]] = (float(row["b0"]), float(row["b1_per_m"]))
+                curves.setdefault(row["group"], []).append(
+                    (float(row["stem_error_m"]), float(row["success"])))
     errs = [as_float(r["stem_error_m"]) for r in rows]
     errs = [e for e in errs if e is not None and e >= 0]  # -1: no estimate was scored
     if errs:
@@ -161,13 +161,12 @@ def main(d):
             lo = [y - 100 * c[0] for y, c in zip(ys, ci)]
             hi = [100 * c[1] - y for y, c in zip(ys, ci)]
             line = ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", capsize=3, label=cv or "all")
-            fit = fits.get(cv or "all")
-            if fit:  # the report's logistic fit of success on the measured error
-                b0, b1 = fit
-                ex = [emax * i / 100 for i in range(101)]
-                ax.plot([e * 1000 for e in ex], [100 / (1 + math.exp(-(b0 + b1 * e))) for e in ex],
-                        "-", color=line[0].get_color(), alpha=0.8)
-        ax.set_xlabel(f"measured stem error [mm] (bins of {width * 1000:g} mm; lines: logistic fit)")
+            curve = curves.get(cv or "all")
+            if curve:
+                ax.plot([e * 1000 for e, _ in curve], [100 * p for _, p in curve], "-",
+                        color=line[0].get_color(), alpha=0.8)
+        ax.set_xlabel(f"measured stem error [mm] (bins of {width * 1000:g} mm; "
+                      "lines: logistic fit, adjusted)")
         ax.set_ylabel("harvest success [%] (Wilson 95 %)")
         ax.set_ylim(-2, 102)
         ax.grid(alpha=0.3)
