@@ -141,23 +141,32 @@ def main(d):
     errs = [as_float(r["stem_error_m"]) for r in rows]
     errs = [e for e in errs if e is not None and e >= 0]  # -1: no estimate was scored
     if errs:
-        emax = max(errs)
-        width = max(0.0025, math.ceil(emax * 1000 / 12) / 1000.0) if emax > 0 else 0.0025
-        nb = int(emax / width) + 1
+        # Bins of equal counts (the errors crowd below a few mm, with a long tail); each point
+        # sits at its bin's median error, on an axis linear below 1 mm and logarithmic above.
+        srt = sorted(errs)
+        nbins = max(1, min(10, len(srt) // 25))
+        edges = sorted(set([srt[int(i * (len(srt) - 1) / nbins)] for i in range(nbins + 1)]))
+        def bin_of(e):
+            for i in range(len(edges) - 1):
+                if e <= edges[i + 1]:
+                    return i
+            return len(edges) - 2
+        nb = max(1, len(edges) - 1)
         fig, ax = plt.subplots(figsize=(6.5, 4.2))
         for cv in (levels[cp] if cp else [None]):
-            bins = [[0, 0] for _ in range(nb)]
+            bins = [[0, 0, []] for _ in range(nb)]
             for r in rows:
                 e = as_float(r["stem_error_m"])
                 if e is None or e < 0 or (cp and r[cp] != cv):
                     continue
-                b = min(int(e / width), nb - 1)
+                b = bin_of(e) if len(edges) > 1 else 0
                 bins[b][1] += 1
                 bins[b][0] += r["outcome"] == "harvested"
-            xs = [(i + 0.5) * width * 1000 for i in range(nb) if bins[i][1] > 0]
-            ks = [bins[i] for i in range(nb) if bins[i][1] > 0]
-            ys = [100.0 * k / n for k, n in ks]
-            ci = [wilson(k, n) for k, n in ks]
+                bins[b][2].append(e)
+            full = [b for b in bins if b[1] > 0]
+            xs = [1000 * sorted(b[2])[len(b[2]) // 2] for b in full]
+            ys = [100.0 * b[0] / b[1] for b in full]
+            ci = [wilson(b[0], b[1]) for b in full]
             lo = [y - 100 * c[0] for y, c in zip(ys, ci)]
             hi = [100 * c[1] - y for y, c in zip(ys, ci)]
             line = ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", capsize=3, label=cv or "all")
@@ -165,8 +174,9 @@ def main(d):
             if curve:
                 ax.plot([e * 1000 for e, _ in curve], [100 * p for _, p in curve], "-",
                         color=line[0].get_color(), alpha=0.8)
-        ax.set_xlabel(f"measured stem error [mm] (bins of {width * 1000:g} mm; "
-                      "lines: logistic fit, adjusted)")
+        ax.set_xscale("symlog", linthresh=1.0)
+        ax.set_xlabel(f"measured stem error [mm] ({nb} equal-count bins at their medians; "
+                      "lines: adjusted logistic fit)", fontsize=9)
         ax.set_ylabel("harvest success [%] (Wilson 95 %)")
         ax.set_ylim(-2, 102)
         ax.grid(alpha=0.3)
