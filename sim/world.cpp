@@ -59,6 +59,7 @@ bool World::Step() {
   if (impl_->options.exact_plant_joints) impl_->PredictPlantJoints();
   impl_->world->stepSimulation(impl_->dt, 0, impl_->dt);
   impl_->BreakOverloadedPeduncles();
+  if (impl_->options.allow_sleeping) impl_->SleepRestingPlants();
   ++impl_->steps;
   impl_->RecordContacts();
   impl_->CheckDivergence();
@@ -154,6 +155,7 @@ void World::Grasp(const FruitRef& f) {
                 "Grasp needs an arm and an open gripper");
   btRigidBody* fruit = impl_->plants[f.plant].fruits[f.fruit];
   fruit->activate(true);
+  impl_->grasped = f;
   if (!impl_->jaw_motors.empty()) {
     // The jaws close at a set speed until the force limit stalls them on the fruit: it is
     // then held by friction alone.

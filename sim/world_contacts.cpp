@@ -149,6 +149,54 @@ void World::Impl::PredictPlantJoints() {
   }
 }
 
+void World::Impl::SleepRestingPlants() {
+  auto resting = [](const btRigidBody* b) {
+    return b->getActivationState() == WANTS_DEACTIVATION &&
+           b->getDeactivationTime() > gDeactivationTime;
+  };
+  std::vector<char> candidate(plants.size(), 0);
+  bool any = false;
+  for (size_t p = 0; p < plants.size(); ++p) {
+    const PlantBodies& pb = plants[p];
+    if (!pb.stem[0]->isActive() || pb.stem[0]->getActivationState() == DISABLE_DEACTIVATION)
+      continue;
+    bool rest = std::all_of(pb.stem.begin(), pb.stem.end(), resting) &&
+                std::all_of(pb.fruits.begin(), pb.fruits.end(), resting);
+    const bool pulled = pull_fruit.valid() && pull_fruit.plant == static_cast<int>(p) &&
+                        pull_force.squaredNorm() > 0;
+    const bool held = grasped.valid() && grasped.plant == static_cast<int>(p);
+    if (pulled || held) rest = false;
+    candidate[p] = rest;
+    any = any || rest;
+  }
+  if (!any) return;
+  auto plant_of = [](const btCollisionObject* o) {
+    const int part = o->getUserIndex();
+    return part == kStem || part == kLeaf || part == kFruit ? o->getUserIndex2() : -1;
+  };
+  for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {
+    const btPersistentManifold* m = dispatcher.getManifoldByIndexInternal(i);
+    if (m->getNumContacts() == 0) continue;
+    const int pa = plant_of(m->getBody0()), pb = plant_of(m->getBody1());
+    if (pa == pb) continue;  // within the plant (or neither is a plant part)
+    const bool ground =
+        m->getBody0()->getUserIndex() == kGround || m->getBody1()->getUserIndex() == kGround;
+    if (ground) continue;  // the ground does not move
+    if (pa >= 0) candidate[pa] = 0;
+    if (pb >= 0) candidate[pb] = 0;
+  }
+  for (size_t p = 0; p < plants.size(); ++p) {
+    if (!candidate[p]) continue;
+    const PlantBodies& pb = plants[p];
+    for (const auto* list : {&pb.stem, &pb.leaves, &pb.fruits})
+      for (btRigidBody* b : *list) {
+        b->setLinearVelocity(btVector3(0, 0, 0));
+        b->setAngularVelocity(btVector3(0, 0, 0));
+        b->setActivationState(ISLAND_SLEEPING);
+      }
+  }
+}
+
 void World::Impl::BreakOverloadedPeduncles() {
   for (int p = 0; p < static_cast<int>(plants.size()); ++p) {
     PlantBodies& pb = plants[p];

@@ -21,6 +21,7 @@
 #include <array>
 #include <cmath>
 #include <memory>
+#include <new>
 #include <optional>
 #include <string>
 #include <vector>
@@ -109,6 +110,61 @@ inline bool ChildShapesMayCollide(const btCollisionShape* s0, const btCollisionS
   return true;
 }
 
+/// Islands from contacts, not from bounding boxes. Bullet's island manager unites every
+/// overlapping broadphase pair, so in a row of plants a fruit's box overlapping a neighbour's
+/// leaf, or the arm's boxes near a plant, tie every plant into one island that never sleeps
+/// while any part of any plant moves. Here two bodies share an island only while their
+/// manifold has contact points: a resting plant sleeps on its own, and wakes in the step
+/// something touches it (the narrowphase runs for every pair with one awake body, so the
+/// touch is found in that step and the woken island is solved with it).
+struct ContactIslandManager : btSimulationIslandManager {
+  void updateActivationState(btCollisionWorld* world, btDispatcher* dispatcher) override {
+    int index = 0;  // as btSimulationIslandManager: tags for the movable objects
+    btCollisionObjectArray& objects = world->getCollisionObjectArray();
+    for (int i = 0; i < objects.size(); ++i) {
+      btCollisionObject* o = objects[i];
+      if (!o->isStaticOrKinematicObject()) o->setIslandTag(index++);
+      o->setCompanionId(-1);
+      o->setHitFraction(1);
+    }
+    initUnionFind(index);
+    for (int i = 0; i < dispatcher->getNumManifolds(); ++i) {
+      const btPersistentManifold* m = dispatcher->getManifoldByIndexInternal(i);
+      if (m->getNumContacts() == 0) continue;
+      const btCollisionObject* a = m->getBody0();
+      const btCollisionObject* b = m->getBody1();
+      if (a->mergesSimulationIslands() && b->mergesSimulationIslands())
+        getUnionFind().unite(a->getIslandTag(), b->getIslandTag());
+    }
+  }
+};
+
+/// btMultiBodyDynamicsWorld with the ContactIslandManager.
+struct PlantDynamicsWorld : btMultiBodyDynamicsWorld {
+  PlantDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase,
+                     btMultiBodyConstraintSolver* solver, btCollisionConfiguration* config)
+      : btMultiBodyDynamicsWorld(dispatcher, broadphase, solver, config) {
+    // The base owns m_islandManager and frees it as below in its destructor.
+    m_islandManager->~btSimulationIslandManager();
+    btAlignedFree(m_islandManager);
+    m_islandManager = new (btAlignedAlloc(sizeof(ContactIslandManager), 16)) ContactIslandManager;
+    // A sleeping body keeps its pose, so its box need not be recomputed every step.
+    setForceUpdateAllAabbs(false);
+  }
+  /// As Bullet's, for awake bodies only: Bullet damps and predicts every movable body, but a
+  /// sleeping one has zero velocity (the damping leaves it zero) and its predicted pose is
+  /// not read (integrateTransforms predicts the awake ones again).
+  void predictUnconstraintMotion(btScalar h) override {
+    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
+      btRigidBody* body = m_nonStaticRigidBodies[i];
+      if (body->isStaticOrKinematicObject() || !body->isActive()) continue;
+      body->applyDamping(h);
+      body->predictIntegratedTransform(h, body->getInterpolationWorldTransform());
+    }
+    predictMultiBodyTransforms(h);
+  }
+};
+
 /// Rotational spring damping from a damping ratio: c = 2ζ √(k I) [N·m·s/rad].
 inline double Damping(double ratio, double k, double inertia) {
   return 2 * ratio * std::sqrt(k * inertia);
@@ -178,6 +234,7 @@ struct World::Impl {
   std::vector<JawSpec> jaws;  // empty, or {+y finger, −y finger}
   std::vector<btMultiBodyJointMotor*> jaw_motors;
   bool jaws_closed = false;
+  FruitRef grasped;  // the fruit Grasp closed on
   FruitRef pull_fruit;
   Eigen::Vector3d pull_force = Eigen::Vector3d::Zero();
   mutable RobotData data;
@@ -207,7 +264,7 @@ struct World::Impl {
       return true;
     }();
     (void)filters_set;
-    world = std::make_unique<btMultiBodyDynamicsWorld>(&dispatcher, &broadphase, &solver, &config);
+    world = std::make_unique<PlantDynamicsWorld>(&dispatcher, &broadphase, &solver, &config);
     world->setGravity(btVector3(0, 0, -kGravity));
     world->getSolverInfo().m_numIterations = options.solver_iterations;
     filter.plant_contacts = options.plant_contacts;
@@ -279,6 +336,15 @@ struct World::Impl {
   /// the last step's: a part would have to close 4 cm in one step (10 m/s) to be touched
   /// unseen.
   void PredictPlantJoints();
+
+  /// Puts a plant to sleep (Bullet's ISLAND_SLEEPING, velocities zero) once every stem
+  /// segment and fruit of it has stayed below the sleeping thresholds for Bullet's
+  /// deactivation time, whatever its leaves do, unless it touches the arm, the probe or
+  /// another plant (contact points: the island would wake it again in the next step) or a
+  /// pull acts on it. Leaves resting on a fruit chatter in the contact solver (0.1–2 rad/s;
+  /// 30 sweeps do not cure it), which kept every such plant awake for ever. A sleeping plant
+  /// wakes in the step something touches it (ContactIslandManager).
+  void SleepRestingPlants();
 
   /// A peduncle pulled harder than its break force lets go. (Bullet's breaking threshold
   /// would compare each row's impulse, spring rows included, and clamp it there.)

@@ -222,10 +222,18 @@ double FruitDriftOverOneSecond(World& w, const SceneSpec& scene, const Eigen::Ve
 TEST(SettleToRest, FruitsHangStillOnceSettledUnlikeAfterAFixedHalfSecond) {
   const RobotModel robot = BuiltInArm();
   const Eigen::VectorXd q = trial::BuiltInReadyPose();
-  double drift_fixed = 0, drift_rest = 0;
+  // Sleeping off: a plant asleep is frozen wherever its sway has it (below Bullet's sleeping
+  // speeds for 2 s), which says nothing of the settle; the worlds with sleeping are checked
+  // for the same bound below.
+  WorldOptions awake;
+  awake.allow_sleeping = false;
+  double drift_fixed = 0, drift_rest = 0, drift_rest_sleeping = 0;
   for (uint64_t seed : {1, 2, 3}) {
     const SceneSpec scene = LabScene(seed);
-    World fixed(scene, robot, q), rest(scene, robot, q);
+    World fixed(scene, robot, q, awake), rest(scene, robot, q, awake), sleeping(scene, robot, q);
+    ASSERT_TRUE(SettleToRest(sleeping, q).ok);
+    drift_rest_sleeping =
+        std::max(drift_rest_sleeping, FruitDriftOverOneSecond(sleeping, scene, q));
     ASSERT_TRUE(Settle(fixed, q, 0.5));
     const SettleToRestResult r = SettleToRest(rest, q);
     ASSERT_TRUE(r.ok);
@@ -242,6 +250,7 @@ TEST(SettleToRest, FruitsHangStillOnceSettledUnlikeAfterAFixedHalfSecond) {
   EXPECT_GT(drift_fixed, 0.001) << "drift after a fixed 0.5 s settle";
   EXPECT_GT(drift_fixed, 3 * drift_rest) << "SettleToRest waits for the droop to end";
   EXPECT_LT(drift_rest, 0.002) << "drift after SettleToRest";
+  EXPECT_LT(drift_rest_sleeping, 0.002) << "drift after SettleToRest, sleeping allowed";
   std::printf("fruit drift over 1 s: %.2f mm after 0.5 s, %.2f mm after SettleToRest\n",
               1e3 * drift_fixed, 1e3 * drift_rest);
   RecordProperty("drift_fixed_mm", std::to_string(drift_fixed * 1000));
@@ -293,6 +302,74 @@ TEST(WorldDeterminism, TwoWorldsFromTheSameSceneEvolveBitIdentically) {
   ASSERT_TRUE(Settle(b, trial::BuiltInReadyPose(), 0.5));
   for (int f = 0; f < static_cast<int>(scene.plants[0].fruits.size()); ++f)
     EXPECT_EQ(a.FruitPose({0, f}).translation(), b.FruitPose({0, f}).translation());
+}
+
+/// Sleeping (ContactIslandManager, World::Impl::SleepRestingPlants): in a row of plants, each
+/// resting plant sleeps on its own although boxes of neighbours overlap and leaves resting
+/// on fruits chatter, and sleeping moves no fruit: the same row never allowed to sleep has
+/// its fruits within 1 mm of the sleeping one's.
+TEST(Sleeping, EveryRestingPlantOfARowSleepsWhereItWouldRest) {
+  Scenario s = DefaultScenario();
+  s.crop = CropPreset("greenhouse");
+  const SceneSpec row = GenerateGreenhouse(s.crop, RobotBasePose(s.robot), s.seed);
+  const RobotModel robot = BuiltInArm();
+  const Eigen::VectorXd q = trial::BuiltInReadyPose();
+  WorldOptions never;
+  never.allow_sleeping = false;
+  World sleeping(row, robot, q), awake(row, robot, q, never);
+  ASSERT_TRUE(Settle(sleeping, q, 8.0));
+  ASSERT_TRUE(Settle(awake, q, 8.0));
+  EXPECT_EQ(sleeping.awake_body_count(), 0);
+  EXPECT_EQ(awake.awake_body_count(), sleeping.body_count() - 1);  // all but the ground
+  double worst = 0;
+  for (int p = 0; p < static_cast<int>(row.plants.size()); ++p)
+    for (int f = 0; f < static_cast<int>(row.plants[p].fruits.size()); ++f)
+      worst = std::max(
+          worst, (sleeping.FruitPose({p, f}).translation() - awake.FruitPose({p, f}).translation())
+                     .norm());
+  EXPECT_LT(worst, 0.001) << "largest fruit offset, sleeping vs never sleeping";
+}
+
+/// A sleeping plant wakes before the probe touches it and pushes back as one that never
+/// slept: the same push on the stem gives the same force within 5 %.
+TEST(Sleeping, ASleepingStemWakesWhenPushedAndPushesBackAsIfAwake) {
+  const SceneSpec scene = LabScene(1);
+  const RobotModel robot = BuiltInArm();
+  WorldOptions sleepy = PlantsOnly();
+  sleepy.allow_sleeping = true;
+  World asleep(scene, robot, Eigen::VectorXd(), sleepy),
+      awake(scene, robot, Eigen::VectorXd(), PlantsOnly());
+  int k = 0;
+  for (; k < 240 * 8 && asleep.awake_body_count() > 0; ++k) ASSERT_TRUE(asleep.Step());
+  ASSERT_EQ(asleep.awake_body_count(), 0) << "the lab plant sleeps within 8 s";
+  for (int i = 0; i < k; ++i) ASSERT_TRUE(awake.Step());
+  const StemSegment& seg = scene.plants[0].stem[scene.plants[0].stem.size() / 2];
+  const double r = 0.01;
+  double force[2] = {0, 0};
+  int woke_after = -1;
+  World* worlds[2] = {&asleep, &awake};
+  for (int w = 0; w < 2; ++w) {
+    const Eigen::Vector3d c =
+        worlds[w]->StemAxisAt(0, 0.5 * (seg.p_W_bottom.z() + seg.p_W_top.z()));
+    // From 2 cm clear of the stem's side to 1 cm into it, 0.1 mm per step, then held 0.5 s.
+    const Eigen::Vector3d x(1, 0, 0);
+    const double clear = seg.radius_m + r + 0.02;
+    for (int i = 0; i <= 300; ++i) {
+      worlds[w]->SetProbe(c + (clear - 0.0001 * i) * x, r);
+      ASSERT_TRUE(worlds[w]->Step());
+      if (w == 0 && woke_after < 0 && worlds[w]->awake_body_count() > 0) woke_after = i;
+    }
+    for (int i = 0; i < 120; ++i) {
+      worlds[w]->SetProbe(c + (clear - 0.03) * x, r);
+      ASSERT_TRUE(worlds[w]->Step());
+    }
+    force[w] = worlds[w]->ProbeForce().norm();
+  }
+  // The probe is kinematic: Bullet wakes what its box overlaps, before the contact at step 200.
+  EXPECT_GE(woke_after, 0);
+  EXPECT_LE(woke_after, 200);
+  EXPECT_GT(force[1], 0.1);
+  EXPECT_NEAR(force[0], force[1], 0.05 * force[1]);
 }
 
 }  // namespace
