@@ -252,51 +252,6 @@ double GraspZoneRadius(const PlanningScene& scene, const PlannerConfig& config) 
   return std::max(0.0, config.heuristic.entry_radius_m - r_g);
 }
 
-double ArmSweptArea(const RobotModel& model, const JointTrajectory& traj, double cell_m) {
-  // Capsule axes projected to the plane, every 20 ms, rasterised at cell_m.
-  struct Seg {
-    Eigen::Vector2d a, b;
-    double r;
-  };
-  std::vector<Seg> segs;
-  RobotData data(model);
-  const size_t stride = std::max<size_t>(1, static_cast<size_t>(std::lround(0.02 / traj.dt_s)));
-  for (size_t k = 0; k < traj.q.size(); k += stride) {
-    ForwardKinematics(model, traj.q[k], &data);
-    for (const auto& c : model.capsules) {
-      const auto& X = data.X_BF[static_cast<size_t>(c.frame)];
-      segs.push_back({(X * c.a_F).head<2>(), (X * c.b_F).head<2>(), c.radius_m});
-    }
-  }
-  if (segs.empty()) return 0;
-  Eigen::Vector2d lo = segs[0].a, hi = segs[0].a;
-  for (const auto& s : segs) {
-    lo = lo.cwiseMin(s.a.cwiseMin(s.b) - Eigen::Vector2d::Constant(s.r));
-    hi = hi.cwiseMax(s.a.cwiseMax(s.b) + Eigen::Vector2d::Constant(s.r));
-  }
-  const int nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / cell_m)) + 1;
-  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / cell_m)) + 1;
-  std::vector<uint8_t> grid(static_cast<size_t>(nx) * static_cast<size_t>(ny), 0);
-  for (const auto& s : segs) {
-    const Eigen::Vector2d smin = s.a.cwiseMin(s.b) - Eigen::Vector2d::Constant(s.r);
-    const Eigen::Vector2d smax = s.a.cwiseMax(s.b) + Eigen::Vector2d::Constant(s.r);
-    const Eigen::Vector2d ab = s.b - s.a;
-    const double len2 = ab.squaredNorm();
-    for (int ix = static_cast<int>((smin.x() - lo.x()) / cell_m);
-         ix <= (smax.x() - lo.x()) / cell_m && ix < nx; ++ix) {
-      for (int iy = static_cast<int>((smin.y() - lo.y()) / cell_m);
-           iy <= (smax.y() - lo.y()) / cell_m && iy < ny; ++iy) {
-        const Eigen::Vector2d c = lo + cell_m * Eigen::Vector2d(ix + 0.5, iy + 0.5);
-        const double t = len2 > 0 ? std::clamp((c - s.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-        if ((c - s.a - t * ab).norm() <= s.r) grid[static_cast<size_t>(ix) * ny + iy] = 1;
-      }
-    }
-  }
-  size_t n = 0;
-  for (uint8_t g : grid) n += g;
-  return static_cast<double>(n) * cell_m * cell_m;
-}
-
 PlanResult PlanHarvest(const RobotModel& model, const Eigen::VectorXd& q_start,
                        const PlanningScene& scene, const PlannerConfig& config) {
   const auto t_begin = std::chrono::steady_clock::now();
