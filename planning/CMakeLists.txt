@@ -3,6 +3,7 @@ add_library(cropsim_planning
   ik_costs.cpp
   pose_ik.cpp
   trajectory_ik.cpp
+  chain_kinematics.cpp
   planar_path.cpp
   navigation_function.cpp
   scene.cpp

@@ -13,6 +13,7 @@
 #include <limits>
 #include <vector>
 
+#include "planning/chain_kinematics.h"
 #include "planning/ik.h"
 
 namespace cropsim::planning::internal {
@@ -22,7 +23,8 @@ using Jacobian = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
 struct Workspace {
   explicit Workspace(const RobotModel& model)
-      : data(model),
+      : chain(model),
+        data(model),
         trial(model),
         J_free(6, model.dof()),
         J_a(6, model.dof()),
@@ -40,9 +42,10 @@ struct Workspace {
     for (size_t c = 0; c < caps; ++c)
       half_length_m[c] = 0.5 * (model.capsules[c].b_F - model.capsules[c].a_F).norm();
   }
-  RobotData data;   // at the current iterate
-  RobotData trial;  // at the trial step
-  Jacobian J_free;  // J with the columns of blocked joints zeroed
+  ChainKinematics chain;  // FK and the TCP Jacobian, prepared
+  RobotData data;         // at the current iterate
+  RobotData trial;        // at the trial step
+  Jacobian J_free;        // J with the columns of blocked joints zeroed
   Jacobian J_a, J_b;
   Eigen::VectorXd dq, q_trial, gradient, projected;
   Eigen::Array<bool, Eigen::Dynamic, 1> free;

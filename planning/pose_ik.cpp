@@ -39,7 +39,7 @@ Attempt Descend(const RobotModel& model, const Eigen::Isometry3d& X_BT_d, const 
                 Workspace* ws, Eigen::VectorXd* q) {
   const int n = model.dof();
   ClampToLimits(model, q);
-  ForwardKinematicsAndJacobian(model, *q, &ws->data);
+  ws->chain.FkAndJacobian(*q, &ws->data);
   Attempt a;
   a.error = TaskError(X_BT_d, ws->data.X_BT);
   a.cost = 0.5 * a.error.squaredNorm();
@@ -79,7 +79,7 @@ Attempt Descend(const RobotModel& model, const Eigen::Isometry3d& X_BT_d, const 
     }
     ws->q_trial = *q + ws->dq;
     ClampToLimits(model, &ws->q_trial);
-    ForwardKinematicsAndJacobian(model, ws->q_trial, &ws->trial);
+    ws->chain.FkAndJacobian(ws->q_trial, &ws->trial);
     const Vector6d e_trial = TaskError(X_BT_d, ws->trial.X_BT);
     const double cost_trial = 0.5 * e_trial.squaredNorm();
     if (cost_trial < a.cost) {
@@ -122,7 +122,7 @@ Attempt RepairSelfCollision(const RobotModel& model, const Eigen::Isometry3d& X_
   collision_only.weight_self_collision = 1;
   int steps = 0;
   for (; steps < kRepairSteps; ++steps) {
-    ForwardKinematicsAndJacobian(model, *q, &ws->data);
+    ws->chain.FkAndJacobian(*q, &ws->data);
     if (CostAfterFk(model, collision_only, *q, ws, &ws->gradient) == 0) break;
     *distance = SelfCollisionDistance(model, ws->data);
     if (*distance > kRepairClearance * o.self_collision_margin_m) break;

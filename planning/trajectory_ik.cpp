@@ -27,14 +27,18 @@ struct Ldlt6 {
   Vector6d inv_D;  // 1 / D(i)
   Vector6d D;
   bool Factor(const Matrix6d& A) {
+#pragma GCC unroll 6
     for (int c = 0; c < 6; ++c) {
       double d = A(c, c);
+#pragma GCC unroll 6
       for (int k = 0; k < c; ++k) d -= L(c, k) * L(c, k) * D[k];
       if (!(d > 0)) return false;
       D[c] = d;
       inv_D[c] = 1 / d;
+#pragma GCC unroll 6
       for (int r = c + 1; r < 6; ++r) {
         double v = A(r, c);
+#pragma GCC unroll 6
         for (int k = 0; k < c; ++k) v -= L(r, k) * L(c, k) * D[k];
         L(r, c) = v * inv_D[c];
       }
@@ -44,9 +48,12 @@ struct Ldlt6 {
   // trace(A⁻¹) = Σ_j |row j of L⁻¹|² / D(j), L⁻¹ by forward substitution.
   double TraceOfInverse() const {
     Matrix6d L_inv = Matrix6d::Identity();
+#pragma GCC unroll 6
     for (int i = 1; i < 6; ++i)
+#pragma GCC unroll 6
       for (int c = 0; c < i; ++c) {
         double sum = 0;
+#pragma GCC unroll 6
         for (int k = c; k < i; ++k) sum += L(i, k) * L_inv(k, c);
         L_inv(i, c) = -sum;
       }
@@ -55,10 +62,15 @@ struct Ldlt6 {
   // A⁻¹ B by forward substitution, scaling and back substitution.
   Eigen::Matrix<double, 6, 2> Solve(const Eigen::Matrix<double, 6, 2>& B) const {
     Eigen::Matrix<double, 6, 2> X = B;
+#pragma GCC unroll 6
     for (int i = 1; i < 6; ++i)
+#pragma GCC unroll 6
       for (int k = 0; k < i; ++k) X.row(i) -= L(i, k) * X.row(k);
+#pragma GCC unroll 6
     for (int i = 0; i < 6; ++i) X.row(i) *= inv_D[i];
+#pragma GCC unroll 6
     for (int i = 4; i >= 0; --i)
+#pragma GCC unroll 6
       for (int k = i + 1; k < 6; ++k) X.row(i) -= L(k, i) * X.row(k);
     return X;
   }
@@ -141,7 +153,7 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
                const Eigen::VectorXd& q, const IkOptions& o, bool step_start, double horizon_s,
                Workspace* ws, Eigen::VectorXd* qdot) {
   const int n = model.dof();
-  ForwardKinematicsAndJacobian(model, q, &ws->data);
+  ws->chain.FkAndJacobian(q, &ws->data);
   Rate rate;
   const Vector6d& twist = reference->At(t, &rate.X_BT_d);
   rate.error = TaskError(rate.X_BT_d, ws->data.X_BT);
