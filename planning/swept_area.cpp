@@ -21,27 +21,17 @@ struct Interval {
   bool empty() const { return !(lo <= hi); }
 };
 
-// Keeps the y of *in with lo <= slope * y + offset <= hi (y relative to some origin).
-void Clip(double slope, double offset, double lo, double hi, Interval* in) {
-  if (slope == 0) {
-    if (!(offset >= lo && offset <= hi)) *in = Interval{};
-    return;
-  }
-  double y0 = (lo - offset) / slope, y1 = (hi - offset) / slope;
-  if (slope < 0) std::swap(y0, y1);
-  in->lo = std::max(in->lo, y0);
-  in->hi = std::min(in->hi, y1);
-}
-
-// A capsule projected to the plane: axis a-b, radius r [m].
-struct Capsule2 {
-  Eigen::Vector2d a, b;
-  double r;
+// A capsule projected to the plane in grid units (x = column, y = row: cell centres at whole
+// numbers): axis a-b, unit direction u, length len, radius r.
+struct GridCapsule {
+  Eigen::Vector2d a, b, u;
+  double len, r;
+  double inv_ux, inv_uy;  // 1 / u.x, 1 / u.y (0 where that component is 0)
 };
 
-// Where the vertical line x = cx meets the capsule of radius `radius` (not c.r) about c's axis:
-// the hull of its two end discs' and its band's intervals (the capsule is convex: one interval).
-Interval Column(const Capsule2& c, const Eigen::Vector2d& u, double len, double radius, double cx) {
+// Where the column x = cx meets the capsule `c` with radius `radius` (not c.r): the hull of its
+// two end discs' and its band's intervals (the capsule is convex: one interval).
+Interval Column(const GridCapsule& c, double radius, double cx) {
   Interval out;
   if (!(radius >= 0)) return out;
   for (const Eigen::Vector2d* e : {&c.a, &c.b}) {
@@ -51,11 +41,23 @@ Interval Column(const Capsule2& c, const Eigen::Vector2d& u, double len, double 
       out.Hull(e->y() - h, e->y() + h);
     }
   }
-  if (len > 0) {
+  if (c.len > 0) {
+    // y - a.y with |u.x (y - a.y) - u.y dx| <= radius (within radius of the axis line) and
+    // 0 <= u.y (y - a.y) + u.x dx <= len (between the end points).
     const double dx = cx - c.a.x();
     Interval band{-kInf, kInf};
-    Clip(u.x(), -u.y() * dx, -radius, radius, &band);  // within radius of the axis line
-    Clip(u.y(), u.x() * dx, 0, len, &band);            // between the end points
+    auto clip = [&band](double slope, double inv_slope, double offset, double lo, double hi) {
+      if (slope == 0) {
+        if (!(offset >= lo && offset <= hi)) band = Interval{};
+        return;
+      }
+      double y0 = (lo - offset) * inv_slope, y1 = (hi - offset) * inv_slope;
+      if (slope < 0) std::swap(y0, y1);
+      band.lo = std::max(band.lo, y0);
+      band.hi = std::min(band.hi, y1);
+    };
+    clip(c.u.x(), c.inv_ux, -c.u.y() * dx, -radius, radius);
+    clip(c.u.y(), c.inv_uy, c.u.x() * dx, 0, c.len);
     if (!band.empty()) out.Hull(c.a.y() + band.lo, c.a.y() + band.hi);
   }
   return out;
@@ -66,79 +68,90 @@ Interval Column(const Capsule2& c, const Eigen::Vector2d& u, double len, double 
 double ArmSweptArea(const RobotModel& model, const JointTrajectory& traj, double cell_m) {
   // Capsule axes projected to the plane, every 20 ms, rasterised at cell_m: a cell counts when
   // its centre c is within r of a capsule's axis by the test `inside` below. Rather than test
-  // every cell of each capsule's bounding box, each column of the box is solved for the capsule
-  // with radius r - margin (inner) and r + margin (outer): centres in the inner interval pass
-  // the test for sure (its rounding is ~1e-15 m, far below the margin), centres outside the
-  // outer one fail it, and only those between (none, but where a column grazes the capsule)
-  // are tested. The count is the cell-by-cell test's (tests/planning/swept_area_test.cpp).
+  // every cell of each capsule's bounding box, each column of the box is solved (in grid units)
+  // for the capsule with radius r - margin (inner) and r + margin (outer): centres in the inner
+  // interval pass the test for sure (its rounding and the change of units are ~1e-15 m, far
+  // below the margin), centres outside the outer one fail it, and only those between (none,
+  // but where a column grazes the capsule) are tested. The count is the cell-by-cell test's
+  // (tests/planning/swept_area_test.cpp).
   constexpr double kMargin_m = 1e-8;
-  std::vector<Capsule2> caps;
+  struct Seg {
+    Eigen::Vector2d a, b;
+    double r;
+  };
+  std::vector<Seg> segs;
   RobotData data(model);
   const size_t stride = std::max<size_t>(1, static_cast<size_t>(std::lround(0.02 / traj.dt_s)));
-  caps.reserve((traj.q.size() / stride + 1) * model.capsules.size());
+  segs.reserve((traj.q.size() / stride + 1) * model.capsules.size());
+  // A capsule where it was at the last sample (the base's, a column's that only lifts) sets
+  // the same cells again: kept once.
+  std::vector<Seg> last(model.capsules.size(),
+                        Seg{Eigen::Vector2d::Constant(kInf), Eigen::Vector2d::Constant(kInf), 0});
   for (size_t k = 0; k < traj.q.size(); k += stride) {
     ForwardKinematics(model, traj.q[k], &data);
-    for (const auto& c : model.capsules) {
+    for (size_t i = 0; i < model.capsules.size(); ++i) {
+      const CapsuleModel& c = model.capsules[i];
       const auto& X = data.X_BF[static_cast<size_t>(c.frame)];
-      caps.push_back({(X * c.a_F).head<2>(), (X * c.b_F).head<2>(), c.radius_m});
+      const Seg seg{(X * c.a_F).head<2>(), (X * c.b_F).head<2>(), c.radius_m};
+      if (seg.a == last[i].a && seg.b == last[i].b && seg.r == last[i].r) continue;
+      segs.push_back(seg);
+      last[i] = seg;
     }
   }
-  if (caps.empty()) return 0;
-  Eigen::Vector2d lo = caps[0].a, hi = caps[0].a;
-  for (const auto& s : caps) {
+  if (segs.empty()) return 0;
+  Eigen::Vector2d lo = segs[0].a, hi = segs[0].a;
+  for (const auto& s : segs) {
     lo = lo.cwiseMin(s.a.cwiseMin(s.b) - Eigen::Vector2d::Constant(s.r));
     hi = hi.cwiseMax(s.a.cwiseMax(s.b) + Eigen::Vector2d::Constant(s.r));
   }
   const int nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / cell_m)) + 1;
   const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / cell_m)) + 1;
   std::vector<uint8_t> grid(static_cast<size_t>(nx) * static_cast<size_t>(ny), 0);
-  // Cell centres, as the test computes them, and the first / last row whose centre is at or
-  // above / at or below y (y clamped to the grid first).
-  auto centre_y = [&](int iy) { return lo.y() + cell_m * (iy + 0.5); };
-  auto clamp_y = [&](double y) { return std::clamp(y, lo.y() - cell_m, hi.y() + cell_m); };
-  auto first_row_from = [&](double y) {
-    y = clamp_y(y);
-    int i = static_cast<int>(std::ceil((y - lo.y()) / cell_m - 0.5));
-    while (centre_y(i) < y) ++i;
-    while (centre_y(i - 1) >= y) --i;
-    return i;
+  // Grid units: cell (ix, iy) has its centre at (ix, iy).
+  auto to_grid = [&](const Eigen::Vector2d& p) -> Eigen::Vector2d {
+    return (p - lo) / cell_m - Eigen::Vector2d::Constant(0.5);
   };
-  auto last_row_to = [&](double y) {
-    y = clamp_y(y);
-    int i = static_cast<int>(std::floor((y - lo.y()) / cell_m - 0.5));
-    while (centre_y(i) > y) --i;
-    while (centre_y(i + 1) <= y) ++i;
-    return i;
-  };
-  for (const auto& s : caps) {
+  const double margin = kMargin_m / cell_m;
+  for (const auto& s : segs) {
     const Eigen::Vector2d smin = s.a.cwiseMin(s.b) - Eigen::Vector2d::Constant(s.r);
     const Eigen::Vector2d smax = s.a.cwiseMax(s.b) + Eigen::Vector2d::Constant(s.r);
     const Eigen::Vector2d ab = s.b - s.a;
     const double len2 = ab.squaredNorm();
-    const double len = std::sqrt(len2);
-    const Eigen::Vector2d u = len > 0 ? Eigen::Vector2d(ab / len) : Eigen::Vector2d::Zero();
     auto inside = [&](int ix, int iy) {
       const Eigen::Vector2d c = lo + cell_m * Eigen::Vector2d(ix + 0.5, iy + 0.5);
       const double t = len2 > 0 ? std::clamp((c - s.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
       return (c - s.a - t * ab).norm() <= s.r;
     };
+    GridCapsule g;
+    g.a = to_grid(s.a);
+    g.b = to_grid(s.b);
+    g.r = s.r / cell_m;
+    g.len = (g.b - g.a).norm();
+    g.u = g.len > 0 ? Eigen::Vector2d((g.b - g.a) / g.len) : Eigen::Vector2d::Zero();
+    g.inv_ux = g.u.x() != 0 ? 1 / g.u.x() : 0;
+    g.inv_uy = g.u.y() != 0 ? 1 / g.u.y() : 0;
     // The rows of the box, as the cell-by-cell loop bounds them.
     const int row_begin = static_cast<int>((smin.y() - lo.y()) / cell_m);
     const int row_end =
         std::min(ny - 1, static_cast<int>(std::floor((smax.y() - lo.y()) / cell_m)));
+    auto row_at_or_above = [&](double y) {
+      return static_cast<int>(std::ceil(std::max(y, row_begin - 1.0)));
+    };
+    auto row_at_or_below = [&](double y) {
+      return static_cast<int>(std::floor(std::min(y, row_end + 1.0)));
+    };
     for (int ix = static_cast<int>((smin.x() - lo.x()) / cell_m);
          ix <= (smax.x() - lo.x()) / cell_m && ix < nx; ++ix) {
-      const double cx = lo.x() + cell_m * (ix + 0.5);
-      const Interval outer = Column(s, u, len, s.r + kMargin_m, cx);
+      const Interval outer = Column(g, g.r + margin, ix);
       if (outer.empty()) continue;
-      const int o0 = std::max(row_begin, first_row_from(outer.lo));
-      const int o1 = std::min(row_end, last_row_to(outer.hi));
+      const int o0 = std::max(row_begin, row_at_or_above(outer.lo));
+      const int o1 = std::min(row_end, row_at_or_below(outer.hi));
       if (o0 > o1) continue;
-      const Interval inner = Column(s, u, len, s.r - kMargin_m, cx);
+      const Interval inner = Column(g, g.r - margin, ix);
       int i0 = o1 + 1, i1 = o1;  // the rows surely inside: none yet
       if (!inner.empty()) {
-        i0 = std::max(o0, first_row_from(inner.lo));
-        i1 = std::min(o1, last_row_to(inner.hi));
+        i0 = std::max(o0, row_at_or_above(inner.lo));
+        i1 = std::min(o1, row_at_or_below(inner.hi));
       }
       uint8_t* column = &grid[static_cast<size_t>(ix) * ny];
       if (i0 <= i1) {
