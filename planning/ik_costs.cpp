@@ -101,11 +101,20 @@ double CostAfterFk(const RobotModel& model, const IkOptions& o, const Eigen::Vec
   }
   if (o.weight_obstacles > 0 && !o.obstacles.empty()) {
     const double m = o.obstacle_margin_m;
-    for (const CapsuleModel& cap : model.capsules) {
+    // Guards the bound below against rounding: a skipped pair is farther than this for sure.
+    constexpr double kBoundSlack = 1e-9;  // [m]
+    for (size_t c = 0; c < model.capsules.size(); ++c) {
+      const CapsuleModel& cap = model.capsules[c];
       if (cap.frame == 0) continue;  // the base does not move
       const Eigen::Isometry3d& X_BF = ws->data.X_BF[cap.frame];
       const Eigen::Vector3d a = X_BF * cap.a_F, b = X_BF * cap.b_F;
+      const Eigen::Vector3d mid = 0.5 * (a + b);
       for (const CapsuleObstacle& ob : o.obstacles) {
+        // Every point of the link's axis is within its half-length of the mid-point: a pair
+        // whose bound clears the margin has d >= m and adds nothing (as the exact test finds).
+        const double bound = PointSegmentDistance(mid, ob.a_B, ob.b_B, nullptr) -
+                             ws->half_length_m[c] - cap.radius_m - ob.radius_m - kBoundSlack;
+        if (bound >= m) continue;
         Eigen::Vector3d p_BL, p_BO;
         const double d =
             SegmentSegmentDistance(a, b, ob.a_B, ob.b_B, &p_BL, &p_BO) - cap.radius_m - ob.radius_m;
