@@ -3,6 +3,7 @@ add_library(cropsim_planning
   ik_costs.cpp
   pose_ik.cpp
   trajectory_ik.cpp
+  chain_kinematics.cpp
   planar_path.cpp
   navigation_function.cpp
   scene.cpp
@@ -10,6 +11,7 @@ add_library(cropsim_planning
   tcp_path.cpp
   paper_scenes.cpp
   harvest.cpp
+  swept_area.cpp
   plan_metrics.cpp
   gripper.cpp
 )
