@@ -6,7 +6,7 @@
 # plant luck. The report opens with the answer in numbers.
 name: stem-detection
 seed: 2026
-trials_per_cell: 20
+trials_per_cell: 24
 scenario:
   # The injected control at the strength perception measured: fitted (the report's "Perception's
   # stem error, fitted" table, FitStemErrorModel) on 154 perceived heuristic trials of lab
@@ -38,3 +38,9 @@ factors:
   - path: target.side
     label: fruit side
     levels: [front, behind]
+# Fewer cells before fewer trials: the camera without noise is measured in the lab only (its
+# contrast with the D435 there isolates the sensor noise); the greenhouse runs the realistic
+# sensor. Each planner then has 96 pairs for the D435 against perfect knowledge (48 for the
+# noise-free camera).
+exclude:
+  - {crop: greenhouse, stem estimate: [perceived, none]}
