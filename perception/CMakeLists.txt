@@ -6,14 +6,24 @@ find_package(octomap REQUIRED)
 find_package(dynamicEDT3D REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
+# The pipeline in stages over a private perception/pipeline_internal.h: frame_points (colour
+# classes, normals), stem_axes (slab voting), stem_fit (cylinders), fruit_fit (spheroids),
+# association; none includes PCL (io.cpp does, for PCD files, and the peers).
 add_library(cropsim_perception
+  association.cpp
   fitting.cpp
+  frame_points.cpp
+  fruit_fit.cpp
   io.cpp
   occupancy.cpp
   perceived_scene.cpp
   pipeline.cpp
+  stem_axes.cpp
+  stem_fit.cpp
 )
 add_library(cropsim::perception ALIAS cropsim_perception)
+# Only perception's own sources may include perception/pipeline_internal.h.
+target_compile_definitions(cropsim_perception PRIVATE CROPSIM_BUILDING_PERCEPTION)
 target_link_libraries(cropsim_perception
   PUBLIC cropsim::core cropsim::planning
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs ${PCL_LIBRARIES} ${OCTOMAP_LIBRARIES}

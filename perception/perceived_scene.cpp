@@ -6,6 +6,10 @@
 
 namespace cropsim::perception {
 
+const char* ObjectStatusName(ObjectStatus status) { return NameOf(kObjectStatusNames, status); }
+
+const char* SceneStatusName(SceneStatus status) { return NameOf(kSceneStatusNames, status); }
+
 const StemPiece& PerceivedStem::PieceAtHeight(double z_m) const {
   CROPSIM_CHECK(!pieces.empty(), "a perceived stem without pieces");
   size_t best = 0;

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "planning/scene.h"
 
 namespace cropsim::perception {
@@ -14,6 +15,10 @@ namespace cropsim::perception {
 enum class ObjectStatus {
   kFound,      // fitted with enough inliers and a residual within the noise
   kAmbiguous,  // fitted, but weakly supported (few inliers, large residual, unsure association)
+};
+inline constexpr EnumName<ObjectStatus> kObjectStatusNames[] = {
+    {ObjectStatus::kFound, "found"},
+    {ObjectStatus::kAmbiguous, "ambiguous"},
 };
 const char* ObjectStatusName(ObjectStatus status);
 
@@ -24,6 +29,13 @@ enum class SceneStatus {
   kNoFruit,       // stems found, no fruit
   kNothingFound,  // valid input, but neither stems nor fruits
   kInvalidInput,  // a frame was unusable; `message` says which and why
+};
+inline constexpr EnumName<SceneStatus> kSceneStatusNames[] = {
+    {SceneStatus::kOk, "ok"},
+    {SceneStatus::kNoStem, "no_stem"},
+    {SceneStatus::kNoFruit, "no_fruit"},
+    {SceneStatus::kNothingFound, "nothing_found"},
+    {SceneStatus::kInvalidInput, "invalid_input"},
 };
 const char* SceneStatusName(SceneStatus status);
 

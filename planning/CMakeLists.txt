@@ -10,6 +10,7 @@ add_library(cropsim_planning
   tcp_path.cpp
   paper_scenes.cpp
   harvest.cpp
+  planner_config.cpp
   plan_metrics.cpp
   gripper.cpp
 )

@@ -53,18 +53,9 @@ struct PlannerConfig {
   bool IsValid(std::string* why) const;
 };
 
-/// Reads the keys of `map` over the defaults — planner: straight|heuristic|navfn,
-/// heuristic: {entry_radius_m, entry_radius: fixed|gripper, entry_margin_m, s_a, s_e,
-/// length_scale_m}, navfn: {kappa, goal_tolerance_m, max_step_m, clearance_step_fraction,
-/// stall_step_m, max_iterations, stem_margin_m, obstacle_margin_m, include_other_obstacles,
-/// resample_spacing_m, footprint: tcp|gripper, approach_extra_m, jaw_margin_m}, gripper_check,
-/// limits: {tcp_speed_max_m_s, tcp_angular_speed_max_rad_s, min_duration_s}, max_duration_s,
-/// max_trajectory_samples, time_scaling_min_gain, ik: {damping_max,
-/// singular_threshold, gain_position, gain_orientation, null_space_gain, weight_joint_limits,
-/// weight_self_collision, self_collision_margin_m, weight_obstacles, obstacle_margin_m,
-/// integrator: euler|rk4, saturate_joint_limits,
-/// max_restarts, seed},
-/// and the scalar fields below by their names. Strict: unknown keys are errors. Calls Finish().
+/// Reads the keys of `map` over the defaults, as the field tables of planning/planner_config.h
+/// list them (planner: straight|heuristic|navfn, heuristic.*, navfn.*, limits.*, ik.*, and the
+/// scalar fields by their names). Strict: unknown keys are errors. Calls Finish().
 PlannerConfig LoadPlannerConfig(YamlMap& map);
 
 struct Feasibility {

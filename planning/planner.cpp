@@ -9,12 +9,6 @@
 
 namespace cropsim::planning {
 
-constexpr EnumName<PlannerKind> kPlannerKindNames[] = {
-    {PlannerKind::kStraight, "straight"},
-    {PlannerKind::kHeuristic, "heuristic"},
-    {PlannerKind::kNavigationFunction, "navfn"},
-};
-
 const char* PlannerKindName(PlannerKind kind) { return NameOf(kPlannerKindNames, kind); }
 
 PlannerKind PlannerKindFromName(const std::string& name) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "planning/navigation_function.h"
 #include "planning/planar_path.h"
 #include "planning/scene.h"
@@ -15,6 +16,11 @@
 namespace cropsim::planning {
 
 enum class PlannerKind { kStraight, kHeuristic, kNavigationFunction };
+inline constexpr EnumName<PlannerKind> kPlannerKindNames[] = {
+    {PlannerKind::kStraight, "straight"},
+    {PlannerKind::kHeuristic, "heuristic"},
+    {PlannerKind::kNavigationFunction, "navfn"},
+};
 /// "straight", "heuristic", "navfn".
 const char* PlannerKindName(PlannerKind kind);
 /// Inverse of PlannerKindName; throws InputError naming the value and the choices.

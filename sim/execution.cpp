@@ -113,29 +113,7 @@ SettleToRestResult SettleToRest(World& world, const Eigen::VectorXd& q,
   return r;
 }
 
-const char* OutcomeName(Outcome outcome) {
-  switch (outcome) {
-    case Outcome::kHarvested:
-      return "harvested";
-    case Outcome::kStemDamage:
-      return "stem_damage";
-    case Outcome::kGraspMissed:
-      return "grasp_missed";
-    case Outcome::kUnreachable:
-      return "unreachable";
-    case Outcome::kPlannerFailed:
-      return "planner_failed";
-    case Outcome::kCutMissed:
-      return "cut_missed";
-    case Outcome::kFruitKnockedOff:
-      return "fruit_knocked_off";
-    case Outcome::kSimulationDiverged:
-      return "simulation_diverged";
-    case Outcome::kInternalError:
-      return "internal_error";
-  }
-  return "?";
-}
+const char* OutcomeName(Outcome outcome) { return NameOf(kOutcomeNames, outcome); }
 
 void SampleTrajectory(const JointTrajectory& traj, double t, Eigen::VectorXd* q,
                       Eigen::VectorXd* qdot) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/trajectory.h"
 #include "sim/world.h"
 
@@ -26,6 +27,17 @@ enum class Outcome {
   kInternalError,  // the trial threw: a bug in cropsim, recorded with its message and retried
 };
 /// snake_case names used in records: "harvested", "stem_damage", ...
+inline constexpr EnumName<Outcome> kOutcomeNames[] = {
+    {Outcome::kHarvested, "harvested"},
+    {Outcome::kStemDamage, "stem_damage"},
+    {Outcome::kGraspMissed, "grasp_missed"},
+    {Outcome::kUnreachable, "unreachable"},
+    {Outcome::kPlannerFailed, "planner_failed"},
+    {Outcome::kCutMissed, "cut_missed"},
+    {Outcome::kFruitKnockedOff, "fruit_knocked_off"},
+    {Outcome::kSimulationDiverged, "simulation_diverged"},
+    {Outcome::kInternalError, "internal_error"},
+};
 const char* OutcomeName(Outcome outcome);
 
 struct ExecutionOptions {

@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 
+#include "core/enum_names.h"
 #include "core/render_geometry.h"
 #include "core/robot_model.h"
 #include "core/scenario.h"
@@ -65,6 +66,16 @@ enum class ContactCategory {
   kGround,
 };
 inline constexpr int kContactCategoryCount = 7;
+inline constexpr EnumName<ContactCategory> kContactCategoryNames[] = {
+    {ContactCategory::kTargetStem, "target_stem"},
+    {ContactCategory::kOtherStems, "other_stems"},
+    {ContactCategory::kLeaves, "leaves"},
+    {ContactCategory::kTargetFruit, "target_fruit"},
+    {ContactCategory::kOtherFruits, "other_fruits"},
+    {ContactCategory::kSelf, "self"},
+    {ContactCategory::kGround, "ground"},
+};
+static_assert(std::size(kContactCategoryNames) == kContactCategoryCount);
 const char* ContactCategoryName(ContactCategory c);
 
 /// A contact episode is a run of steps in contact, gaps shorter than kContactEpisodeGap_s

@@ -5,25 +5,7 @@
 
 namespace cropsim::sim {
 
-const char* ContactCategoryName(ContactCategory c) {
-  switch (c) {
-    case ContactCategory::kTargetStem:
-      return "target_stem";
-    case ContactCategory::kOtherStems:
-      return "other_stems";
-    case ContactCategory::kLeaves:
-      return "leaves";
-    case ContactCategory::kTargetFruit:
-      return "target_fruit";
-    case ContactCategory::kOtherFruits:
-      return "other_fruits";
-    case ContactCategory::kSelf:
-      return "self";
-    case ContactCategory::kGround:
-      return "ground";
-  }
-  return "?";
-}
+const char* ContactCategoryName(ContactCategory c) { return NameOf(kContactCategoryNames, c); }
 
 int World::Impl::Category(const btCollisionObject* other, const btCollisionObject* self_arm) const {
   switch (other->getUserIndex()) {

@@ -8,6 +8,8 @@
 #include "core/error.h"
 #include "core/scenario.h"
 #include "experiment/runner.h"
+#include "planning/planner_config.h"
+#include "trial/stages.h"
 #include "trial/trial.h"
 
 namespace cropsim::cli {
@@ -38,7 +40,14 @@ void WriteFile(const std::string& path, const std::string& text) {
 
 void Run(const TrialArgs& a) {
   if (a.list_keys) {  // from the field tables that read and write the scenario
-    for (const std::string& line : ScenarioKeyDocs()) std::cout << line << "\n";
+    // planner.* after planner.name, with the defaults a trial plans with.
+    const auto planner =
+        planning::PlannerKeyDocs("planner", trial::PlannerFromScenario(DefaultScenario()));
+    for (const std::string& line : ScenarioKeyDocs()) {
+      std::cout << line << "\n";
+      if (line.rfind("planner.name  ", 0) == 0)
+        for (const std::string& p : planner) std::cout << p << "\n";
+    }
     return;
   }
   if (a.from_dir.empty() != (a.index < 0))

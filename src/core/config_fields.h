@@ -9,12 +9,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <variant>
 #include <vector>
 
 #include "core/config.h"
+#include "core/enum_names.h"
 #include "core/number_format.h"
 
 namespace cropsim {
@@ -52,10 +54,24 @@ enum class FieldCheck {
   kPositive,  // number > 0 and ≤ hi; Range: every value > 0 (and within [lo, hi])
 };
 
+/// Where a field lives in S: a member pointer (`&S::x`) or a path into nested structs
+/// (field::In(&S::a, &A::x) for s.a.x), so one table can cover a struct with sub-structs.
+template <typename S, typename T>
+using FieldRef = std::function<T&(S&)>;
+
+/// A field written as one of a few names and held as something else (an enum, a bool): its
+/// names come from an EnumName table (core/enum_names.h); FieldDocs lists them as a string's.
+template <typename S>
+struct NamedField {
+  std::function<std::string(const S&)> get;
+  std::function<void(S&, const std::string&)> set;  // `name` is one of the table's names
+};
+
 template <typename S>
 struct ConfigField {
-  using Member = std::variant<double S::*, int S::*, uint64_t S::*, bool S::*, std::string S::*,
-                              Range S::*, std::vector<double> S::*>;
+  using Member = std::variant<FieldRef<S, double>, FieldRef<S, int>, FieldRef<S, uint64_t>,
+                              FieldRef<S, bool>, FieldRef<S, std::string>, FieldRef<S, Range>,
+                              FieldRef<S, std::vector<double>>, NamedField<S>>;
   const char* key = "";
   Member member;
   const char* units = "";  // "m", "deg", "N", ... ("" for counts, names and ratios)
@@ -63,12 +79,26 @@ struct ConfigField {
   FieldCheck check = FieldCheck::kClosed;
   double lo = -std::numeric_limits<double>::infinity();
   double hi = std::numeric_limits<double>::infinity();
-  std::vector<std::string> choices;  // strings: the allowed values (empty: any string)
+  std::vector<std::string> choices;  // strings, names: the allowed values (empty: any string)
   size_t size = 0;                   // vectors: the required length (0: any)
 };
 
-/// Builders, so that a table reads as one line per key.
+/// Builders, so that a table reads as one line per key. Each takes a member pointer `&S::x`
+/// or, for a member of a nested struct, field::In(&S::a, &A::b, &B::x) (s.a.b.x).
 namespace field {
+
+/// The path s.*first.*rest... as a FieldRef.
+template <typename S, typename M, typename... Rest>
+auto In(M S::*first, Rest... rest) {
+  if constexpr (sizeof...(Rest) == 0) {
+    return FieldRef<S, M>([first](S& s) -> M& { return s.*first; });
+  } else {
+    auto inner = In(rest...);
+    using T = std::remove_reference_t<decltype(inner(std::declval<M&>()))>;
+    return FieldRef<S, T>([first, inner](S& s) -> T& { return inner(s.*first); });
+  }
+}
+
 template <typename S>
 ConfigField<S> Make(const char* key, typename ConfigField<S>::Member m, const char* units,
                     const char* doc, FieldCheck check = FieldCheck::kClosed,
@@ -100,7 +130,16 @@ ConfigField<S> Positive(const char* key, double S::*m, const char* units, const 
   return Positive(key, m, std::numeric_limits<double>::infinity(), units, doc);
 }
 template <typename S>
+ConfigField<S> Number(const char* key, FieldRef<S, double> m, double lo, double hi,
+                      const char* units, const char* doc) {
+  return Make<S>(key, m, units, doc, FieldCheck::kClosed, lo, hi);
+}
+template <typename S>
 ConfigField<S> Integer(const char* key, int S::*m, int lo, int hi, const char* doc) {
+  return Make<S>(key, m, "", doc, FieldCheck::kClosed, lo, hi);
+}
+template <typename S>
+ConfigField<S> Integer(const char* key, FieldRef<S, int> m, int lo, int hi, const char* doc) {
   return Make<S>(key, m, "", doc, FieldCheck::kClosed, lo, hi);
 }
 template <typename S>
@@ -108,8 +147,31 @@ ConfigField<S> Unsigned(const char* key, uint64_t S::*m, const char* doc) {
   return Make<S>(key, m, "", doc);
 }
 template <typename S>
+ConfigField<S> Unsigned(const char* key, FieldRef<S, uint64_t> m, const char* doc) {
+  return Make<S>(key, m, "", doc);
+}
+template <typename S>
 ConfigField<S> Flag(const char* key, bool S::*m, const char* doc) {
   return Make<S>(key, m, "", doc);
+}
+template <typename S>
+ConfigField<S> Flag(const char* key, FieldRef<S, bool> m, const char* doc) {
+  return Make<S>(key, m, "", doc);
+}
+/// A value of type E (an enum, or a bool shown as two words) written by its name in `names`.
+template <typename S, typename E, size_t N>
+ConfigField<S> Named(const char* key, FieldRef<S, E> m, const EnumName<E> (&names)[N],
+                     const char* doc) {
+  NamedField<S> n;
+  n.get = [m, &names](const S& s) { return std::string(NameOf(names, m(const_cast<S&>(s)))); };
+  n.set = [m, &names](S& s, const std::string& name) { m(s) = *EnumFromName(names, name); };
+  ConfigField<S> f = Make<S>(key, n, "", doc);
+  f.choices = EnumNameList(names);
+  return f;
+}
+template <typename S, typename E, size_t N>
+ConfigField<S> Named(const char* key, E S::*m, const EnumName<E> (&names)[N], const char* doc) {
+  return Named(key, In(m), names, doc);
 }
 template <typename S>
 ConfigField<S> Text(const char* key, std::string S::*m, const char* doc) {
@@ -162,27 +224,33 @@ template <typename S>
 void ReadFields(YamlMap& m, const std::vector<ConfigField<S>>& fields, S* s) {
   for (const ConfigField<S>& f : fields) {
     std::visit(
-        [&](auto member) {
-          auto& v = s->*member;
-          using T = std::decay_t<decltype(v)>;
-          if constexpr (std::is_same_v<T, double>) {
-            if (f.check == FieldCheck::kPositive)
-              ReadPositive(m, f.key, &v, f.hi);
-            else
-              m.Read(f.key, &v, f.lo, f.hi);
-          } else if constexpr (std::is_same_v<T, int>) {
-            m.Read(f.key, &v, static_cast<int>(f.lo), static_cast<int>(f.hi));
-          } else if constexpr (std::is_same_v<T, std::string>) {
-            if (f.choices.empty())
-              m.Read(f.key, &v);
-            else
-              m.ReadEnum(f.key, &v, f.choices);
-          } else if constexpr (std::is_same_v<T, Range>) {
-            ReadRange(m, f.key, &v, f.check == FieldCheck::kPositive, f.lo, f.hi);
-          } else if constexpr (std::is_same_v<T, std::vector<double>>) {
-            m.ReadVector(f.key, &v, f.size, f.lo, f.hi);
+        [&](const auto& member) {
+          if constexpr (std::is_same_v<std::decay_t<decltype(member)>, NamedField<S>>) {
+            std::string name = member.get(*s);
+            m.ReadEnum(f.key, &name, f.choices);
+            member.set(*s, name);  // one of f.choices, so one of the table's names
           } else {
-            m.Read(f.key, &v);
+            auto& v = member(*s);
+            using T = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<T, double>) {
+              if (f.check == FieldCheck::kPositive)
+                ReadPositive(m, f.key, &v, f.hi);
+              else
+                m.Read(f.key, &v, f.lo, f.hi);
+            } else if constexpr (std::is_same_v<T, int>) {
+              m.Read(f.key, &v, static_cast<int>(f.lo), static_cast<int>(f.hi));
+            } else if constexpr (std::is_same_v<T, std::string>) {
+              if (f.choices.empty())
+                m.Read(f.key, &v);
+              else
+                m.ReadEnum(f.key, &v, f.choices);
+            } else if constexpr (std::is_same_v<T, Range>) {
+              ReadRange(m, f.key, &v, f.check == FieldCheck::kPositive, f.lo, f.hi);
+            } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+              m.ReadVector(f.key, &v, f.size, f.lo, f.hi);
+            } else {
+              m.Read(f.key, &v);
+            }
           }
         },
         f.member);
@@ -194,17 +262,21 @@ template <typename S>
 void WriteFields(const S& s, const std::vector<ConfigField<S>>& fields, YAML::Node* out) {
   for (const ConfigField<S>& f : fields) {
     std::visit(
-        [&](auto member) {
-          const auto& v = s.*member;
-          using T = std::decay_t<decltype(v)>;
-          if constexpr (std::is_same_v<T, double>)
-            (*out)[f.key] = YamlNumber(v);
-          else if constexpr (std::is_same_v<T, Range>)
-            (*out)[f.key] = RangeNode(v);
-          else if constexpr (std::is_same_v<T, std::vector<double>>)
-            (*out)[f.key] = YamlNumberList(v);
-          else
-            (*out)[f.key] = v;
+        [&](const auto& member) {
+          if constexpr (std::is_same_v<std::decay_t<decltype(member)>, NamedField<S>>) {
+            (*out)[f.key] = member.get(s);
+          } else {
+            const auto& v = member(const_cast<S&>(s));  // only read
+            using T = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<T, double>)
+              (*out)[f.key] = YamlNumber(v);
+            else if constexpr (std::is_same_v<T, Range>)
+              (*out)[f.key] = RangeNode(v);
+            else if constexpr (std::is_same_v<T, std::vector<double>>)
+              (*out)[f.key] = YamlNumberList(v);
+            else
+              (*out)[f.key] = v;
+          }
         },
         f.member);
   }
@@ -220,9 +292,12 @@ std::vector<std::string> FieldDocs(const std::vector<ConfigField<S>>& fields,
   WriteFields(defaults, fields, &values);
   for (const ConfigField<S>& f : fields) {
     const int kind = std::visit(
-        [](auto member) {
-          using T = std::decay_t<decltype(std::declval<S>().*member)>;
-          return detail::FieldKind<T>();
+        [](const auto& member) {
+          using M = std::decay_t<decltype(member)>;
+          if constexpr (std::is_same_v<M, NamedField<S>>)
+            return detail::FieldKind<std::string>();
+          else
+            return detail::FieldKind<std::decay_t<decltype(member(std::declval<S&>()))>>();
         },
         f.member);
     YAML::Emitter e;

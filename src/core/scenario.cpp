@@ -446,7 +446,7 @@ std::vector<std::string> ScenarioKeyDocs() {
   add(FieldDocs(TargetFields(), "target", d.target));
   lines.push_back(
       "planner.name  heuristic|navfn|straight  default heuristic  the planner; its own keys "
-      "are checked by the planning library");
+      "(planner.*) are read by the planning library's tables (planning/planner_config.h)");
   add(FieldDocs(StemEstimateFields(), "stem_estimate", d.stem_estimate));
   add(FieldDocs(LookFields(), "look", d.look));
   add(FieldDocs(ThresholdFields(), "thresholds", d.thresholds));

@@ -7,6 +7,8 @@
 #   src/experiment/: no sim/, planning/ or Bullet (it runs trials through the TrialWorker seam)
 #   datasets/ and the trial's stages library (replay runs them without a world): no sim/, Bullet
 #   Bullet-typed sim headers (plant_joint.h, plant_tree_solver.h) only inside sim/
+#   planning/ik_internal.h only inside planning/, perception/pipeline_internal.h only inside
+#   perception/
 set -u
 root=${1:?usage: include_walls_test.sh SOURCE_DIR}
 cd "$root" || exit 2
@@ -38,6 +40,13 @@ done
 for dir in planning perception src datasets bench; do
   check "$dir" '#include *[<"](\.\./)*sim/(plant_joint|plant_tree_solver|world_impl)\.h' \
     "Bullet-typed sim headers are private to sim/"
+done
+for dir in sim perception src datasets bench tests; do
+  check "$dir" '#include *"planning/ik_internal\.h' "planning/ik_internal.h is private to planning/"
+done
+for dir in sim planning src datasets bench tests; do
+  check "$dir" '#include *"perception/pipeline_internal\.h' \
+    "perception/pipeline_internal.h is private to perception/"
 done
 [ $status -eq 0 ] && echo "include walls hold"
 exit $status

@@ -1,0 +1,74 @@
+#pragma once
+// The include wall (architecture.md): only the module's own sources define
+// CROPSIM_BUILDING_PERCEPTION.
+#ifndef CROPSIM_BUILDING_PERCEPTION
+#error "perception/pipeline_internal.h is private to perception/: use perception/pipeline.h"
+#endif
+/// Private to perception/: what the pipeline's stages share. pipeline.cpp segments the points
+/// and runs the stages (Pipeline::Run, RunPoints); frame_points.cpp turns a depth frame into
+/// surface points (colour classes, organised normals); stem_axes.cpp votes stem axes in height
+/// slabs and chains them; stem_fit.cpp fits the cylinders (and bent pieces); fruit_fit.cpp finds
+/// the fruits (MSAC spheres refined to spheroids); association.cpp ties each fruit to its stem.
+/// None of them includes PCL (io.cpp does, for PCD files, and perception/peers/).
+#include <Eigen/Core>
+#include <cmath>
+#include <cstdint>
+#include <ctime>
+#include <vector>
+
+#include "perception/pipeline.h"
+
+namespace cropsim::perception::internal {
+
+/// The calling thread's CPU time [ms]: stage timings that a shared machine's load does not
+/// inflate (the bench times the peers the same way).
+struct Clock {
+  static double now() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+  }
+};
+inline double MsSince(double t0) { return Clock::now() - t0; }
+
+/// Packs a voxel index (each in ±2^20) into one key.
+inline int64_t VoxelKey(const Eigen::Vector3d& p, double cell) {
+  const auto q = [cell](double x) {
+    return static_cast<int64_t>(std::floor(x / cell)) + (int64_t{1} << 20);
+  };
+  return (q(p.x()) << 42) | (q(p.y()) << 21) | q(p.z());
+}
+
+/// The stem fitter and fruit fitter share these working sets.
+struct Work {
+  const std::vector<SurfacePoint>& pts;
+  const PipelineOptions& o;
+  std::vector<int> stem_idx;   // thinned stem candidates
+  std::vector<int> green_idx;  // thinned green points (peduncle cue)
+  std::vector<int> fruit_idx;  // thinned fruit points
+};
+
+/// A stem axis candidate in one height slab: the centre of a peak of votes [m].
+struct SlabPeak {
+  int slab = 0;
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();
+  double votes = 0;
+};
+
+/// Each stem candidate votes for axis centres at every radius in range behind it; the peaks
+/// per slab after non-maximum suppression (stem_axes.cpp).
+std::vector<SlabPeak> VoteAxes(const Work& w);
+/// Chains slab peaks up the height: each peak joins the chain whose last peak is one to three
+/// slabs below and nearest in the plane (within the tilt allowance).
+std::vector<std::vector<SlabPeak>> ChainPeaks(std::vector<SlabPeak> peaks,
+                                              const PipelineOptions& o);
+/// The stems: chains of enough slabs fitted as cylinders, duplicates dropped (stem_fit.cpp).
+std::vector<PerceivedStem> FitStems(const Work& w);
+/// The fruits: clusters of fruit points fitted by MSAC spheres, refined to spheroids
+/// (fruit_fit.cpp).
+std::vector<PerceivedFruit> FitFruits(const Work& w);
+/// Fruit → stem (association.cpp): sets each fruit's stem, its confidence and its status.
+void Associate(const Work& w, const std::vector<PerceivedStem>& stems,
+               std::vector<PerceivedFruit>* fruits);
+
+}  // namespace cropsim::perception::internal

@@ -1,0 +1,289 @@
+// Every enum written as text has one name table (core/enum_names.h): each enumerator has a
+// name of its own, in snake_case, and the name reads back as the same enumerator. The lists of
+// enumerators below are this test's own; the switches in Listed() fail to compile
+// (-Werror=switch) when an enumerator is added to an enum and not to its list here.
+#include <gtest/gtest.h>
+
+#include <regex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/enum_names.h"
+#include "core/render_geometry.h"
+#include "core/robot_model.h"
+#include "core/trial_record.h"
+#include "perception/perceived_scene.h"
+#include "planning/ik.h"
+#include "planning/navigation_function.h"
+#include "planning/planner.h"
+#include "planning/planner_config.h"
+#include "sim/execution.h"
+#include "sim/world.h"
+
+#pragma GCC diagnostic error "-Wswitch"
+
+namespace cropsim {
+namespace {
+
+using perception::ObjectStatus;
+using perception::SceneStatus;
+using planning::DescentStatus;
+using planning::IkIntegrator;
+using planning::IkStatus;
+using planning::PlannerKind;
+using planning::PlannerStatus;
+using planning::TrajectoryIkStatus;
+using sim::ContactCategory;
+using sim::Outcome;
+
+// One case per enumerator (no default): adding an enumerator breaks the build here.
+constexpr bool Listed(Outcome e) {
+  switch (e) {
+    case Outcome::kHarvested:
+    case Outcome::kStemDamage:
+    case Outcome::kGraspMissed:
+    case Outcome::kUnreachable:
+    case Outcome::kPlannerFailed:
+    case Outcome::kCutMissed:
+    case Outcome::kFruitKnockedOff:
+    case Outcome::kSimulationDiverged:
+    case Outcome::kInternalError:
+      return true;
+  }
+  return false;
+}
+const std::vector<Outcome> kOutcomes = {
+    Outcome::kHarvested,       Outcome::kStemDamage,         Outcome::kGraspMissed,
+    Outcome::kUnreachable,     Outcome::kPlannerFailed,      Outcome::kCutMissed,
+    Outcome::kFruitKnockedOff, Outcome::kSimulationDiverged, Outcome::kInternalError};
+
+constexpr bool Listed(ContactCategory e) {
+  switch (e) {
+    case ContactCategory::kTargetStem:
+    case ContactCategory::kOtherStems:
+    case ContactCategory::kLeaves:
+    case ContactCategory::kTargetFruit:
+    case ContactCategory::kOtherFruits:
+    case ContactCategory::kSelf:
+    case ContactCategory::kGround:
+      return true;
+  }
+  return false;
+}
+const std::vector<ContactCategory> kContactCategories = {
+    ContactCategory::kTargetStem,  ContactCategory::kOtherStems,  ContactCategory::kLeaves,
+    ContactCategory::kTargetFruit, ContactCategory::kOtherFruits, ContactCategory::kSelf,
+    ContactCategory::kGround};
+
+constexpr bool Listed(ObjectStatus e) {
+  switch (e) {
+    case ObjectStatus::kFound:
+    case ObjectStatus::kAmbiguous:
+      return true;
+  }
+  return false;
+}
+const std::vector<ObjectStatus> kObjectStatuses = {ObjectStatus::kFound, ObjectStatus::kAmbiguous};
+
+constexpr bool Listed(SceneStatus e) {
+  switch (e) {
+    case SceneStatus::kOk:
+    case SceneStatus::kNoStem:
+    case SceneStatus::kNoFruit:
+    case SceneStatus::kNothingFound:
+    case SceneStatus::kInvalidInput:
+      return true;
+  }
+  return false;
+}
+const std::vector<SceneStatus> kSceneStatuses = {SceneStatus::kOk, SceneStatus::kNoStem,
+                                                 SceneStatus::kNoFruit, SceneStatus::kNothingFound,
+                                                 SceneStatus::kInvalidInput};
+
+constexpr bool Listed(PlannerKind e) {
+  switch (e) {
+    case PlannerKind::kStraight:
+    case PlannerKind::kHeuristic:
+    case PlannerKind::kNavigationFunction:
+      return true;
+  }
+  return false;
+}
+const std::vector<PlannerKind> kPlannerKinds = {PlannerKind::kStraight, PlannerKind::kHeuristic,
+                                                PlannerKind::kNavigationFunction};
+
+constexpr bool Listed(IkIntegrator e) {
+  switch (e) {
+    case IkIntegrator::kEuler:
+    case IkIntegrator::kRungeKutta4:
+      return true;
+  }
+  return false;
+}
+const std::vector<IkIntegrator> kIntegrators = {IkIntegrator::kEuler, IkIntegrator::kRungeKutta4};
+
+constexpr bool Listed(PlannerStatus e) {
+  switch (e) {
+    case PlannerStatus::kSuccess:
+    case PlannerStatus::kNotConverged:
+    case PlannerStatus::kLocalMinimum:
+    case PlannerStatus::kInvalidInput:
+      return true;
+  }
+  return false;
+}
+const std::vector<PlannerStatus> kPlannerStatuses = {
+    PlannerStatus::kSuccess, PlannerStatus::kNotConverged, PlannerStatus::kLocalMinimum,
+    PlannerStatus::kInvalidInput};
+
+constexpr bool Listed(IkStatus e) {
+  switch (e) {
+    case IkStatus::kConverged:
+    case IkStatus::kJointLimits:
+    case IkStatus::kSingular:
+    case IkStatus::kMaxIterations:
+    case IkStatus::kSelfCollision:
+    case IkStatus::kUnreachable:
+      return true;
+  }
+  return false;
+}
+const std::vector<IkStatus> kIkStatuses = {IkStatus::kConverged,     IkStatus::kJointLimits,
+                                           IkStatus::kSingular,      IkStatus::kMaxIterations,
+                                           IkStatus::kSelfCollision, IkStatus::kUnreachable};
+
+constexpr bool Listed(TrajectoryIkStatus e) {
+  switch (e) {
+    case TrajectoryIkStatus::kFeasible:
+    case TrajectoryIkStatus::kJointLimits:
+    case TrajectoryIkStatus::kSelfCollision:
+      return true;
+  }
+  return false;
+}
+const std::vector<TrajectoryIkStatus> kTrajectoryIkStatuses = {TrajectoryIkStatus::kFeasible,
+                                                               TrajectoryIkStatus::kJointLimits,
+                                                               TrajectoryIkStatus::kSelfCollision};
+
+constexpr bool Listed(DescentStatus e) {
+  switch (e) {
+    case DescentStatus::kConverged:
+    case DescentStatus::kLocalMinimum:
+    case DescentStatus::kMaxIterations:
+      return true;
+  }
+  return false;
+}
+const std::vector<DescentStatus> kDescentStatuses = {
+    DescentStatus::kConverged, DescentStatus::kLocalMinimum, DescentStatus::kMaxIterations};
+
+constexpr bool Listed(JointType e) {
+  switch (e) {
+    case JointType::kRevolute:
+    case JointType::kContinuous:
+    case JointType::kPrismatic:
+      return true;
+  }
+  return false;
+}
+const std::vector<JointType> kJointTypes = {JointType::kRevolute, JointType::kContinuous,
+                                            JointType::kPrismatic};
+
+constexpr bool Listed(PartKind e) {
+  switch (e) {
+    case PartKind::kNone:
+    case PartKind::kGround:
+    case PartKind::kWire:
+    case PartKind::kStem:
+    case PartKind::kPetiole:
+    case PartKind::kLeaf:
+    case PartKind::kPeduncle:
+    case PartKind::kFruit:
+    case PartKind::kArm:
+    case PartKind::kGripper:
+      return true;
+  }
+  return false;
+}
+const std::vector<PartKind> kPartKinds = {
+    PartKind::kNone, PartKind::kGround,   PartKind::kWire,  PartKind::kStem, PartKind::kPetiole,
+    PartKind::kLeaf, PartKind::kPeduncle, PartKind::kFruit, PartKind::kArm,  PartKind::kGripper};
+
+/// Each of `all` (distinct) has a distinct name from `name_of`, in snake_case unless `words`
+/// (names that are only shown in messages).
+template <typename E, typename F>
+void ExpectDistinctNames(const std::vector<E>& all, F name_of, const char* what,
+                         bool words = false) {
+  std::set<std::string> names;
+  std::set<E> values;
+  const std::regex snake(words ? "[a-z][a-z0-9-]*( [a-z0-9-]+)*" : "[a-z][a-z0-9]*(_[a-z0-9]+)*");
+  for (E e : all) {
+    EXPECT_TRUE(Listed(e));
+    EXPECT_TRUE(values.insert(e).second) << what << ": listed twice";
+    const std::string name = name_of(e);
+    EXPECT_TRUE(std::regex_match(name, snake)) << what << ": '" << name << "'";
+    EXPECT_TRUE(names.insert(name).second) << what << ": '" << name << "' names two values";
+  }
+}
+
+/// The table names exactly the values of `all`, each once, and reads each name back as its
+/// value; the module's Name function agrees with it.
+template <typename E, size_t N, typename F>
+void ExpectCompleteTable(const EnumName<E> (&table)[N], const std::vector<E>& all, F name_of,
+                         const char* what) {
+  EXPECT_EQ(N, all.size()) << what;
+  ExpectDistinctNames(
+      all, [&](E e) { return std::string(NameOf(table, e)); }, what);
+  for (E e : all) {
+    EXPECT_EQ(EnumFromName(table, NameOf(table, e)), e) << what << ": " << NameOf(table, e);
+    EXPECT_STREQ(name_of(e), NameOf(table, e)) << what;
+  }
+  EXPECT_FALSE(EnumFromName(table, "no_such_name").has_value()) << what;
+}
+
+TEST(EnumNames, EveryEnumeratorHasItsOwnNameThatReadsBack) {
+  ExpectCompleteTable(sim::kOutcomeNames, kOutcomes, sim::OutcomeName, "Outcome");
+  ExpectCompleteTable(sim::kContactCategoryNames, kContactCategories, sim::ContactCategoryName,
+                      "ContactCategory");
+  ExpectCompleteTable(perception::kObjectStatusNames, kObjectStatuses, perception::ObjectStatusName,
+                      "ObjectStatus");
+  ExpectCompleteTable(perception::kSceneStatusNames, kSceneStatuses, perception::SceneStatusName,
+                      "SceneStatus");
+  ExpectCompleteTable(planning::kPlannerKindNames, kPlannerKinds, planning::PlannerKindName,
+                      "PlannerKind");
+  ExpectCompleteTable(
+      planning::kIkIntegratorNames, kIntegrators,
+      [](IkIntegrator e) { return NameOf(planning::kIkIntegratorNames, e); }, "IkIntegrator");
+  for (PlannerKind k : kPlannerKinds)
+    EXPECT_EQ(planning::PlannerKindFromName(planning::PlannerKindName(k)), k);
+}
+
+TEST(EnumNames, ModulesWithPrivateTablesNameEveryEnumeratorOnce) {
+  ExpectDistinctNames(kPlannerStatuses, planning::PlannerStatusName, "PlannerStatus");
+  ExpectDistinctNames(kIkStatuses, planning::IkStatusName, "IkStatus", true);  // "self-collision"
+  ExpectDistinctNames(kTrajectoryIkStatuses, planning::TrajectoryIkStatusName,
+                      "TrajectoryIkStatus");
+  ExpectDistinctNames(kDescentStatuses, planning::DescentStatusName, "DescentStatus");
+  ExpectDistinctNames(kJointTypes, JointTypeName, "JointType");
+  ExpectDistinctNames(kPartKinds, PartKindName, "PartKind");
+}
+
+TEST(EnumNames, TheRecordsOutcomeNamesAreTheSimulatorsOutcomes) {
+  // Every outcome the simulator gives is a documented record outcome (the record adds the
+  // perception outcomes, which the stages before the simulation give).
+  for (Outcome o : kOutcomes)
+    EXPECT_TRUE(IsTrialOutcome(sim::OutcomeName(o))) << sim::OutcomeName(o);
+}
+
+TEST(EnumNames, TwoWordSwitchesHaveTwoNames) {
+  EXPECT_STREQ(NameOf(planning::kEntryRadiusNames, false), "fixed");
+  EXPECT_STREQ(NameOf(planning::kEntryRadiusNames, true), "gripper");
+  EXPECT_STREQ(NameOf(planning::kFootprintNames, false), "tcp");
+  EXPECT_STREQ(NameOf(planning::kFootprintNames, true), "gripper");
+  EXPECT_EQ(EnumFromName(planning::kFootprintNames, "gripper"), true);
+  EXPECT_EQ(EnumFromName(planning::kEntryRadiusNames, "fixed"), false);
+}
+
+}  // namespace
+}  // namespace cropsim
