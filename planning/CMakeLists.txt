@@ -12,6 +12,7 @@ add_library(cropsim_planning
   paper_scenes.cpp
   harvest.cpp
   swept_area.cpp
+  planner_config.cpp
   plan_metrics.cpp
   gripper.cpp
 )
