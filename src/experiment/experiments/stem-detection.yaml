@@ -8,23 +8,24 @@ name: stem-detection
 seed: 2026
 trials_per_cell: 24
 scenario:
-  # The injected control at the strength perception measured: fitted (the report's "Perception's
-  # stem error, fitted" table, FitStemErrorModel) on 154 perceived heuristic trials of lab
-  # none/d435 and greenhouse none (cropsim 0.1.0 at f66af7b, seed 2026, look 0.55 m, 3 views):
-  # lab d435 σ along 0.62 mm (bias +0.41), across 0.40 mm, 20 % outliers beyond 3 σ with
-  # σ 10.2 mm, tilt 0.29°, radius 0.39 mm, fruit centre 0.21 mm, 0 % wrong association (lab
-  # none 2 %). Perception is far better than the ±4.5 cm greenhouse stereo figure in the
-  # core of its errors, and heavy-tailed: the outliers are what the control must carry.
+  # The injected control at the strength perception measured with the D435: fitted (the
+  # report's "Perception's stem error, fitted" table, FitStemErrorModel, row "all crops,
+  # perceived/d435") on 166 perceived trials of this experiment (144 lab, 22 greenhouse; all
+  # three planners; cropsim 0.1.0 at b01cf96, seed 2026): σ along the ray 0.57 mm (bias
+  # +0.31), across 0.29 mm, 14 % outliers beyond 3 σ with σ 3.6 mm, tilt 0.28°, radius
+  # 0.37 mm, fruit centre 0.27 mm; no wrong association in those 166 (1 in 20 greenhouse trials
+  # of an earlier run: 0.5 % pooled). Far better than the ±4.5 cm greenhouse stereo figure in
+  # the core of its errors, and heavy-tailed: the outliers are what the control must carry.
   stem_estimate:
     distribution: normal
-    sigma_along_ray_m: 0.0006
-    sigma_across_ray_m: 0.0004
-    outlier_p: 0.2
-    sigma_outlier_m: 0.010
-    sigma_tilt_deg: 0.3
-    sigma_radius_m: 0.0004
-    sigma_fruit_m: 0.0002
-    wrong_association_p: 0.01
+    sigma_along_ray_m: 0.00057
+    sigma_across_ray_m: 0.00029
+    outlier_p: 0.14
+    sigma_outlier_m: 0.0036
+    sigma_tilt_deg: 0.28
+    sigma_radius_m: 0.00037
+    sigma_fruit_m: 0.00027
+    wrong_association_p: 0.005
 factors:
   - path: crop.preset
     label: crop
