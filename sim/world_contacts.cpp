@@ -212,7 +212,8 @@ void World::Impl::BreakOverloadedPeduncles() {
 void World::Impl::CheckDivergence() {
   double kinetic = 0;
   for (const auto& b : bodies) {
-    if (b->getInvMass() == 0) continue;
+    // A sleeping body has zero velocity and the pose it had when it was last checked.
+    if (b->getInvMass() == 0 || !b->isActive()) continue;
     const btVector3 p = b->getWorldTransform().getOrigin();
     const btVector3 v = b->getLinearVelocity(), w = b->getAngularVelocity();
     const double speed = v.length();

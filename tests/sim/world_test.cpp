@@ -158,18 +158,16 @@ TEST(ArmTracking, FreeSpaceTrajectoryStaysWithin5mmOfThePlan) {
   EXPECT_LT((w.TcpPose().translation() - data.X_BT.translation()).norm(), 0.005);
 }
 
-TEST(ArmExecution, PushThroughTheStemIsStemDamageAndTheSameContactBelowTheLimitIsOnlyRecorded) {
-  const SceneSpec scene = LabScene(1);
-  const RobotModel robot = BuiltInArm();
-  const Eigen::Vector3d stem = scene.StemAxisAt(0, 0.6);  // below the fruits
-  // TCP straight through the stem along +x, level, from 25 cm in front to 25 cm behind it:
-  // the gripper drags the stem far enough to break it.
+/// The TCP straight through the stem along +x, level, from 25 cm in front to 25 cm behind it
+/// (below the fruits) in 3 s: the gripper drags the stem far enough to break it.
+planning::TrajectoryIkResult StemPushPlan(const SceneSpec& scene, const RobotModel& robot) {
+  const Eigen::Vector3d stem = scene.StemAxisAt(0, 0.6);
   const Eigen::Vector3d a = stem - Eigen::Vector3d(0.25, 0, 0),
                         b = stem + Eigen::Vector3d(0.25, 0, 0);
   Eigen::Isometry3d X_start = Eigen::Isometry3d::Identity();
   X_start.translation() = scene.X_WB.inverse() * a;
   const planning::IkResult ik = planning::SolvePoseIk(robot, X_start, trial::BuiltInReadyPose());
-  ASSERT_TRUE(ik.converged());
+  EXPECT_TRUE(ik.converged());
   const double T = 3.0;
   const auto reference = [&](double t, Eigen::Isometry3d* X, Vector6d* twist) {
     const double tau = std::clamp(t / T, 0.0, 1.0);
@@ -180,12 +178,18 @@ TEST(ArmExecution, PushThroughTheStemIsStemDamageAndTheSameContactBelowTheLimitI
     twist->setZero();
     twist->head<3>() = scene.X_WB.linear().transpose() * (ds * (b - a));
   };
-  const planning::TrajectoryIkResult plan =
-      planning::TrackTcpReference(robot, ik.q, reference, T, 1.0 / 240);
+  return planning::TrackTcpReference(robot, ik.q, reference, T, 1.0 / 240);
+}
+
+TEST(ArmExecution, PushThroughTheStemIsStemDamageAndTheSameContactBelowTheLimitIsOnlyRecorded) {
+  const SceneSpec scene = LabScene(1);
+  const RobotModel robot = BuiltInArm();
+  const planning::TrajectoryIkResult plan = StemPushPlan(scene, robot);
   ASSERT_LT(plan.max_position_error_m, 0.005);
-  World w(scene, robot, ik.q);
+  const Eigen::VectorXd& q_start = plan.trajectory.q.front();
+  World w(scene, robot, q_start);
   w.SetTarget({0, 0});
-  ASSERT_TRUE(Settle(w, ik.q, 0.5));
+  ASSERT_TRUE(Settle(w, q_start, 0.5));
   const ExecutionResult r = ExecuteHarvest(w, robot, plan.trajectory, {0, 0});
   EXPECT_EQ(r.outcome, Outcome::kStemDamage) << r.reason;
   EXPECT_NE(r.reason.find("target stem"), std::string::npos);
@@ -196,9 +200,9 @@ TEST(ArmExecution, PushThroughTheStemIsStemDamageAndTheSameContactBelowTheLimitI
   EXPECT_LE(c.peak_episode_impulse_Ns, c.impulse_Ns + 1e-12);
   // The same motion judged with a stem that does not break: the contact is recorded (a brush
   // by this criterion) and the run goes on past it.
-  World w2(scene, robot, ik.q);
+  World w2(scene, robot, q_start);
   w2.SetTarget({0, 0});
-  ASSERT_TRUE(Settle(w2, ik.q, 0.5));
+  ASSERT_TRUE(Settle(w2, q_start, 0.5));
   ExecutionOptions strong;
   strong.stem_damage_force_N = 1e6;
   const ExecutionResult r2 = ExecuteHarvest(w2, robot, plan.trajectory, {0, 0}, strong);
@@ -370,6 +374,36 @@ TEST(Sleeping, ASleepingStemWakesWhenPushedAndPushesBackAsIfAwake) {
   EXPECT_LE(woke_after, 200);
   EXPECT_GT(force[1], 0.1);
   EXPECT_NEAR(force[0], force[1], 0.05 * force[1]);
+}
+
+/// The arm wakes a sleeping plant in the step it touches it: the push through the stem of a
+/// plant left to fall asleep is stem damage as on one that never slept, at a peak force
+/// within 10 %.
+TEST(Sleeping, TheArmWakesASleepingPlantAndDamagesItsStemAsAnAwakeOne) {
+  const SceneSpec scene = LabScene(1);
+  const RobotModel robot = BuiltInArm();
+  const planning::TrajectoryIkResult plan = StemPushPlan(scene, robot);
+  const Eigen::VectorXd& q_start = plan.trajectory.q.front();
+  WorldOptions never;
+  never.allow_sleeping = false;
+  World asleep(scene, robot, q_start), awake(scene, robot, q_start, never);
+  asleep.SetTarget({0, 0});
+  awake.SetTarget({0, 0});
+  asleep.SetJointTargets(q_start, Eigen::VectorXd::Zero(robot.dof()));
+  awake.SetJointTargets(q_start, Eigen::VectorXd::Zero(robot.dof()));
+  int k = 0;
+  for (; k < 240 * 8 && asleep.awake_body_count() > 0; ++k) ASSERT_TRUE(asleep.Step());
+  ASSERT_EQ(asleep.awake_body_count(), 0) << "the lab plant sleeps within 8 s";
+  for (int i = 0; i < k; ++i) ASSERT_TRUE(awake.Step());
+  const ExecutionResult a = ExecuteHarvest(asleep, robot, plan.trajectory, {0, 0});
+  const ExecutionResult b = ExecuteHarvest(awake, robot, plan.trajectory, {0, 0});
+  EXPECT_EQ(a.outcome, Outcome::kStemDamage) << a.reason;
+  EXPECT_EQ(b.outcome, Outcome::kStemDamage) << b.reason;
+  EXPECT_GT(asleep.awake_body_count(), 0);
+  const int stem = static_cast<int>(ContactCategory::kTargetStem);
+  EXPECT_NEAR(a.contacts[stem].peak_force_N, b.contacts[stem].peak_force_N,
+              0.1 * b.contacts[stem].peak_force_N);
+  EXPECT_NEAR(a.steps, b.steps, 3) << "damage found at the same step within 3";
 }
 
 }  // namespace
