@@ -122,10 +122,6 @@ void World::Impl::RecordContacts() {
 
 void World::Impl::PredictPlantJoints() {
   std::vector<char> engaged(plants.size(), 0);
-  auto plant_of = [](const btCollisionObject* o) {
-    const int part = o->getUserIndex();
-    return part == kStem || part == kLeaf || part == kFruit ? o->getUserIndex2() : -1;
-  };
   auto actor = [](const btCollisionObject* o) {
     return o->getUserIndex() == kArm || o->getUserIndex() == kProbe;
   };
@@ -133,14 +129,14 @@ void World::Impl::PredictPlantJoints() {
   for (int i = 0; i < pairs.size(); ++i) {
     const auto* a = static_cast<const btCollisionObject*>(pairs[i].m_pProxy0->m_clientObject);
     const auto* b = static_cast<const btCollisionObject*>(pairs[i].m_pProxy1->m_clientObject);
-    if (actor(a) && plant_of(b) >= 0) engaged[plant_of(b)] = 1;
-    if (actor(b) && plant_of(a) >= 0) engaged[plant_of(a)] = 1;
+    if (actor(a) && PlantOf(b) >= 0) engaged[PlantOf(b)] = 1;
+    if (actor(b) && PlantOf(a) >= 0) engaged[PlantOf(a)] = 1;
   }
   for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {  // the ground's box is endless
     const btPersistentManifold* m = dispatcher.getManifoldByIndexInternal(i);
     if (m->getNumContacts() == 0) continue;
     for (const btCollisionObject* o : {m->getBody0(), m->getBody1()})
-      if (plant_of(o) >= 0) engaged[plant_of(o)] = 1;
+      if (PlantOf(o) >= 0) engaged[PlantOf(o)] = 1;
   }
   const btScalar erp = world->getSolverInfo().m_erp;
   for (size_t p = 0; p < plants.size(); ++p) {
@@ -170,14 +166,10 @@ void World::Impl::SleepRestingPlants() {
     any = any || rest;
   }
   if (!any) return;
-  auto plant_of = [](const btCollisionObject* o) {
-    const int part = o->getUserIndex();
-    return part == kStem || part == kLeaf || part == kFruit ? o->getUserIndex2() : -1;
-  };
   for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {
     const btPersistentManifold* m = dispatcher.getManifoldByIndexInternal(i);
     if (m->getNumContacts() == 0) continue;
-    const int pa = plant_of(m->getBody0()), pb = plant_of(m->getBody1());
+    const int pa = PlantOf(m->getBody0()), pb = PlantOf(m->getBody1());
     if (pa == pb) continue;  // within the plant (or neither is a plant part)
     const bool ground =
         m->getBody0()->getUserIndex() == kGround || m->getBody1()->getUserIndex() == kGround;

@@ -96,6 +96,12 @@ struct PartFilter : btOverlapFilterCallback {
   bool plant_contacts = true;
 };
 
+/// The plant a collision object is a part of, or −1 (ground, arm, probe).
+inline int PlantOf(const btCollisionObject* o) {
+  const int part = o->getUserIndex();
+  return part == kStem || part == kLeaf || part == kFruit ? o->getUserIndex2() : -1;
+}
+
 /// Tags on collision shapes (btCollisionShape user index) for the per-child filter.
 enum ShapeTag { kShapePeduncle = 1, kShapeActor = 2 };
 
