@@ -189,8 +189,17 @@ Rate JointRate(const RobotModel& model, ReferenceCache* reference, double t,
     return std::clamp(rate_i, std::min(0.0, (j.lower - q[i]) / horizon_s),
                       std::max(0.0, (j.upper - q[i]) / horizon_s));
   };
+  // A rate clear of both bounds by a relative 1e-9 (far more than the rounding of the
+  // divisions in `bound`) is surely not clamped; only the others take the exact test.
+  const double inv_h = 1 / horizon_s, shrink = 1 - 1e-9;
+  auto surely_free = [&](int i, double rate_i) {
+    const auto& j = model.joints[i];
+    return rate_i <= (j.upper - q[i]) * inv_h * shrink &&
+           rate_i >= (j.lower - q[i]) * inv_h * shrink;
+  };
   bool any = false;
-  for (int i = 0; i < n && !any; ++i) any = bound(i, (*qdot)[i]) != (*qdot)[i];
+  for (int i = 0; i < n && !any; ++i)
+    any = !surely_free(i, (*qdot)[i]) && bound(i, (*qdot)[i]) != (*qdot)[i];
   if (!any) return rate;
   ws->J_free = J;
   ws->free.setConstant(true);
