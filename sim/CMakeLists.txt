@@ -53,6 +53,7 @@ add_library(cropsim_sim
   world_contacts.cpp
   world_render.cpp
   depth_camera.cpp
+  depth_camera_noise.cpp
   camera_rig.cpp
   frame_io.cpp
   video.cpp
@@ -64,6 +65,10 @@ add_library(cropsim_sim
   snapshot.cpp
 )
 add_library(cropsim::sim ALIAS cropsim_sim)
+# The camera's per-pixel loops vectorise only where sqrt need not set errno and a select may
+# evaluate both sides (neither changes a result; no -ffast-math, no -march).
+set_source_files_properties(depth_camera.cpp depth_camera_noise.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # Only sim's own sources may include its private, Bullet-typed headers (plant_joint.h, ...).
 target_compile_definitions(cropsim_sim PRIVATE CROPSIM_BUILDING_SIM)
 target_link_libraries(cropsim_sim

@@ -8,7 +8,7 @@
 #endif
 
 #include "core/error.h"
-#include "sim/depth_camera_rng.h"
+#include "sim/depth_camera_noise.h"
 
 namespace cropsim::sim {
 namespace {
@@ -471,101 +471,7 @@ void DepthCamera::Trace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC) 
   }
 }
 
-namespace {
-
-/// One pixel of a noisy frame, from the noise-free depth t and incidence cosines of the
-/// whole frame: Shade calls it as it goes for the stereo models (a pixel reads only its own
-/// incidence and its neighbours' depths, all traced already), AddNoise after Shade for
-/// Kinect v1 (whose lateral jitter reads another pixel's incidence).
-class NoiseKernel {
- public:
-  NoiseKernel(const NoiseParams& nz, const CameraIntrinsics& K, const std::vector<double>& t,
-              const std::vector<float>& cos, uint64_t key)
-      : nz_(nz), W(K.width), H(K.height), t_(t), cos_(cos), key_(key) {
-    z_lo = std::max(K.near_m, nz.min_range_m), z_hi = std::min(K.far_m, nz.max_range_m);
-    kinect = nz.model == NoiseModel::kKinectV1;
-    edges = nz.edge_fraction > 0;
-    fb = nz.focal_px * nz.baseline_m;
-    // Stereo: σ_z = c z² with a constant depth unit q, so the Gaussian part is
-    // sqrt(c² z⁴ − q²/12); Kinect's σ depends on θ and its q on z (AxialSigma, QuantumAt).
-    c_stereo = kinect ? 0 : nz.subpixel_px / fb;
-    q_stereo = nz.depth_unit_m, inv_q = q_stereo > 0 ? 1 / q_stereo : 0;
-  }
-
-  float operator()(size_t k, int u, int v) const {
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    // Rounding of a positive value to the nearest integer without a libm call.
-    auto round_pos = [](double x) { return static_cast<double>(static_cast<int64_t>(x + 0.5)); };
-    PixelRng rng(key_, k);
-    size_t s = k;  // the pixel whose surface this one returns (lateral jitter)
-    int su = u, sv = v;
-    if (kinect) {
-      const double lateral = nz_.LateralSigmaPx(std::acos(std::min(1.0f, cos_[k])));
-      su = std::clamp(static_cast<int>(std::lround(u + lateral * rng.Normal())), 0, W - 1);
-      sv = std::clamp(static_cast<int>(std::lround(v + lateral * rng.Normal())), 0, H - 1);
-      s = static_cast<size_t>(sv) * W + su;
-    }
-    double z = t_[s];
-    if (!std::isfinite(z)) {
-      return nan;
-    }
-    const double cos_i = cos_[s];
-    if (edges) {
-      // A depth edge: a 4-neighbour more than edge_jump_m away (t_ is +∞ where nothing was
-      // hit, so a step to the background is +∞). The largest step, without a branch per
-      // neighbour (which mispredicts on leafy frames); the neighbour itself only on edges.
-      double jump = 0;
-      if (su + 1 < W) jump = std::max(jump, std::abs(t_[s + 1] - z));
-      if (su > 0) jump = std::max(jump, std::abs(t_[s - 1] - z));
-      if (sv + 1 < H) jump = std::max(jump, std::abs(t_[s + W] - z));
-      if (sv > 0) jump = std::max(jump, std::abs(t_[s - W] - z));
-      if (jump > nz_.edge_jump_m && rng.Uniform() < nz_.edge_fraction) {
-        double z_nb = z;
-        auto take = [&](bool inside, size_t nb) {
-          if (inside && std::abs(t_[nb] - z) == jump) z_nb = t_[nb];
-        };
-        take(su + 1 < W, s + 1), take(su > 0, s - 1), take(sv + 1 < H, s + W), take(sv > 0, s - W);
-        if (!std::isfinite(z_nb)) {
-          return nan;
-        }
-        const double alpha = rng.Uniform();
-        z = alpha * z + (1 - alpha) * z_nb;  // a mixed ("flying") pixel
-      }
-    }
-    // A dropout by incidence, applied at the end without a branch: it is a coin toss.
-    const bool dropped = rng.Uniform() < nz_.dropout_gain * (1 - cos_i);
-    if (kinect) {
-      const double sigma = nz_.AxialSigma(z, std::acos(std::min(1.0, cos_i)));
-      const double q = nz_.QuantumAt(z);
-      z += std::sqrt(std::max(0.0, sigma * sigma - q * q / 12)) * rng.Normal();
-      if (z > 0) {
-        const double disparity = round_pos(fb / z / nz_.disparity_step_px) * nz_.disparity_step_px;
-        z = disparity > 0 ? fb / disparity : kInf;
-      }
-    } else {
-      const double sigma = c_stereo * z * z;
-      const double var = std::max(1e-30, sigma * sigma - q_stereo * q_stereo / 12);
-      z += var * FastRsqrt(var) * rng.Normal();
-      if (q_stereo > 0 && z > 0) z = round_pos(z * inv_q) * q_stereo;
-    }
-    const bool valid = !dropped & (z >= z_lo) & (z <= z_hi);
-    return valid ? static_cast<float>(z) : nan;
-  }
-
- private:
-  const NoiseParams& nz_;
-  const int W, H;
-  const std::vector<double>& t_;
-  const std::vector<float>& cos_;
-  const uint64_t key_;
-  double z_lo, z_hi, fb, c_stereo, q_stereo, inv_q;
-  bool kinect, edges;
-};
-
-}  // namespace
-
-void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, uint64_t noise_key,
-                        DepthFrame* f) {
+void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, DepthFrame* f) {
   const CameraIntrinsics& K = intrinsics_;
   const int W = K.width, H = K.height;
   const size_t n = static_cast<size_t>(W) * H;
@@ -592,9 +498,6 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
     paint(ground_rgb[i], g.ground_material, sun_z, static_cast<double>(i) / (kGroundSteps - 1), 0);
   const uint32_t ground_code = InstanceLabel{-1, PartKind::kGround, -1}.Code();
   for (Prepared& pr : prepared_) pr.label = pr.prim->label.Code();
-  // Stereo noise as we go (see NoiseKernel); Kinect's in AddNoise.
-  const bool noise_here = noise_.model == NoiseModel::kD435 || noise_.model == NoiseModel::kD415;
-  const NoiseKernel noisy(noise_, K, t_, cos_, noise_key);
   std::vector<double> xs(W);
   for (int u = 0; u < W; ++u) xs[u] = (u - K.cx) / K.fx;
   for (int v = 0; v < H; ++v) {
@@ -603,10 +506,6 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
       const size_t k = static_cast<size_t>(v) * W + u;
       const int who = hit_[k];
       uint8_t* rgb = &f->rgb[3 * k];
-      // After the pixel's incidence is known: its noisy depth (NaN where nothing was hit).
-      auto add_noise = [&] {
-        if (noise_here) f->depth_m[k] = noisy(k, u, v);
-      };
       if (who == -1) {  // the greenhouse roof, seen through
         rgb[0] = 196, rgb[1] = 206, rgb[2] = 214;
         f->depth_m[k] = nan;
@@ -624,7 +523,6 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
         f->labels[k] = ground_code;
         const uint8_t* c = ground_rgb[static_cast<int>(cos_i * (kGroundSteps - 1) + 0.5)];
         rgb[0] = c[0], rgb[1] = c[1], rgb[2] = c[2];
-        add_noise();
         continue;
       }
       const Eigen::Vector3d view_C = -inv_len * d_C;
@@ -644,19 +542,8 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
         spec = mat.specular * Pow40(std::max(0.0, n_C.dot(half) * FastRsqrt(half.squaredNorm())));
       }
       paint(rgb, mat, n_C.dot(sun_C), cos_i, spec);
-      add_noise();
     }
   }
-}
-
-void DepthCamera::AddNoise(DepthFrame* f, uint64_t key) const {
-  const NoiseKernel noisy(noise_, intrinsics_, t_, cos_, key);
-  const int W = intrinsics_.width, H = intrinsics_.height;
-  for (int v = 0; v < H; ++v)
-    for (int u = 0; u < W; ++u) {
-      const size_t k = static_cast<size_t>(v) * W + u;
-      f->depth_m[k] = noisy(k, u, v);
-    }
 }
 
 DepthFrame DepthCamera::Render(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC,
@@ -677,8 +564,10 @@ void DepthCamera::Render(const RenderGeometry& geometry, const Eigen::Isometry3d
     key = rng->NextU64();
   }
   Trace(geometry, X_WC);
-  Shade(geometry, X_WC, key, frame);
-  if (noise_.model == NoiseModel::kKinectV1) AddNoise(frame, key);
+  Shade(geometry, X_WC, frame);
+  if (noise_.model != NoiseModel::kNone)
+    AddDepthNoise(noise_, intrinsics_, t_.data(), cos_.data(), key, frame->depth_m.data(),
+                  {&noise_floats_, &noise_bits_, &noise_ints_});
 }
 
 }  // namespace cropsim::sim

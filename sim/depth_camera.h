@@ -80,10 +80,8 @@ class DepthCamera {
 
  private:
   void Trace(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC);
-  /// Shading, labels and depth; with a stereo noise model also the noisy depth (keyed).
-  void Shade(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, uint64_t noise_key,
-             DepthFrame* frame);
-  void AddNoise(DepthFrame* frame, uint64_t key) const;
+  /// Shading, labels and the noise-free depth.
+  void Shade(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, DepthFrame* frame);
 
   CameraIntrinsics intrinsics_;
   NoiseParams noise_;
@@ -97,9 +95,12 @@ class DepthCamera {
   };
   std::vector<Prepared> prepared_;
   std::vector<std::vector<std::pair<double, int>>> tiles_;
-  std::vector<double> t_;   // per pixel: nearest hit depth
-  std::vector<int> hit_;    // per pixel: primitive index, −2 ground, −1 none
-  std::vector<float> cos_;  // per pixel: |cos θ|
+  std::vector<double> t_;            // per pixel: nearest hit depth
+  std::vector<int> hit_;             // per pixel: primitive index, −2 ground, −1 none
+  std::vector<float> cos_;           // per pixel: |cos θ|
+  std::vector<float> noise_floats_;  // the noise pass's row scratch
+  std::vector<uint64_t> noise_bits_;
+  std::vector<int> noise_ints_;
 };
 
 /// Intersection of one ray with one primitive, for tests and the renderer: the ray

@@ -1,5 +1,6 @@
 #include "sim/video_overlay.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
@@ -11,6 +12,7 @@ namespace cropsim::sim {
 namespace {
 
 const cv::Scalar kPath(0, 0, 255), kEstimate(220, 70, 0), kTrue(0, 150, 0), kText(20, 20, 20);
+const cv::Scalar kLookPath(0, 140, 255), kView(200, 0, 200), kOldView(210, 150, 210);
 constexpr double kFont = 0.45;
 constexpr int kLine = 18;  // [px] between caption lines
 
@@ -75,6 +77,32 @@ void DrawTrialView(const World& world, const Eigen::Isometry3d& X_WC, DepthCamer
     return true;
   };
   cv::Point a, b;
+  auto segment = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& q, const cv::Scalar& colour,
+                     int width) {
+    if (px(p, &a) && px(q, &b)) cv::line(img, a, b, colour, width, cv::LINE_AA);
+  };
+  // The look: the camera's pyramids (apex at the optical centre, base at the depth it saw),
+  // the newest thick and labelled; the path of the viewing moves; where the look aims.
+  for (size_t i = 0; i < o.views.size(); ++i) {
+    const ViewFrustum& v = o.views[i];
+    const bool newest = i + 1 == o.views.size() && !o.views_faded;
+    const cv::Scalar colour = newest ? kView : kOldView;
+    const int width = newest ? 2 : 1;
+    const Eigen::Vector3d apex = v.X_WC.translation();
+    Eigen::Vector3d corner[4];
+    const double us[4] = {-0.5, v.K.width - 0.5, v.K.width - 0.5, -0.5};
+    const double vs[4] = {-0.5, -0.5, v.K.height - 0.5, v.K.height - 0.5};
+    for (int c = 0; c < 4; ++c) corner[c] = v.X_WC * (v.depth_m * v.K.Ray(us[c], vs[c]));
+    for (int c = 0; c < 4; ++c) {
+      segment(apex, corner[c], colour, width);
+      segment(corner[c], corner[(c + 1) % 4], colour, width);
+    }
+    if (newest && px(apex, &a)) Label(img, v.label, a + cv::Point(6, -6), kView);
+  }
+  for (size_t i = 1; i < o.p_W_look_path.size(); ++i)
+    segment(o.p_W_look_path[i - 1], o.p_W_look_path[i], kLookPath, 2);
+  if (o.p_W_looked_at && px(*o.p_W_looked_at, &a))
+    cv::drawMarker(img, a, kView, cv::MARKER_TILTED_CROSS, 14, 2, cv::LINE_AA);
   for (size_t i = 1; i < o.p_W_tcp_path.size(); ++i)
     if (px(o.p_W_tcp_path[i - 1], &a) && px(o.p_W_tcp_path[i], &b))
       cv::line(img, a, b, kPath, 2, cv::LINE_AA);
@@ -120,20 +148,56 @@ void DrawCaption(cv::Mat* bgr, const std::vector<std::string>& lines, int alert)
                 cv::FONT_HERSHEY_SIMPLEX, kFont, kText, 1, cv::LINE_AA);
 }
 
-void DrawLegend(cv::Mat* bgr) {
+void DrawLegend(cv::Mat* bgr, bool look) {
   cv::Mat& img = *bgr;
   Band(img, img.rows - 24, img.rows, cv::Scalar(250, 250, 250));
   int x = 8;
   const int y = img.rows - 8;
-  for (const auto& [text, colour] : {std::pair{"TCP path", kPath},
-                                     {"+ stem estimate", kEstimate},
-                                     {"o true stem", kTrue},
-                                     {"<> target fruit", kText}}) {
+  std::vector<std::pair<const char*, cv::Scalar>> entries;
+  if (look) entries = {{"look path", kLookPath}, {"camera views, x look target", kView}};
+  for (const auto& e : {std::pair{"TCP path", kPath},
+                        {"+ stem estimate", kEstimate},
+                        {"o true stem", kTrue},
+                        {"<> target fruit", kText}})
+    entries.emplace_back(e.first, e.second);
+  for (const auto& [text, colour] : entries) {
     cv::putText(img, text, cv::Point(x, y), cv::FONT_HERSHEY_SIMPLEX, kFont, colour, 1,
                 cv::LINE_AA);
     int base = 0;
     x += cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, kFont, 1, &base).width + 18;
   }
+}
+
+void DrawDepthInset(cv::Mat* bgr, const DepthFrame& f, const std::string& label) {
+  cv::Mat& img = *bgr;
+  const int w = img.cols / 4, h = w * f.height() / std::max(1, f.width());
+  if (w < 8 || h < 8 || f.depth_m.empty()) return;
+  // Near to far over the frame's own valid range, on an 8-bit ramp (TURBO: red near, blue far).
+  float lo = INFINITY, hi = 0;
+  for (float z : f.depth_m)
+    if (std::isfinite(z)) lo = std::min(lo, z), hi = std::max(hi, z);
+  cv::Mat grey(f.height(), f.width(), CV_8UC1), mask(f.height(), f.width(), CV_8UC1);
+  const float scale = hi > lo ? 255.0f / (hi - lo) : 0.0f;
+  for (int v = 0; v < f.height(); ++v)
+    for (int u = 0; u < f.width(); ++u) {
+      const float z = f.depth(u, v);
+      const bool ok = std::isfinite(z);
+      grey.at<uint8_t>(v, u) = ok ? static_cast<uint8_t>(255 - (z - lo) * scale) : 0;
+      mask.at<uint8_t>(v, u) = ok ? 0 : 255;
+    }
+  cv::Mat colour;
+  cv::applyColorMap(grey, colour, cv::COLORMAP_TURBO);
+  colour.setTo(cv::Scalar(60, 60, 60), mask);
+  const cv::Rect at(img.cols - w - 8, img.rows - 24 - h - 8, w, h);
+  if (at.y < 0) return;
+  cv::resize(colour, img(at), at.size(), 0, 0, cv::INTER_AREA);
+  cv::rectangle(img, at, kView, 2);
+  char range[64];
+  std::snprintf(range, sizeof range, " %.2f-%.2f m", hi > 0 ? lo : 0.0f, hi);
+  int base = 0;
+  const int text_w =
+      cv::getTextSize(label + range, cv::FONT_HERSHEY_SIMPLEX, kFont, 1, &base).width;
+  Label(img, label + range, cv::Point(std::min(at.x, img.cols - text_w - 6), at.y - 6), kView);
 }
 
 }  // namespace cropsim::sim

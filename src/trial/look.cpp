@@ -99,7 +99,8 @@ Eigen::Vector3d LookTarget(const Scenario& s, const SceneSpec& scene) {
 }
 
 LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& robot,
-                const planning::IkOptions& ik, const Eigen::VectorXd& q0, sim::World* world) {
+                const planning::IkOptions& ik, const Eigen::VectorXd& q0, sim::World* world,
+                const LookWatch& watch) {
   LookResult r;
   const CameraConfig camera = sim::FindCamera(s, s.look.camera);
   sim::DepthCamera cam(camera.intrinsics, sim::NoiseFromName(camera.noise));
@@ -117,6 +118,12 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
   const Eigen::Isometry3d X_BW = scene.X_WB.inverse();
   sim::ExecutionOptions eo;
   eo.stem_damage_force_N = s.thresholds.stem_damage_force_N;
+  std::string phase;  // for the watcher
+  auto watched = [&](const std::string& now) {
+    phase = now;
+    if (watch.on_step) watch.on_step(*world, phase);
+  };
+  if (watch.on_step) eo.on_step = [&](const sim::World& w) { watch.on_step(w, phase); };
   world->ResetContacts();
   // A failure of a viewing move (damage, a fruit torn off, divergence) ends the look.
   auto failed = [&](const sim::ExecutionResult& ex, const std::string& during) {
@@ -157,10 +164,14 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
       }
       const JointTrajectory move = JointMove(robot, q, sol.q, s.look.speed_fraction, rate);
       r.moves_s.push_back(move.duration_s());
+      phase = "look: to view " + std::to_string(k);
       if (failed(sim::ExecuteTrajectory(*world, robot, move, eo), "to view " + std::to_string(k)))
         break;
       q = sol.q;
-      if (!sim::Settle(*world, q, s.look.hold_s)) {
+      const bool held = sim::Settle(*world, q, s.look.hold_s);
+      phase = "look: holding at view " + std::to_string(k);
+      if (!held) {
+        watched(phase);
         r.diverged = true;
         r.failure = sim::OutcomeName(sim::Outcome::kSimulationDiverged);
         r.reason =
@@ -174,15 +185,20 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
     if (k == 0 || r.frames.empty()) r.p_W_first_camera = X_WC.translation();
     r.frames.push_back(cam.Render(world->ExportRenderGeometry(), X_WC, &rng, world->time_s()));
     ++r.views_reached;
+    if (watch.on_frame) watch.on_frame(r.frames.back(), k);
+    if (moving) watched(phase);  // the hold's video frames, with the frame just taken
   }
   if (moving && r.failure.empty() && (q - q0).norm() > 1e-12) {
     const JointTrajectory back = JointMove(robot, q, q0, s.look.speed_fraction, rate);
     r.moves_s.push_back(back.duration_s());
+    phase = "look: back to the start";
     if (!failed(sim::ExecuteTrajectory(*world, robot, back, eo), "back to the start")) {
       sim::SettleToRestOptions so;
       so.min_s = s.look.hold_s;
       so.max_s = std::max(s.look.hold_s, s.look.settle_max_s);
-      if (!sim::SettleToRest(*world, q0, so).ok) {
+      const bool settled = sim::SettleToRest(*world, q0, so).ok;
+      watched("look: plants settling");
+      if (!settled) {
         r.diverged = true;
         r.failure = sim::OutcomeName(sim::Outcome::kSimulationDiverged);
         r.reason = "simulation diverged after the viewing motion: " + *world->diverged();

@@ -4,6 +4,7 @@
 /// motion (it can brush leaves; its time counts in the cycle), holds still, and takes a
 /// frame at each; then returns to its start configuration, where the harvest plan begins.
 #include <Eigen/Geometry>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -48,9 +49,18 @@ std::vector<Eigen::Isometry3d> ViewingPoses(const LookConfig& look,
 /// at look.height_m or the middle of the crop's fruit zone.
 Eigen::Vector3d LookTarget(const Scenario& scenario, const SceneSpec& scene);
 
+/// Watching the look (the trial video); neither may change the world. `on_step` after every
+/// physics step of a move and after each hold or settle (those step the world in one call),
+/// with what the arm is doing ("look: to view 2"); `on_frame` with each frame as it is taken.
+struct LookWatch {
+  std::function<void(const sim::World&, const std::string& phase)> on_step;
+  std::function<void(const DepthFrame& frame, int view)> on_frame;
+};
+
 /// Moves to each viewing pose, takes a frame there with the scenario's camera and returns to
 /// q0. Views the arm cannot reach are skipped (counted); a divergence stops the look.
 LookResult Look(const Scenario& scenario, const SceneSpec& scene, const RobotModel& robot,
-                const planning::IkOptions& ik, const Eigen::VectorXd& q0, sim::World* world);
+                const planning::IkOptions& ik, const Eigen::VectorXd& q0, sim::World* world,
+                const LookWatch& watch = {});
 
 }  // namespace cropsim::trial

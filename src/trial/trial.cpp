@@ -103,6 +103,7 @@ struct TrialRun {
   const Planned* chosen = nullptr;
   FruitRef target_truth;  // the real fruit the chosen estimate shows
   sim::ExecutionResult executed;
+  std::unique_ptr<sim::TrialVideo> video;  // options.video_file: watching the look and harvest
 
   TrialRun(const Scenario& scenario, const TrialOptions& o) : s(scenario), options(o) {}
   void Time(const char* stage, Clock::time_point t0) { rec.timings_s[stage] += Since(t0); }
@@ -175,9 +176,31 @@ bool StageSettle(TrialRun& r) {
 
 /// Perceived mode: the viewing poses and their frames (the world moves as it does).
 bool StageLook(TrialRun& r) {
+  if (!r.options.video_file.empty())
+    r.video =
+        std::make_unique<sim::TrialVideo>(r.options.video_file, sim::ObserverCamera(r.s), 20.0);
   if (r.s.stem_estimate.mode != "perceived") return true;
   const auto t = Clock::now();
-  r.look = Look(r.s, r.scene, *r.robot, r.planner.ik, r.q0, r.world.get());
+  LookWatch watch;
+  if (r.video) {
+    const CameraConfig camera = sim::FindCamera(r.s, r.s.look.camera);
+    r.video->SetTitle("cropsim trial: " + r.s.crop.preset + ", planner " + r.s.planner_name +
+                      ", perceived: looking with '" + camera.name + "' (" + camera.noise + ")");
+    const Eigen::Vector3d p_W_target = LookTarget(r.s, r.scene);
+    std::vector<Eigen::Vector3d> cameras;
+    if (camera.mount == "eye_in_hand")
+      for (const auto& X_WC : ViewingPoses(r.s.look, p_W_target, r.scene.X_WB.translation()))
+        cameras.push_back(X_WC.translation());
+    r.video->SetLookTarget(p_W_target, cameras);
+    watch.on_step = [&r](const sim::World& w, const std::string& phase) {
+      r.video->SetStage(phase);
+      r.video->OnStep(w);
+    };
+    watch.on_frame = [&r](const DepthFrame& f, int view) {
+      r.video->AddCameraFrame(f, "view " + std::to_string(view));
+    };
+  }
+  r.look = Look(r.s, r.scene, *r.robot, r.planner.ik, r.q0, r.world.get(), watch);
   r.Time("look", t);
   r.rec.look = r.look.ToJson();
   r.rec.look["contacts"] = ContactsJson(r.look.contacts);
@@ -341,6 +364,15 @@ bool StagePlan(TrialRun& r) {
   return true;
 }
 
+/// The video's harvest overlay: the target, the planner's stem estimate, the title.
+void WatchHarvest(TrialRun& r) {
+  const Planned& p = *r.chosen;
+  r.video->SetOverlay(r.target_truth, r.rec.stem_estimate_m,
+                      "cropsim trial: " + r.s.crop.preset + ", planner " + r.s.planner_name + ", " +
+                          r.s.stem_estimate.mode + ", fruit " + std::to_string(p.index) + " (" +
+                          SideName(p.side) + ")");
+}
+
 /// Approach, grasp, cut and carry in Bullet, on the real fruit the estimate showed.
 bool StageExecute(TrialRun& r) {
   const Scenario& s = r.s;
@@ -356,17 +388,11 @@ bool StageExecute(TrialRun& r) {
   eo.grasp_hold_s = s.physics.grasp_hold_s;
   if (!r.options.snapshot_png.empty() || !r.options.record_dir.empty())
     eo.record_every = 12;  // the arm as simulated, drawn or recorded
-  const Planned& p = *r.chosen;
-  std::unique_ptr<sim::TrialVideo> video;
-  if (!r.options.video_file.empty()) {
-    video = std::make_unique<sim::TrialVideo>(r.options.video_file, sim::ObserverCamera(s), 20.0);
-    video->SetOverlay(r.target_truth, r.rec.stem_estimate_m,
-                      "cropsim trial: " + s.crop.preset + ", planner " + s.planner_name +
-                          ", fruit " + std::to_string(p.index) + " (" + SideName(p.side) + ")");
-    eo.on_step = [&video](const sim::World& w) { video->OnStep(w); };
+  if (r.video) {
+    WatchHarvest(r);
+    eo.on_step = [&r](const sim::World& w) { r.video->OnStep(w); };
   }
-  r.executed = sim::ExecuteHarvest(world, *r.robot, p.plan.trajectory, r.target_truth, eo);
-  if (video) video->Finish(world, sim::OutcomeName(r.executed.outcome), r.executed.reason);
+  r.executed = sim::ExecuteHarvest(world, *r.robot, r.chosen->plan.trajectory, r.target_truth, eo);
   r.rec.timings_s["approach"] = r.executed.approach_wall_s;
   if (r.executed.carry_wall_s > 0) r.rec.timings_s["carry"] = r.executed.carry_wall_s;
   return true;
@@ -490,6 +516,10 @@ TrialRecord RunOne(const Scenario& s, const TrialOptions& options) {
   if (executed) {
     StageEvaluate(r);
     if (!options.snapshot_png.empty()) WriteTrialSnapshot(r);
+  }
+  if (r.video && r.world) {  // the last frame says how the trial ended, wherever it did
+    if (!executed && r.chosen) WatchHarvest(r);
+    r.video->Finish(*r.world, r.rec.outcome, r.rec.reason);
   }
   if (r.world) {
     if (!executed) r.rec.contacts = ContactsJson(r.world->contacts());

@@ -7,8 +7,11 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <limits>
+#include <map>
+#include <sstream>
 
 #include "../common/input_error.h"
 #include "core/random.h"
@@ -352,17 +355,22 @@ TEST(DepthCameraWorld, LeafPushedByTheProbeAppearsWhereBulletHasIt) {
   EXPECT_FALSE(std::abs(before.depth_m[centre] - 0.3) < 0.005) << before.depth_m[centre];
 }
 
-TEST(PixelNoise, ZigguratNormalHasUnitVarianceAndGaussianTails) {
-  // Against the normal's own moments and tail masses P(|x| > a) = erfc(a / √2).
-  double sum = 0, sum2 = 0, sum4 = 0;
+TEST(PixelNoise, BatchNormalsHaveUnitVarianceGaussianTailsAndAnIndependentDropoutCoin) {
+  // Against the normal's own moments and tail masses P(|x| > a) = erfc(a / √2), drawn as the
+  // camera draws them: one row's bits, then the batch.
+  const int n = 2'000'000;
+  std::vector<uint64_t> bits(n);
+  for (int k = 0; k < n; ++k) bits[k] = PixelBits(12345, static_cast<uint64_t>(k), kAxialStream);
+  std::vector<float> x(n);
+  NormalsFromBits(bits.data(), x.data(), n);
+  double sum = 0, sum2 = 0, sum4 = 0, coin = 0, coin_x = 0;
   long beyond[3] = {0, 0, 0};
-  const double a[3] = {1.0, 2.5, ZigguratTables::kR + 0.3};  // the last one lies in the tail
-  const long n = 2'000'000;
-  for (long k = 0; k < n; ++k) {
-    PixelRng rng(12345, static_cast<uint64_t>(k));
-    const double x = rng.Normal();
-    sum += x, sum2 += x * x, sum4 += x * x * x * x;
-    for (int i = 0; i < 3; ++i) beyond[i] += std::abs(x) > a[i];
+  const double a[3] = {1.0, 2.5, 4.0};
+  for (int k = 0; k < n; ++k) {
+    sum += x[k], sum2 += x[k] * x[k], sum4 += x[k] * x[k] * x[k] * x[k];
+    for (int i = 0; i < 3; ++i) beyond[i] += std::abs(x[k]) > a[i];
+    const double c = DropoutCoin(bits[k]);
+    coin += c, coin_x += (c - 0.5) * x[k];
   }
   EXPECT_NEAR(sum / n, 0, 0.003);
   EXPECT_NEAR(sum2 / n, 1, 0.005);
@@ -371,6 +379,28 @@ TEST(PixelNoise, ZigguratNormalHasUnitVarianceAndGaussianTails) {
     const double p = std::erfc(a[i] / std::sqrt(2.0));
     EXPECT_NEAR(static_cast<double>(beyond[i]) / n, p, 5 * std::sqrt(p / n)) << "|x| > " << a[i];
   }
+  EXPECT_NEAR(coin / n, 0.5, 0.001) << "the dropout coin is uniform";
+  EXPECT_NEAR(coin_x / n / std::sqrt(1.0 / 12), 0, 0.005) << "and uncorrelated with the normal";
+}
+
+TEST(PixelNoise, PolynomialBoxMullerEqualsLibmBoxMullerOnTheSameBits) {
+  // The float polynomials against libm in double: √(−2 ln u₁) (cos θ, sin θ), θ = φ + qπ/2.
+  double worst = 0;
+  double sum_cs = 0;
+  const int n = 200'000;
+  for (uint64_t k = 0; k < n; ++k) {
+    const uint64_t bits = PixelBits(99, k, kAxialStream);
+    const double u1 = static_cast<double>((bits & 0xffffff) + 1) * 0x1.0p-24;
+    const double phi = (static_cast<double>((bits >> 24) & 0x3fffff) * 0x1.0p-22 - 0.5) * M_PI / 2;
+    const double theta = phi + static_cast<double>((bits >> 46) & 3) * M_PI / 2;
+    const double r = std::sqrt(-2 * std::log(u1));
+    const NormalPair pair = NormalsFromBits(bits);
+    worst = std::max(worst, std::abs(pair.cos - r * std::cos(theta)));
+    worst = std::max(worst, std::abs(pair.sin - r * std::sin(theta)));
+    sum_cs += pair.cos * pair.sin;
+  }
+  EXPECT_LT(worst, 2e-6) << "float rounding only";
+  EXPECT_NEAR(sum_cs / n, 0, 0.01) << "a pair's two normals are uncorrelated";
 }
 
 TEST(PixelNoise, SameSeedGivesTheSameFrameAndAReusedFrameEqualsAFreshOne) {
@@ -526,6 +556,63 @@ TEST(TrialVideo, FramesAtTwentyPerSimulatedSecondAndTheRecordIsUnchanged) {
   EXPECT_TRUE(std::filesystem::exists(with.snapshot_png));
   EXPECT_NE(InputErrorOf([&] { TrialVideo("x.gif", ObserverCamera(s), 20); }).find("'.gif'"),
             std::string::npos);
+}
+
+TEST(TrialVideo, PerceivedTrialShowsTheLookStageFrameByFrameBeforeTheHarvest) {
+  const Scenario s = LoadScenario(YAML::Load("seed: 1\nstem_estimate: {mode: perceived}\n"
+                                             "camera: {noise: d435}\nlook: {views: 3}\n"),
+                                  "look_video.yaml");
+  trial::TrialOptions plain;
+  plain.include_timings = false;
+  const nlohmann::json without = trial::RunTrial(s, plain);
+  const std::string dir = ::testing::TempDir() + "cropsim_look_video_test/";
+  std::filesystem::remove_all(dir);
+  trial::TrialOptions with = plain;
+  with.video_file = dir;
+  const nlohmann::json record = trial::RunTrial(s, with);
+  EXPECT_EQ(record.dump(), without.dump()) << "watching the look does not change the trial";
+  // The sidecar: one row per frame, in order, with its stage.
+  std::ifstream in(TrialVideo::StagesFile(dir));
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(line, "frame,time_s,stage");
+  std::vector<std::string> stages;
+  std::map<std::string, int> count;
+  double last_t = -1;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string frame, t, stage;
+    std::getline(row, frame, ','), std::getline(row, t, ','), std::getline(row, stage);
+    EXPECT_EQ(std::stoi(frame), static_cast<int>(stages.size()));
+    EXPECT_GE(std::stod(t), last_t) << "frames in the order of simulated time";
+    last_t = std::stod(t);
+    stages.push_back(stage);
+    ++count[stage.substr(0, stage.find(':'))];
+  }
+  int pngs = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    pngs += e.path().extension() == ".png";
+  EXPECT_EQ(pngs, static_cast<int>(stages.size()));
+  // The look's frames cover its simulated time at 20 per second, then the harvest's, then
+  // the outcome held for a second.
+  const double look_s = record["look"]["motion_s"].get<double>();
+  ASSERT_GT(look_s, 1.0);
+  EXPECT_NEAR(count["look"], 20 * look_s, 2);
+  EXPECT_NEAR(count["look"] + count["harvest"], 20 * record["cycle_time_s"].get<double>(), 3);
+  EXPECT_EQ(count["outcome"], 20);
+  const auto first_harvest = std::find(stages.begin(), stages.end(), "harvest");
+  ASSERT_NE(first_harvest, stages.end()) << record["outcome"] << ": " << record["reason"];
+  EXPECT_TRUE(std::all_of(stages.begin(), first_harvest,
+                          [](const std::string& st) { return st.rfind("look: ", 0) == 0; }));
+  // Every view the arm reached was held, and the return to the start watched.
+  const int reached = record["look"]["views_reached"].get<int>();
+  EXPECT_GE(reached, 2);
+  int held = 0;
+  for (int k = 0; k < 3; ++k)
+    held +=
+        std::count(stages.begin(), first_harvest, "look: holding at view " + std::to_string(k)) > 0;
+  EXPECT_EQ(held, reached);
+  EXPECT_NE(std::find(stages.begin(), first_harvest, "look: back to the start"), first_harvest);
 }
 
 }  // namespace
