@@ -85,20 +85,14 @@ struct TrialVideo::Impl {
       camera = FramePoints(observer, points);
     }
   }
-  /// The harvest's first step: note where the stem is; keep the target fruit in view.
+  /// The harvest's first step: note where the stem is; aim at the harvest's motion (after a
+  /// look, a cut to the closer view).
   void StartHarvest(const World& world) {
     harvest_started = true;
     if (!target.valid()) return;
     const Eigen::Vector3d p_WF = world.FruitPose(target).translation();
-    if (!InView(world, p_WF)) Aim(world);
+    Aim(world);
     overlay.p_W_stem_true = world.StemAxisAt(target.plant, p_WF.z());
-  }
-  /// Whether p_W projects into the middle 80 % of the observer's image.
-  bool InView(const World& world, const Eigen::Vector3d& p_W) const {
-    const Eigen::Vector3d p = CameraPose(camera, world).inverse() * p_W;
-    const CameraIntrinsics& K = camera.intrinsics;
-    return p.z() > 0 && std::abs(K.fx * p.x() / p.z()) < 0.4 * K.width &&
-           std::abs(K.fy * p.y() / p.z()) < 0.4 * K.height;
   }
 };
 
@@ -216,7 +210,7 @@ void TrialVideo::Frame(const World& world, const std::string& outcome, int alert
   if (!outcome.empty()) lines.push_back(outcome);
   DrawCaption(&m.img, lines, alert);
   const bool looked = !m.overlay.views.empty() || m.overlay.p_W_looked_at;
-  if (!m.harvest && m.last_view) DrawDepthInset(&m.img, *m.last_view, m.last_view_label + " depth");
+  if (!m.harvest && m.last_view) DrawViewInset(&m.img, *m.last_view, m.last_view_label);
   DrawLegend(&m.img, looked);
   for (int i = 0; i < repeats; ++i) {
     if (m.png_folder) {

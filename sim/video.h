@@ -5,8 +5,7 @@
 /// eye-in-hand camera's frustum at every frame it took and an inset of the newest frame's
 /// depth; then the harvest with its TCP path, the planner's stem estimate and the target.
 /// The built-in observer is aimed on the first step: from behind the robot framing the look
-/// target and viewing poses while looking, at the harvest's motion (AimObserver) otherwise;
-/// after a look it is re-aimed at the harvest only if the target fruit is out of view.
+/// target and viewing poses while looking, then at the harvest's motion (AimObserver).
 /// `.mp4` (mp4v) or `.avi` (MJPG) through OpenCV's VideoWriter; a path ending in `/` is a
 /// folder of numbered PNG frames. Beside it, a sidecar CSV (F.stages.csv, or stages.csv in
 /// the folder) gives each frame's index, simulated time and stage ("look: to view 2",
@@ -41,7 +40,7 @@ class TrialVideo {
   void SetLookTarget(const Eigen::Vector3d& p_W_looked_at,
                      const std::vector<Eigen::Vector3d>& p_W_keep_in_view = {});
   /// A frame the eye-in-hand camera took: its frustum is drawn from now on (to the median
-  /// depth it saw), its depth in an inset while looking.
+  /// depth it saw), its RGB and depth in insets while looking.
   void AddCameraFrame(const DepthFrame& frame, const std::string& label);
   /// The harvest: its target and the planner's stem estimate; the TCP path restarts.
   void SetOverlay(const FruitRef& target, const std::optional<Eigen::Vector3d>& p_W_stem_estimate,

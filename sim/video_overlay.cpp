@@ -99,8 +99,9 @@ void DrawTrialView(const World& world, const Eigen::Isometry3d& X_WC, DepthCamer
     }
     if (newest && px(apex, &a)) Label(img, v.label, a + cv::Point(6, -6), kView);
   }
-  for (size_t i = 1; i < o.p_W_look_path.size(); ++i)
-    segment(o.p_W_look_path[i - 1], o.p_W_look_path[i], kLookPath, 2);
+  for (size_t i = 1; i < o.p_W_look_path.size(); ++i)  // thin once the harvest is on
+    segment(o.p_W_look_path[i - 1], o.p_W_look_path[i],
+            o.views_faded ? cv::Scalar(150, 200, 255) : kLookPath, o.views_faded ? 1 : 2);
   if (o.p_W_looked_at && px(*o.p_W_looked_at, &a))
     cv::drawMarker(img, a, kView, cv::MARKER_TILTED_CROSS, 14, 2, cv::LINE_AA);
   for (size_t i = 1; i < o.p_W_tcp_path.size(); ++i)
@@ -168,11 +169,11 @@ void DrawLegend(cv::Mat* bgr, bool look) {
   }
 }
 
-void DrawDepthInset(cv::Mat* bgr, const DepthFrame& f, const std::string& label) {
+void DrawViewInset(cv::Mat* bgr, const DepthFrame& f, const std::string& label) {
   cv::Mat& img = *bgr;
-  const int w = img.cols / 4, h = w * f.height() / std::max(1, f.width());
+  const int w = img.cols / 5, h = w * f.height() / std::max(1, f.width());
   if (w < 8 || h < 8 || f.depth_m.empty()) return;
-  // Near to far over the frame's own valid range, on an 8-bit ramp (TURBO: red near, blue far).
+  // Depth near to far over the frame's own valid range (TURBO: red near, blue far).
   float lo = INFINITY, hi = 0;
   for (float z : f.depth_m)
     if (std::isfinite(z)) lo = std::min(lo, z), hi = std::max(hi, z);
@@ -185,19 +186,26 @@ void DrawDepthInset(cv::Mat* bgr, const DepthFrame& f, const std::string& label)
       grey.at<uint8_t>(v, u) = ok ? static_cast<uint8_t>(255 - (z - lo) * scale) : 0;
       mask.at<uint8_t>(v, u) = ok ? 0 : 255;
     }
-  cv::Mat colour;
-  cv::applyColorMap(grey, colour, cv::COLORMAP_TURBO);
-  colour.setTo(cv::Scalar(60, 60, 60), mask);
-  const cv::Rect at(img.cols - w - 8, img.rows - 24 - h - 8, w, h);
-  if (at.y < 0) return;
-  cv::resize(colour, img(at), at.size(), 0, 0, cv::INTER_AREA);
-  cv::rectangle(img, at, kView, 2);
-  char range[64];
-  std::snprintf(range, sizeof range, " %.2f-%.2f m", hi > 0 ? lo : 0.0f, hi);
+  cv::Mat depth;
+  cv::applyColorMap(grey, depth, cv::COLORMAP_TURBO);
+  depth.setTo(cv::Scalar(60, 60, 60), mask);
+  const cv::Rect at_depth(img.cols - w - 8, img.rows - 24 - h - 8, w, h);
+  const cv::Rect at_rgb(at_depth.x - w - 4, at_depth.y, w, h);
+  if (at_rgb.x < 0 || at_rgb.y < 0) return;
+  cv::resize(depth, img(at_depth), at_depth.size(), 0, 0, cv::INTER_AREA);
+  if (f.rgb.size() == 3 * f.depth_m.size()) {
+    cv::Mat rgb(f.height(), f.width(), CV_8UC3, const_cast<uint8_t*>(f.rgb.data())), colour;
+    cv::cvtColor(rgb, colour, cv::COLOR_RGB2BGR);
+    cv::resize(colour, img(at_rgb), at_rgb.size(), 0, 0, cv::INTER_AREA);
+    cv::rectangle(img, at_rgb, kView, 2);
+  }
+  cv::rectangle(img, at_depth, kView, 2);
+  char text[96];
+  std::snprintf(text, sizeof text, "%s: RGB, depth %.2f-%.2f m (grey: none)", label.c_str(),
+                hi > 0 ? lo : 0.0f, hi);
   int base = 0;
-  const int text_w =
-      cv::getTextSize(label + range, cv::FONT_HERSHEY_SIMPLEX, kFont, 1, &base).width;
-  Label(img, label + range, cv::Point(std::min(at.x, img.cols - text_w - 6), at.y - 6), kView);
+  const int text_w = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, kFont, 1, &base).width;
+  Label(img, text, cv::Point(std::min(at_rgb.x, img.cols - text_w - 6), at_rgb.y - 6), kView);
 }
 
 }  // namespace cropsim::sim

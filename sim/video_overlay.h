@@ -55,8 +55,8 @@ void DrawCaption(cv::Mat* img, const std::vector<std::string>& lines, int alert 
 /// The colour legend in a light band along the bottom (with the look's entries if `look`).
 void DrawLegend(cv::Mat* img, bool look = false);
 
-/// The depth of `frame` colour-mapped (near red to far blue, no return dark grey) in an
-/// inset at the bottom right of `img`, above the legend, captioned `label`.
-void DrawDepthInset(cv::Mat* img, const DepthFrame& frame, const std::string& label);
+/// An eye-in-hand frame in two insets at the bottom right of `img`, above the legend: its RGB
+/// and its depth colour-mapped (near red to far blue, no return dark grey), captioned `label`.
+void DrawViewInset(cv::Mat* img, const DepthFrame& frame, const std::string& label);
 
 }  // namespace cropsim::sim
