@@ -11,6 +11,7 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/scenario.h"
+#include "datasets/external_detector.h"
 #include "datasets/import.h"
 #include "perception/io.h"
 #include "perception/pipeline.h"
@@ -187,11 +188,34 @@ ReplayResult Replay(const Dataset& d, const ReplayOptions& o) {
                      "truth, so replay a perceived or oracle recording");
   auto t = Clock::now();
   trial::SceneEstimate estimate;
-  json perceived;
+  json perceived, detector;
+  std::string detector_failure;
   if (mode == "oracle") {
     if (!d.outputs.is_object() || !d.outputs.contains("estimate"))
       throw InputError(d.dir + "/outputs.json: an oracle recording needs its recorded estimate");
     estimate = trial::EstimateFromJson(d.outputs["estimate"], d.dir + "/outputs.json: estimate");
+  } else if (mode == "external") {
+    if (d.frames.empty())
+      throw InputError(d.dir +
+                       "/manifest.json: no frames for the external detector (it reads "
+                       "frames; clouds go through our perception)");
+    DetectorOptions o_detector;
+    o_detector.command = s.stem_estimate.command;
+    o_detector.timeout_s = s.stem_estimate.timeout_s;
+    o_detector.dir = o.detector_dir;
+    o_detector.provenance = {{"source", "cropsim replay (frames for an external detector)"},
+                             {"dataset_provenance", d.provenance}};
+    const DetectorResult run = RunExternalDetector(d.frames, o_detector);
+    detector = run.ToJson(o_detector);
+    if (run.ok()) {
+      estimate = trial::ExternalEstimate(run.scene);
+      perceived = perception::SceneToJson(run.scene);
+      perceived.erase("timings_ms");
+    } else {
+      estimate.mode = "external";
+      estimate.note = run.reason;
+      detector_failure = run.reason;
+    }
   } else {
     if (d.frames.empty() && d.cloud_file.empty() && d.cloud_points.empty())
       throw InputError(d.dir + "/manifest.json: no frames to perceive");
@@ -208,12 +232,18 @@ ReplayResult Replay(const Dataset& d, const ReplayOptions& o) {
   }
   r.perception_s = Since(t);
   t = Clock::now();
-  const trial::Selection selection =
-      trial::SelectCandidates(s, estimate, d.X_WB.translation(), NumberedTruth(d, s));
+  trial::Selection selection;
+  if (detector_failure.empty()) {
+    selection = trial::SelectCandidates(s, estimate, d.X_WB.translation(), NumberedTruth(d, s));
+  } else {
+    selection.outcome = "detector_failed";
+    selection.reason = detector_failure;
+  }
   const std::vector<trial::Planned> tried =
       trial::PlanCandidates(selection.candidates, estimate, d.X_WB, robot, q0, planner);
   r.outputs = trial::PlanOutputsJson(estimate, selection, tried, robot);
   if (!perceived.is_null()) r.outputs["perceived_scene"] = perceived;
+  if (!detector.is_null()) r.outputs["detector"] = detector;
   r.plan_s = Since(t);
   return r;
 }

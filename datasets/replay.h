@@ -17,6 +17,9 @@ struct ReplayOptions {
   /// Used when the dataset holds no scenario (an import): the scenario YAML file to plan with
   /// (empty: the built-in lab scenario).
   std::string scenario_file;
+  /// stem_estimate.mode external: the new folder the detector's frames go to (kept); empty: a
+  /// temporary folder, removed afterwards.
+  std::string detector_dir;
 };
 
 struct ReplayResult {
@@ -26,8 +29,10 @@ struct ReplayResult {
   double plan_s = 0;        // wall-clock (selection, planning, IK)
 };
 
-/// Runs perception (perceived and external-mode recordings: our pipeline on the frames; for
-/// oracle recordings the recorded estimate), selection, planning and IK. Throws InputError
+/// Runs perception (perceived recordings: our pipeline on the frames; external ones: the
+/// scenario's detector command on the recorded frames, a failure being the outputs'
+/// selection_outcome detector_failed; oracle recordings: the recorded estimate), selection,
+/// planning and IK. Throws InputError
 /// naming the file or key on bad input (an override that does not parse, a scenario key the
 /// scenario loader refuses, an injected-mode recording, which replay cannot reproduce).
 ReplayResult Replay(const Dataset& dataset, const ReplayOptions& options = {});

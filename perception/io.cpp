@@ -4,6 +4,7 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -35,16 +36,32 @@ double Number(const nlohmann::json& j, const std::string& file, const char* key)
   return j[key].get<double>();
 }
 
-/// PCL's reader crashes on some malformed headers: check the header ourselves first (the
-/// keys of PCD v0.7 up to DATA, with a point count that matches WIDTH × HEIGHT).
+/// PCL's reader crashes (or throws std::bad_alloc) on some malformed files: check the header
+/// ourselves first, and that the body can hold what it declares. The keys of PCD v0.7 up to
+/// DATA; FIELDS, SIZE (1, 2, 4, 8), TYPE (I, U, F) and COUNT with one entry per field; x, y
+/// and z among the fields; WIDTH × HEIGHT = POINTS; a body long enough for POINTS points
+/// (binary: POINTS × point size bytes; binary_compressed: its two sizes consistent with the
+/// file and the points). Mutation-tested (tests/datasets/reader_mutation_test.cpp).
 void CheckPcdHeader(const std::string& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file + ": cannot open");
+  auto bad = [&](const std::string& what) { throw InputError(file + ": PCD header: " + what); };
+  // A whole number token within [lo, hi].
+  auto whole = [&](const std::string& t, long long lo, long long hi, const std::string& key) {
+    if (t.empty() || t.size() > 12 || t.find_first_not_of("0123456789") != std::string::npos)
+      bad(key + " '" + t.substr(0, 20) + "' is not a whole number");
+    const long long v = std::stoll(t);
+    if (v < lo || v > hi)
+      bad(key + " " + t + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return v;
+  };
   std::set<std::string> seen;
-  long width = -1, height = 1, points = -1;
-  std::string line;
+  std::vector<std::string> fields, sizes, types, counts;
+  long long width = -1, height = 1, points = -1;
+  std::string data, line;
   for (int n = 0; n < 64 && std::getline(in, line); ++n) {
     if (line.empty() || line[0] == '#') continue;
+    if (line.size() > 4096) bad("a header line is over 4096 characters");
     std::istringstream ls(line);
     std::string key;
     ls >> key;
@@ -54,18 +71,88 @@ void CheckPcdHeader(const std::string& file) {
       throw InputError(file + ": not a PCD file (header line '" + line.substr(0, 40) +
                        "': expected one of VERSION FIELDS SIZE TYPE COUNT WIDTH HEIGHT VIEWPOINT "
                        "POINTS DATA)");
-    seen.insert(key);
-    if (key == "WIDTH") ls >> width;
-    if (key == "HEIGHT") ls >> height;
-    if (key == "POINTS") ls >> points;
-    if (key == "DATA") break;
+    if (!seen.insert(key).second) bad(key + " is given twice");
+    std::vector<std::string> values;
+    for (std::string v; ls >> v;) values.push_back(v);
+    auto one = [&] {
+      if (values.size() != 1) bad(key + " needs one value");
+      return values[0];
+    };
+    if (key == "FIELDS") fields = values;
+    if (key == "SIZE") sizes = values;
+    if (key == "TYPE") types = values;
+    if (key == "COUNT") counts = values;
+    if (key == "WIDTH") width = whole(one(), 1, 100000000, "WIDTH");
+    if (key == "HEIGHT") height = whole(one(), 1, 100000000, "HEIGHT");
+    if (key == "POINTS") points = whole(one(), 1, 100000000, "POINTS");
+    if (key == "VIEWPOINT") {
+      if (values.size() != 7) bad("VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)");
+      for (const std::string& v : values) {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        if (end == v.c_str() || *end || !std::isfinite(x)) bad("VIEWPOINT value '" + v + "'");
+      }
+    }
+    if (key == "DATA") {
+      data = one();
+      break;
+    }
   }
   for (const char* k : {"FIELDS", "SIZE", "TYPE", "WIDTH", "POINTS", "DATA"})
     if (!seen.count(k)) throw InputError(file + ": PCD header has no " + k + " line");
-  if (width <= 0 || height <= 0 || points != width * height)
-    throw InputError(file + ": PCD header: POINTS " + std::to_string(points) +
-                     " but WIDTH × HEIGHT = " + std::to_string(width) + " × " +
-                     std::to_string(height));
+  if (points != width * height)
+    bad("POINTS " + std::to_string(points) + " but WIDTH × HEIGHT = " + std::to_string(width) +
+        " × " + std::to_string(height));
+  if (data != "ascii" && data != "binary" && data != "binary_compressed")
+    bad("DATA '" + data.substr(0, 30) + "': expected ascii, binary or binary_compressed");
+  if (fields.empty() || fields.size() > 256) bad("FIELDS must name 1 to 256 fields");
+  if (counts.empty()) counts.assign(fields.size(), "1");
+  if (sizes.size() != fields.size() || types.size() != fields.size() ||
+      counts.size() != fields.size())
+    bad(std::to_string(fields.size()) + " FIELDS but " + std::to_string(sizes.size()) + " SIZE, " +
+        std::to_string(types.size()) + " TYPE and " + std::to_string(counts.size()) +
+        " COUNT entries");
+  long long point_bytes = 0;
+  for (size_t i = 0; i < fields.size(); ++i) {
+    const long long size = whole(sizes[i], 1, 8, "SIZE of " + fields[i]);
+    if (size != 1 && size != 2 && size != 4 && size != 8)
+      bad("SIZE of " + fields[i] + " is " + sizes[i] + "; expected 1, 2, 4 or 8");
+    if (types[i] != "I" && types[i] != "U" && types[i] != "F")
+      bad("TYPE of " + fields[i] + " is '" + types[i].substr(0, 8) + "'; expected I, U or F");
+    if (types[i] == "F" && size != 4 && size != 8)
+      bad("TYPE F of " + fields[i] + " needs SIZE 4 or 8, not " + sizes[i]);
+    point_bytes += size * whole(counts[i], 1, 65536, "COUNT of " + fields[i]);
+  }
+  for (const char* axis : {"x", "y", "z"})
+    if (std::find(fields.begin(), fields.end(), axis) == fields.end())
+      throw InputError(file + ": the cloud has no x, y and z fields (FIELDS lacks " + axis + ")");
+  if (points * point_bytes > (1ll << 31))
+    bad("POINTS × point size = " + std::to_string(points * point_bytes) +
+        " bytes; at most 2 GiB is read");
+  const std::streamoff body_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const long long body = in.tellg() - body_start;
+  if (body_start < 0 || body < 0) bad("the file ends in the header");
+  if (data == "binary" && body < points * point_bytes)
+    throw InputError(file + ": PCD body holds " + std::to_string(body) + " bytes but " +
+                     std::to_string(points) + " points of " + std::to_string(point_bytes) +
+                     " bytes need " + std::to_string(points * point_bytes) + " (truncated?)");
+  if (data == "ascii" && body < points)
+    throw InputError(file + ": PCD body of " + std::to_string(body) + " bytes cannot hold " +
+                     std::to_string(points) + " points (truncated?)");
+  if (data == "binary_compressed") {
+    uint32_t sz[2] = {0, 0};
+    in.seekg(body_start);
+    if (body < 8 || !in.read(reinterpret_cast<char*>(sz), 8))
+      throw InputError(file + ": PCD binary_compressed body lacks its two sizes (truncated?)");
+    if (sz[0] > body - 8)
+      throw InputError(file + ": PCD binary_compressed: compressed size " + std::to_string(sz[0]) +
+                       " but " + std::to_string(body - 8) + " bytes follow (truncated?)");
+    if (static_cast<long long>(sz[1]) != points * point_bytes)
+      throw InputError(file + ": PCD binary_compressed: uncompressed size " +
+                       std::to_string(sz[1]) + " but " + std::to_string(points) + " points of " +
+                       std::to_string(point_bytes) + " bytes");
+  }
 }
 
 }  // namespace
@@ -207,7 +294,13 @@ PcdPoints LoadPcdPoints(const std::string& file, const Eigen::Isometry3d& X_WS,
   Eigen::Vector4f origin4 = Eigen::Vector4f::Zero();
   Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
   int version = 0;
-  if (reader.read(file, blob, origin4, orientation, version) < 0 || blob.width * blob.height == 0)
+  int read_status = -1;
+  try {  // a backstop: PCL throws its own exceptions (and std ones) on some bad bodies
+    read_status = reader.read(file, blob, origin4, orientation, version);
+  } catch (const std::exception& e) {
+    throw InputError(file + ": not a readable PCD point cloud: " + e.what());
+  }
+  if (read_status < 0 || blob.width * blob.height == 0)
     throw InputError(file + ": not a readable PCD point cloud (or empty)");
   const Eigen::Vector3d origin = origin4.head<3>().cast<double>();  // VIEWPOINT, cloud frame
   bool has_rgb = false;

@@ -41,8 +41,9 @@ void Run(const ReplayArgs& a) {
   o.planner = a.planner;
   o.overrides = a.sets;
   o.scenario_file = a.scenario;
-  const datasets::ReplayResult r = datasets::Replay(d, o);
   const std::string out = a.out.empty() ? datasets::FreeReplayDir(a.dir) : a.out;
+  o.detector_dir = out + "/detector";  // used by external-detector recordings only
+  const datasets::ReplayResult r = datasets::Replay(d, o);
   std::filesystem::create_directories(out);
   datasets::WriteNewFile(out + "/outputs.json", r.outputs.dump(1) + "\n");
   const nlohmann::json& x = r.outputs;

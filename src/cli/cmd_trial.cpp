@@ -70,6 +70,11 @@ void Run(const TrialArgs& a) {
   options.snapshot_png = a.snapshot;
   options.video_file = a.video;
   options.robot = &robot;
+  if (s.stem_estimate.mode == "external" && a.record.empty() && !a.out_dir.empty()) {
+    // The detector's frames beside trial.jsonl, rewritten like it on every run.
+    options.detector_dir = a.out_dir + "/detector";
+    std::filesystem::remove_all(options.detector_dir);
+  }
   const std::vector<nlohmann::json> records = trial::RunTrials(s, options);
   std::string lines;
   for (const auto& r : records) lines += r.dump() + "\n";

@@ -1,11 +1,15 @@
 #include "core/process.h"
 
 #include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -57,6 +61,151 @@ ProcessResult RunProcess(const std::vector<std::string>& argv) {
   }
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   return r;
+}
+
+namespace {
+
+/// Appends to `s`, keeping its last `max` bytes.
+void AppendTail(std::string* s, const char* data, size_t n, size_t max, bool* truncated) {
+  s->append(data, n);
+  if (s->size() > max) {
+    s->erase(0, s->size() - max);
+    *truncated = true;
+  }
+}
+
+}  // namespace
+
+LimitedProcessResult RunProcessLimited(const std::vector<std::string>& argv,
+                                       const LimitedProcessOptions& o) {
+  using Clock = std::chrono::steady_clock;
+  LimitedProcessResult r;
+  CROPSIM_CHECK(!argv.empty(), "RunProcessLimited needs a program");
+  int out_fd[2], err_fd[2];
+  if (::pipe2(out_fd, O_CLOEXEC) != 0) {
+    r.error = std::string("pipe: ") + std::strerror(errno);
+    return r;
+  }
+  if (::pipe2(err_fd, O_CLOEXEC) != 0) {
+    r.error = std::string("pipe: ") + std::strerror(errno);
+    ::close(out_fd[0]);
+    ::close(out_fd[1]);
+    return r;
+  }
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_adddup2(&actions, out_fd[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, err_fd[1], STDERR_FILENO);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+  posix_spawnattr_setpgroup(&attr, 0);  // its own group: killed as a whole
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const auto t0 = Clock::now();
+  const int rc = ::posix_spawnp(&pid, args[0], &actions, &attr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  posix_spawnattr_destroy(&attr);
+  ::close(out_fd[1]);
+  ::close(err_fd[1]);
+  if (rc != 0) {
+    ::close(out_fd[0]);
+    ::close(err_fd[0]);
+    r.error = "cannot run '" + argv[0] + "': " + std::strerror(rc);
+    return r;
+  }
+  const auto deadline =
+      t0 + std::chrono::duration_cast<Clock::duration>(
+               std::chrono::duration<double>(std::max(0.0, std::min(o.timeout_s, 1e7))));
+  pollfd fds[2] = {{out_fd[0], POLLIN, 0}, {err_fd[0], POLLIN, 0}};
+  int open_fds = 2, status = 0;
+  bool exited = false;
+  char buf[8192];
+  // Read both pipes until the child has exited and they are drained (or the time is up). A
+  // grandchild that keeps a pipe open cannot hold us: once the child exits, its group goes.
+  while (true) {
+    if (!exited) {
+      const pid_t w = ::waitpid(pid, &status, WNOHANG);
+      if (w == pid) {
+        exited = true;
+        r.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+        ::kill(-pid, SIGKILL);  // whatever it left running in its group
+      }
+    }
+    if (open_fds == 0 && exited) break;
+    if (!exited && Clock::now() >= deadline) {
+      r.timed_out = true;
+      ::kill(-pid, SIGKILL);
+      while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+      }
+      exited = true;
+      r.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+      // Drain what is already in the pipes, without waiting for more.
+      for (pollfd& f : fds) {
+        if (f.fd < 0) continue;
+        ::fcntl(f.fd, F_SETFL, O_NONBLOCK);
+      }
+    }
+    if (open_fds == 0) {  // the pipes are closed but it runs on
+      ::usleep(5000);
+      continue;
+    }
+    const int n = ::poll(fds, 2, exited ? 0 : 20);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    bool read_any = false;
+    for (int i = 0; i < 2; ++i) {
+      if (fds[i].fd < 0 || !(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+      const ssize_t k = ::read(fds[i].fd, buf, sizeof buf);
+      if (k > 0) {
+        read_any = true;
+        if (i == 0)
+          AppendTail(&r.out, buf, static_cast<size_t>(k), o.max_capture_bytes, &r.out_truncated);
+        else
+          AppendTail(&r.err, buf, static_cast<size_t>(k), o.max_capture_bytes, &r.err_truncated);
+      } else if (k == 0 || (errno != EINTR && errno != EAGAIN)) {
+        ::close(fds[i].fd);
+        fds[i].fd = -1;
+        --open_fds;
+      }
+    }
+    // Exited and nothing more to read now: what is left in the pipes came before the exit.
+    if (exited && !read_any) break;
+  }
+  for (pollfd& f : fds)
+    if (f.fd >= 0) ::close(f.fd);
+  if (WIFEXITED(status)) {
+    r.exit_code = WEXITSTATUS(status);
+  } else if (WIFSIGNALED(status)) {
+    r.signal = WTERMSIG(status);
+    r.exit_code = 128 + r.signal;
+  }
+  return r;
+}
+
+std::string FindProgram(const std::string& name) {
+  if (name.empty()) return "";
+  auto runnable = [](const fs::path& p) {
+    std::error_code ec;
+    return fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0;
+  };
+  if (name.find('/') != std::string::npos) return runnable(name) ? name : "";
+  const char* path = std::getenv("PATH");
+  std::string dirs = path ? path : "/usr/local/bin:/usr/bin:/bin";
+  size_t start = 0;
+  while (start <= dirs.size()) {
+    const size_t end = std::min(dirs.find(':', start), dirs.size());
+    const std::string dir = dirs.substr(start, end - start);
+    const fs::path p = fs::path(dir.empty() ? "." : dir) / name;
+    if (runnable(p)) return p.string();
+    start = end + 1;
+  }
+  return "";
 }
 
 std::string ExecutableDir() {

@@ -124,7 +124,7 @@ const std::vector<ConfigField<StemEstimateConfig>>& StemEstimateFields() {
   using E = StemEstimateConfig;
   using namespace field;
   static const std::vector<ConfigField<E>> fields = {
-      Choice("mode", &E::mode, {"oracle", "injected", "perceived"},
+      Choice("mode", &E::mode, {"oracle", "injected", "perceived", "external"},
              "what the planner is told of the stem"),
       Choice("distribution", &E::distribution, {"fixed", "normal"}, "injected: error model"),
       Number("error_m", &E::error_m, 0, 1, "m", "fixed: offset magnitude"),
@@ -143,6 +143,50 @@ const std::vector<ConfigField<StemEstimateConfig>>& StemEstimateFields() {
       Number("sigma_outlier_m", &E::sigma_outlier_m, 0, 0.5, "m", "normal: outliers' sigma"),
   };
   return fields;
+}
+
+/// stem_estimate's external-detector keys: written only when the mode is external or a
+/// command is given, so that other scenarios keep their digest. `command` (a list of strings)
+/// is read beside the table, in ReadStemEstimate.
+const std::vector<ConfigField<StemEstimateConfig>>& ExternalDetectorFields() {
+  using E = StemEstimateConfig;
+  using namespace field;
+  static const std::vector<ConfigField<E>> fields = {
+      Positive("timeout_s", &E::timeout_s, 86400, "s",
+               "external: the detector is killed after this"),
+  };
+  return fields;
+}
+
+void ReadStemEstimate(YamlMap& m, StemEstimateConfig* e) {
+  ReadFields(m, StemEstimateFields(), e);
+  ReadFields(m, ExternalDetectorFields(), e);
+  if (m.Has("command")) {
+    const YAML::Node n = m.Raw("command");
+    e->command.clear();
+    if (n.IsScalar()) {  // split on whitespace, no quoting (documented)
+      std::istringstream words(n.as<std::string>());
+      for (std::string w; words >> w;) e->command.push_back(w);
+    } else if (n.IsSequence()) {
+      for (size_t i = 0; i < n.size(); ++i) {
+        if (!n[i].IsScalar())
+          m.Fail("command", "element " + std::to_string(i) +
+                                " is not a string; expected the detector's argument vector, "
+                                "e.g. [python3, detector.py]");
+        e->command.push_back(n[i].as<std::string>());
+      }
+    } else {
+      m.Fail("command", "expected a list of strings (the detector's argument vector, no shell)");
+    }
+    if (!e->command.empty() && e->command[0].empty())
+      m.Fail("command", "the program (first element) is an empty string");
+  }
+  if (e->mode == "external" && e->command.empty())
+    m.Fail("command",
+           std::string(m.Has("command") ? "is empty" : "is missing") +
+               "; mode external needs the detector's argument vector, e.g. command: [python3, "
+               "datasets/examples/detect_stems.py]");
+  m.Finish();
 }
 
 const std::vector<ConfigField<LookConfig>>& LookFields() {
@@ -349,10 +393,7 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
     // The user's nodes are shared, not cloned, so the planner's errors keep their lines.
     s.planner = WithValueAt(root.Raw("planner"), "name", YAML::Node(s.planner_name));
   }
-  if (auto m = root.Child("stem_estimate")) {
-    ReadFields(*m, StemEstimateFields(), &s.stem_estimate);
-    m->Finish();
-  }
+  if (auto m = root.Child("stem_estimate")) ReadStemEstimate(*m, &s.stem_estimate);
   if (auto m = root.Child("look")) {
     ReadFields(*m, LookFields(), &s.look);
     m->Finish();
@@ -415,6 +456,13 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   doc["planner"] = ShortestNumbers(s.planner);
   YAML::Node estimate = doc["stem_estimate"];
   WriteFields(s.stem_estimate, StemEstimateFields(), &estimate);
+  if (s.stem_estimate.mode == "external" || !s.stem_estimate.command.empty()) {
+    YAML::Node command(YAML::NodeType::Sequence);
+    command.SetStyle(YAML::EmitterStyle::Flow);
+    for (const std::string& a : s.stem_estimate.command) command.push_back(a);
+    estimate["command"] = command;
+    WriteFields(s.stem_estimate, ExternalDetectorFields(), &estimate);
+  }
   YAML::Node look = doc["look"];
   WriteFields(s.look, LookFields(), &look);
   YAML::Node thresholds = doc["thresholds"];
@@ -448,6 +496,10 @@ std::vector<std::string> ScenarioKeyDocs() {
       "planner.name  heuristic|navfn|straight  default heuristic  the planner; its own keys "
       "are checked by the planning library");
   add(FieldDocs(StemEstimateFields(), "stem_estimate", d.stem_estimate));
+  lines.push_back(
+      "stem_estimate.command  list of strings  default []  external: the detector's argument "
+      "vector (no shell; \"{dir}\" or an appended last argument is the frames folder)");
+  add(FieldDocs(ExternalDetectorFields(), "stem_estimate", d.stem_estimate));
   add(FieldDocs(LookFields(), "look", d.look));
   add(FieldDocs(ThresholdFields(), "thresholds", d.thresholds));
   add(FieldDocs(PhysicsFields(), "physics", d.physics));

@@ -103,6 +103,7 @@ struct TargetConfig {
 /// What the planner is told of the stem and the fruit (the scene estimator's mode).
 struct StemEstimateConfig {
   std::string mode = "oracle";  // oracle | injected | perceived (eye-in-hand camera + perception)
+                                // | external (the camera's frames + your own detector)
   /// injected: `fixed` moves the stem axis by error_m in `direction`; `normal` draws the error
   /// per trial from the sigmas below (field-like: depth along the camera ray dominates).
   std::string distribution = "fixed";  // fixed | normal
@@ -120,6 +121,11 @@ struct StemEstimateConfig {
   /// with this chance the along/across error is drawn with sigma_outlier_m instead.
   double outlier_p = 0;
   double sigma_outlier_m = 0.02;  // [m]
+  /// external (datasets/README.md "External detectors"): the detector's argument vector, run
+  /// without a shell; an argument "{dir}" is replaced by the frames folder, which is appended
+  /// when no argument names it. In YAML a list, or a string split on whitespace (no quoting).
+  std::vector<std::string> command;
+  double timeout_s = 60;  // the detector is killed after this [s]
 };
 
 /// Looking before planning (stem_estimate.mode perceived): the arm takes the eye-in-hand

@@ -148,6 +148,7 @@ const std::vector<std::string>& TrialOutcomeNames() {
       "harvested",          "stem_damage",      "grasp_missed",        "cut_missed",
       "unreachable",        "planner_failed",   "fruit_knocked_off",   "stem_not_detected",
       "fruit_not_detected", "view_unreachable", "simulation_diverged", "internal_error",
+      "detector_failed",
   };
   return names;
 }
@@ -177,6 +178,7 @@ json TrialRecord::ToJson() const {
   j["contacts"] = contacts;
   j["physics"] = physics;
   j["look"] = look;
+  j["detector"] = detector;
   if (!timings_s.empty()) j["timings_s"] = timings_s;
   return j;
 }
@@ -207,6 +209,7 @@ TrialRecord TrialRecord::FromJson(const json& j) {
   r.contacts = j.value("contacts", json(nullptr));
   r.physics = j.value("physics", json(nullptr));
   r.look = j.value("look", json(nullptr));
+  r.detector = j.value("detector", json(nullptr));
   if (j.contains("timings_s") && j.at("timings_s").is_object())
     for (const auto& [k, v] : j.at("timings_s").items())
       if (v.is_number()) r.timings_s[k] = v.get<double>();

@@ -25,7 +25,7 @@ bool IsTrialOutcome(const std::string& name);
 /// What the planner was told of the target's stem and fruit, against the truth at the time
 /// the estimate was made (fruit height; W frame). Errors are NaN where nothing was found.
 struct EstimateRecord {
-  std::string mode = "oracle";      // oracle | injected | perceived
+  std::string mode = "oracle";      // oracle | injected | perceived | external
   bool stem_detected = true;        // a stem was found for the target fruit
   bool fruit_detected = true;       // the target fruit was found
   bool association_correct = true;  // the fruit was tied to its own stem
@@ -87,6 +87,9 @@ struct TrialRecord {
   double swept_foliage_m3 = 0;  // leaves pushed aside: blade area × displacement, summed
   nlohmann::json physics;       // rates, bodies, settling
   nlohmann::json look;          // perceived: the viewing poses, frames and contacts; else null
+  /// external: the detector's run (command, status, exit code; reason and the tail of its
+  /// stderr when it failed); else null
+  nlohmann::json detector;
   /// Wall-clock seconds per stage: the only non-deterministic part; empty when left out.
   std::map<std::string, double> timings_s;
 

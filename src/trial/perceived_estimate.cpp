@@ -41,4 +41,12 @@ SceneEstimate EstimateFromPerception(const perception::PerceivedScene& p) {
   return e;
 }
 
+SceneEstimate ExternalEstimate(const perception::PerceivedScene& p) {
+  SceneEstimate e = EstimateFromPerception(p);
+  e.mode = "external";
+  const std::string prefix = "perception";
+  if (e.note.rfind(prefix, 0) == 0) e.note = "external detector" + e.note.substr(prefix.size());
+  return e;
+}
+
 }  // namespace cropsim::trial

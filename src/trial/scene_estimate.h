@@ -44,7 +44,7 @@ struct EstimatedFruit {
 };
 
 struct SceneEstimate {
-  std::string mode;  // oracle | injected | perceived
+  std::string mode;  // oracle | injected | perceived | external
   std::vector<EstimatedStem> stems;
   std::vector<EstimatedFruit> fruits;
   std::string note;  // what the estimator says of itself (perception statuses)
@@ -64,6 +64,9 @@ void InjectError(const StemEstimateConfig& config, uint64_t seed, int target,
 /// What perception found: stems as polylines through their fitted pieces, fruits with the
 /// stem perception tied them to.
 SceneEstimate EstimateFromPerception(const perception::PerceivedScene& perceived);
+/// An external detector's scene (datasets/external_detector.h) as the estimate: the same
+/// conversion, with mode "external" and a note that says so.
+SceneEstimate ExternalEstimate(const perception::PerceivedScene& perceived);
 
 /// The true fruit an estimated fruit shows: the nearest true fruit centre within
 /// `max_distance_m`, or an invalid ref.

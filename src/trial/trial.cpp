@@ -11,8 +11,10 @@
 
 #include "core/config.h"
 #include "core/error.h"
+#include "core/process.h"
 #include "core/random.h"
 #include "datasets/dataset.h"
+#include "datasets/external_detector.h"
 #include "perception/io.h"
 #include "perception/pipeline.h"
 #include "planning/harvest.h"
@@ -113,7 +115,8 @@ struct TrialRun {
     rec.outcome = outcome;
     rec.reason = reason;
     // Nothing was selected: the target's errors are unknown, the detection flags say why.
-    if (outcome == "fruit_not_detected" || outcome == "stem_not_detected") {
+    if (outcome == "fruit_not_detected" || outcome == "stem_not_detected" ||
+        outcome == "detector_failed") {
       EstimateRecord& e = rec.estimate;
       e.fruit_detected = outcome == "stem_not_detected";
       e.stem_detected = e.association_correct = false;
@@ -173,9 +176,9 @@ bool StageSettle(TrialRun& r) {
   return true;
 }
 
-/// Perceived mode: the viewing poses and their frames (the world moves as it does).
+/// Perceived and external modes: the viewing poses and their frames (the world moves as it does).
 bool StageLook(TrialRun& r) {
-  if (r.s.stem_estimate.mode != "perceived") return true;
+  if (r.s.stem_estimate.mode != "perceived" && r.s.stem_estimate.mode != "external") return true;
   const auto t = Clock::now();
   r.look = Look(r.s, r.scene, *r.robot, r.planner.ik, r.q0, r.world.get());
   r.Time("look", t);
@@ -206,6 +209,22 @@ perception::PipelineOptions PerceptionOptions(const Scenario& s) {
   return o;
 }
 
+/// The external detector's run for this trial: its frames folder is options.detector_dir,
+/// else DIR/detector of a recording, else a temporary folder (removed afterwards).
+datasets::DetectorOptions DetectorOptionsFor(const TrialRun& r) {
+  datasets::DetectorOptions o;
+  o.command = r.s.stem_estimate.command;
+  o.timeout_s = r.s.stem_estimate.timeout_s;
+  o.dir = !r.options.detector_dir.empty() ? r.options.detector_dir
+          : !r.options.record_dir.empty() ? r.options.record_dir + "/detector"
+                                          : "";
+  o.provenance = {{"source", "cropsim trial (frames for an external detector)"},
+                  {"seed", r.s.seed},
+                  {"scenario_digest", r.rec.scenario_digest},
+                  {"crop_preset", r.s.crop.preset}};
+  return o;
+}
+
 /// What the planner will know. Oracle and injected read the settled world (the injected
 /// error is drawn per target in StagePlan: it depends on which fruit is the target);
 /// perceived runs perception on the frames and nothing else.
@@ -215,6 +234,14 @@ bool StageEstimate(TrialRun& r) {
     const perception::Pipeline pipeline(PerceptionOptions(r.s));
     r.perceived = pipeline.Run(r.look.frames);
     r.estimate = EstimateFromPerception(r.perceived);
+  } else if (r.s.stem_estimate.mode == "external") {
+    const datasets::DetectorOptions o = DetectorOptionsFor(r);
+    const datasets::DetectorResult d = datasets::RunExternalDetector(r.look.frames, o);
+    r.rec.detector = d.ToJson(o);
+    r.rec.timings_s["detector"] = d.wall_s;
+    if (!d.ok()) return r.Fail("detector_failed", d.reason);
+    r.perceived = d.scene;
+    r.estimate = ExternalEstimate(r.perceived);
   } else {
     r.estimate = OracleEstimate(r.scene, *r.world);
     r.estimate.mode = r.s.stem_estimate.mode;
@@ -275,7 +302,7 @@ bool StagePlan(TrialRun& r) {
   const Planned& p = *r.chosen;
   TrialRecord& rec = r.rec;
   // Scoring against the truth (never read before this point).
-  r.target_truth = r.estimate.mode == "perceived"
+  r.target_truth = r.estimate.mode == "perceived" || r.estimate.mode == "external"
                        ? MatchFruitToTruth(p.estimate.fruits[p.index], r.scene, *r.world)
                        : r.scene.FruitByIndex(p.index);
   const int views = rec.estimate.views, frames = rec.estimate.frames;
@@ -457,11 +484,12 @@ void RecordTrial(const TrialRun& r, bool estimated) {
     truth["X_WB"] = datasets::PoseToJson(r.scene.X_WB);
     d.ground_truth = truth;
     d.outputs = PlanOutputsJson(r.estimate, r.selection, r.tried, *r.robot);
-    if (s.stem_estimate.mode == "perceived") {
+    if (s.stem_estimate.mode == "perceived" || s.stem_estimate.mode == "external") {
       json p = perception::SceneToJson(r.perceived);
       p.erase("timings_ms");
       d.outputs["perceived_scene"] = p;
     }
+    if (s.stem_estimate.mode == "external") d.outputs["detector"] = r.rec.detector;
   }
   d.record = r.rec.ToJson();
   json q = json::array(), tcp = json::array();
@@ -509,6 +537,19 @@ void ValidateScenario(const Scenario& s, const RobotModel& robot) {
   PlannerFromScenario(s);
   TrialStartConfiguration(s, robot);
   for (const CameraConfig& c : s.cameras) sim::ValidateCamera(c, robot, s.source);
+  const std::vector<std::string>& command = s.stem_estimate.command;
+  if (s.stem_estimate.mode == "external" && command.empty())
+    throw InputError(s.source +
+                     ": key 'stem_estimate.command' is empty; mode external needs "
+                     "the detector's argument vector");
+  if (s.stem_estimate.mode == "external" && FindProgram(command[0]).empty())
+    throw InputError(s.source + ": key 'stem_estimate.command': program '" + command[0] +
+                     "' not found (" +
+                     (command[0].find('/') == std::string::npos
+                          ? "no executable file of that name on PATH"
+                          : "not an executable file; relative paths are from the working "
+                            "folder") +
+                     ")");
 }
 
 std::string EffectiveScenarioYaml(const Scenario& s) {
@@ -619,6 +660,7 @@ std::vector<json> RunTrials(const Scenario& scenario, const TrialOptions& option
     if (!o.snapshot_png.empty()) o.snapshot_png.clear();
     o.video_file.clear();  // one trial per file
     if (!o.record_dir.empty()) o.record_dir += "/target_" + std::to_string(index);
+    if (!o.detector_dir.empty()) o.detector_dir += "/target_" + std::to_string(index);
     out.push_back(RunOne(one, o).ToJson());
   }
   return out;

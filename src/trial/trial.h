@@ -33,6 +33,9 @@ struct TrialOptions {
   /// frames, ground truth at planning time, outputs, record and executed motion.
   std::string record_dir;
   bool record_pcd = false;  // with record_dir: a binary PCD per frame too (≈ 6 MB at VGA)
+  /// stem_estimate.mode external: the new folder the detector's frames are written to (kept);
+  /// empty: DIR/detector of record_dir, else a temporary folder removed after the trial.
+  std::string detector_dir;
   /// Tests only: called with the true scene right after the frames are taken (perceived), to
   /// show that nothing after looking reads the truth.
   std::function<void(SceneSpec*)> after_look;

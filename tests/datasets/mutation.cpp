@@ -33,7 +33,21 @@ std::string Mutator::Mutate(const std::string& in) {
                                   "binary_big_endian",
                                   "4294967295",
                                   "-0.0",
-                                  "1e-320"};
+                                  "1e-320",
+                                  "DATA binary\n",
+                                  "DATA binary_compressed\n",
+                                  "FIELDS x y z\n",
+                                  "SIZE 8 8 8 1\n",
+                                  "TYPE I U F\n",
+                                  "COUNT 3\n",
+                                  "WIDTH 100000\n",
+                                  "op=\x02",
+                                  "op=\x05",
+                                  "compression=lz4",
+                                  "compression=bz2",
+                                  "size=",
+                                  "\xff\xff\xff\x7f",
+                                  "\x01\x01\x01\x01"};
   std::string s = in;
   const int edits = 1 + static_cast<int>(Next() % 4);
   for (int e = 0; e < edits; ++e) {

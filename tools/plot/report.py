@@ -21,6 +21,7 @@ OUTCOME_COLOURS = {
     "fruit_knocked_off": "#8c564b", "stem_not_detected": "#17becf",
     "fruit_not_detected": "#9edae5", "view_unreachable": "#c7c7c7",
     "simulation_diverged": "#e377c2", "internal_error": "#000000",
+    "detector_failed": "#bcbd22",
 }
 
 
