@@ -159,6 +159,8 @@ void LeafPaths(const YAML::Node& n, const std::string& prefix, std::set<std::str
 TEST(ScenarioFields, TheKeyReferenceListsEveryWrittenKeyOnceWithItsDefault) {
   Scenario s = DefaultScenario();
   s.cameras.emplace_back();
+  s.stem_estimate.mode = "external";  // its detector keys are written in that mode only
+  s.stem_estimate.command = {"detector"};
   std::set<std::string> written;
   LeafPaths(ScenarioToYaml(s), "", &written);
   std::set<std::string> documented;

@@ -22,6 +22,7 @@
 #include "datasets/replay.h"
 #include "perception/io.h"
 #include "perception/pipeline.h"
+#include "ros_messages.h"
 
 namespace cropsim::datasets {
 namespace {
@@ -29,22 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kSample = std::string(CROPSIM_SOURCE_DIR) + "/datasets/samples/lab-perceived";
 
-geometry_msgs::TransformStamped Tf(const std::string& parent, const std::string& child, double t,
-                                   const Eigen::Isometry3d& X) {
-  geometry_msgs::TransformStamped m;
-  m.header.frame_id = parent;
-  m.header.stamp = ros::Time(t);
-  m.child_frame_id = child;
-  const Eigen::Quaterniond q(X.linear());
-  m.transform.translation.x = X.translation().x();
-  m.transform.translation.y = X.translation().y();
-  m.transform.translation.z = X.translation().z();
-  m.transform.rotation.x = q.x();
-  m.transform.rotation.y = q.y();
-  m.transform.rotation.z = q.z();
-  m.transform.rotation.w = q.w();
-  return m;
-}
+using test::Tf;
 
 sensor_msgs::PointCloud2 CloudMsg(const DepthFrame& f, double t, bool xyz = true) {
   sensor_msgs::PointCloud2 c;
@@ -52,15 +38,7 @@ sensor_msgs::PointCloud2 CloudMsg(const DepthFrame& f, double t, bool xyz = true
   c.header.stamp = ros::Time(t);
   c.height = f.height();
   c.width = f.width();
-  const char* names[4] = {xyz ? "x" : "a", xyz ? "y" : "b", xyz ? "z" : "c", "rgb"};
-  for (int i = 0; i < 4; ++i) {
-    sensor_msgs::PointField pf;
-    pf.name = names[i];
-    pf.offset = 4 * i;
-    pf.datatype = sensor_msgs::PointField::FLOAT32;
-    pf.count = 1;
-    c.fields.push_back(pf);
-  }
+  c.fields = test::Float32Fields({xyz ? "x" : "a", xyz ? "y" : "b", xyz ? "z" : "c", "rgb"});
   c.point_step = 16;
   c.row_step = 16 * c.width;
   c.is_dense = false;

@@ -27,6 +27,7 @@
 #include "mutation.h"
 #include "perception/io.h"
 #include "perception/pipeline.h"
+#include "ros_messages.h"
 
 namespace cropsim::datasets {
 namespace {
@@ -61,9 +62,14 @@ struct Counts {
 class ReaderMutation : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cropsim-mutation-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    // A RAM folder where there is one: each input is written and read back as a file (on a
+    // journalled disk that costs 2-3 times the parsing).
+    std::error_code ec;
+    const fs::path base = fs::is_directory("/dev/shm", ec) && !std::getenv("TMPDIR")
+                              ? fs::path("/dev/shm")
+                              : fs::temp_directory_path();
+    dir_ = base / ("cropsim-mutation-" + std::to_string(::getpid()) + "-" +
+                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(dir_);
     std::snprintf(g_crash_file, sizeof g_crash_file, "%s/cropsim-mutation-crash.bin",
                   fs::temp_directory_path().c_str());
@@ -228,14 +234,10 @@ TEST_F(ReaderMutation, PcdReaderReadsOrRefusesEveryInput) {
 }
 
 tf2_msgs::TFMessage Tf(const std::string& parent, const std::string& child, double t, double x) {
-  geometry_msgs::TransformStamped m;
-  m.header.frame_id = parent;
-  m.header.stamp = ros::Time(t);
-  m.child_frame_id = child;
-  m.transform.translation.x = x;
-  m.transform.rotation.w = 1;
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation().x() = x;
   tf2_msgs::TFMessage out;
-  out.transforms.push_back(m);
+  out.transforms.push_back(test::Tf(parent, child, t, X));
   return out;
 }
 
@@ -253,15 +255,7 @@ std::string WriteSeedBag(const std::string& file, uint32_t compression) {
   c.header.stamp = ros::Time(10);
   c.height = 3;
   c.width = 4;
-  const char* names[4] = {"x", "y", "z", "rgb"};
-  for (int i = 0; i < 4; ++i) {
-    sensor_msgs::PointField pf;
-    pf.name = names[i];
-    pf.offset = 4 * i;
-    pf.datatype = sensor_msgs::PointField::FLOAT32;
-    pf.count = 1;
-    c.fields.push_back(pf);
-  }
+  c.fields = test::Float32Fields({"x", "y", "z", "rgb"});
   c.point_step = 16;
   c.row_step = 64;
   c.data.resize(192);
