@@ -10,7 +10,7 @@ target_link_libraries(cropsim_datasets
 
 # ROS 1 bags through Debian's rosbag_storage (tools/install-deps); only bag.cpp includes ROS.
 set(CROPSIM_ROS_LIBS rosbag_storage roslz4 rostime roscpp_serialization cpp_common
-    console_bridge boost_filesystem class_loader ament_index_cpp)
+    console_bridge boost_filesystem class_loader ament_index_cpp bz2)
 set(CROPSIM_ROS_INCLUDES /usr/include/pluginlib /usr/include/class_loader /usr/include/rcpputils
     /usr/include/rcutils /usr/include/ament_index_cpp)
 # The ROS 1 message headers use std::allocator<void>::rebind, removed in C++20: C++17 here.

@@ -1,8 +1,10 @@
 #include "datasets/bag.h"
 
+#include <bzlib.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <roslz4/lz4s.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -11,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -31,6 +34,161 @@ auto Guard(const std::string& file, F f) -> decltype(f()) {
     throw InputError(file + ": not a readable ROS 1 bag (corrupt or truncated?): " + e.what());
   }
 }
+
+/// rosbag trusts the file's offsets: a mutated index entry that points outside its chunk made
+/// it read past the chunk's buffer and crash (found by tests/datasets/reader_mutation_test.cpp).
+/// So the bag's structure is checked first (format 2.0): every record and header field inside
+/// the file, every chunk decompressing (none, lz4, bz2) to its stated size with its records
+/// inside it, every index entry naming the start of a record in its chunk, every chunk info
+/// naming a chunk, and the file header's index position a record start.
+class BagStructure {
+ public:
+  explicit BagStructure(const std::string& file) : file_(file) {}
+  void Check() {
+    std::ifstream in(file_, std::ios::binary);
+    if (!in) Bad("cannot open");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    bytes_ = ss.str();
+    static const std::string kMagic = "#ROSBAG V2.0\n";
+    if (bytes_.compare(0, kMagic.size(), kMagic) != 0) Bad("no '#ROSBAG V2.0' magic line");
+    std::set<uint64_t> starts, chunks;
+    uint64_t index_pos = 0;
+    bool header = false;
+    std::set<uint32_t> last_chunk_records;  // record offsets inside the last chunk
+    for (uint64_t at = kMagic.size(); at < bytes_.size();) {
+      starts.insert(at);
+      const Record r = ReadRecord(bytes_, at, "record at byte " + std::to_string(at));
+      const uint8_t op = Op(r);
+      if (op == 0x03) {
+        index_pos = U64(r, "index_pos");
+        header = true;
+      } else if (op == 0x05) {
+        chunks.insert(at);
+        last_chunk_records = ChunkRecords(r, at);
+      } else if (op == 0x04) {
+        const uint32_t count = U32(r, "count");
+        if (r.data_len != 12ull * count)
+          Bad("index record at byte " + std::to_string(at) + " holds " +
+              std::to_string(r.data_len) + " bytes for " + std::to_string(count) + " entries");
+        for (uint32_t k = 0; k < count; ++k) {
+          uint32_t offset;
+          std::memcpy(&offset, bytes_.data() + r.data + 12ull * k + 8, 4);
+          if (!last_chunk_records.count(offset))
+            Bad("index record at byte " + std::to_string(at) + ": entry " + std::to_string(k) +
+                " points to offset " + std::to_string(offset) + ", not a record of its chunk");
+        }
+      } else if (op == 0x06) {
+        const uint64_t chunk = U64(r, "chunk_pos");
+        if (!chunks.count(chunk))
+          Bad("chunk info at byte " + std::to_string(at) + " names chunk_pos " +
+              std::to_string(chunk) + ", where no chunk starts");
+        if (r.data_len != 8ull * U32(r, "count"))
+          Bad("chunk info at byte " + std::to_string(at) + ": its size and count disagree");
+      } else if (op != 0x02 && op != 0x07) {
+        Bad("record at byte " + std::to_string(at) + " has unknown op " + std::to_string(op));
+      }
+      at = r.end;
+    }
+    if (!header) Bad("no bag header record");
+    if (index_pos != 0 && !starts.count(index_pos) && index_pos != bytes_.size())
+      Bad("the header's index_pos " + std::to_string(index_pos) + " is not a record start");
+  }
+
+ private:
+  struct Record {
+    std::map<std::string, std::string> fields;
+    uint64_t data = 0, data_len = 0, end = 0;
+  };
+  [[noreturn]] void Bad(const std::string& what) const {
+    throw InputError(file_ + ": not a readable ROS 1 bag (corrupt or truncated?): " + what);
+  }
+  uint32_t ReadU32(const std::string& b, uint64_t at, const std::string& where) const {
+    if (at + 4 > b.size()) Bad(where + " runs past the end");
+    uint32_t v;
+    std::memcpy(&v, b.data() + at, 4);
+    return v;
+  }
+  Record ReadRecord(const std::string& b, uint64_t at, const std::string& where) const {
+    Record r;
+    const uint64_t header_len = ReadU32(b, at, where);
+    const uint64_t h = at + 4;
+    if (h + header_len > b.size()) Bad(where + ": its header runs past the end");
+    for (uint64_t f = h; f < h + header_len;) {
+      const uint64_t len = ReadU32(b, f, where);
+      if (f + 4 + len > h + header_len) Bad(where + ": a header field runs past the header");
+      const std::string field = b.substr(f + 4, len);
+      const size_t eq = field.find('=');
+      if (eq == std::string::npos) Bad(where + ": a header field without '='");
+      r.fields[field.substr(0, eq)] = field.substr(eq + 1);
+      f += 4 + len;
+    }
+    r.data_len = ReadU32(b, h + header_len, where);
+    r.data = h + header_len + 4;
+    if (r.data + r.data_len > b.size()) Bad(where + ": its data runs past the end");
+    r.end = r.data + r.data_len;
+    if (!r.fields.count("op") || r.fields["op"].size() != 1) Bad(where + ": no 1-byte op field");
+    return r;
+  }
+  static uint8_t Op(const Record& r) { return static_cast<uint8_t>(r.fields.at("op")[0]); }
+  const std::string& Field(const Record& r, const char* key, size_t size) const {
+    const auto it = r.fields.find(key);
+    if (it == r.fields.end() || it->second.size() != size)
+      Bad(std::string("a record without a ") + std::to_string(size) + "-byte '" + key + "' field");
+    return it->second;
+  }
+  uint32_t U32(const Record& r, const char* key) const {
+    uint32_t v;
+    std::memcpy(&v, Field(r, key, 4).data(), 4);
+    return v;
+  }
+  uint64_t U64(const Record& r, const char* key) const {
+    uint64_t v;
+    std::memcpy(&v, Field(r, key, 8).data(), 8);
+    return v;
+  }
+  /// The chunk's records (connections, messages), decompressed: their offsets.
+  std::set<uint32_t> ChunkRecords(const Record& r, uint64_t at) const {
+    const std::string where = "chunk at byte " + std::to_string(at);
+    const uint32_t size = U32(r, "size");
+    if (!r.fields.count("compression")) Bad(where + " has no compression field");
+    const std::string& compression = r.fields.at("compression");
+    if (size > (1u << 30)) Bad(where + " claims " + std::to_string(size) + " bytes");
+    std::string chunk;
+    if (compression == "none") {
+      if (r.data_len != size) Bad(where + ": size and data length disagree");
+      chunk = bytes_.substr(r.data, r.data_len);
+    } else if (compression == "lz4" || compression == "bz2") {
+      chunk.resize(size);
+      std::string input = bytes_.substr(r.data, r.data_len);
+      unsigned int out = size;
+      const bool ok =
+          compression == "lz4"
+              ? roslz4_buffToBuffDecompress(input.data(), static_cast<unsigned>(input.size()),
+                                            chunk.data(), &out) == ROSLZ4_OK
+              : BZ2_bzBuffToBuffDecompress(chunk.data(), &out, input.data(),
+                                           static_cast<unsigned>(input.size()), 0, 0) == BZ_OK;
+      if (!ok || out != size)
+        Bad(where + ": does not decompress (" + compression + ") to its " + std::to_string(size) +
+            " bytes");
+    } else {
+      Bad(where + ": unknown compression '" + compression.substr(0, 20) + "'");
+    }
+    std::set<uint32_t> offsets;
+    for (uint64_t k = 0; k < chunk.size();) {
+      offsets.insert(static_cast<uint32_t>(k));
+      const Record m = ReadRecord(chunk, k, where + ", record at offset " + std::to_string(k));
+      if (Op(m) != 0x02 && Op(m) != 0x07)
+        Bad(where + ": holds a record with op " + std::to_string(Op(m)));
+      k = m.end;
+    }
+    return offsets;
+  }
+  std::string file_;
+  std::string bytes_;
+};
+
+void CheckBagStructure(const std::string& file) { BagStructure(file).Check(); }
 
 Eigen::Isometry3d ToIsometry(const geometry_msgs::Transform& t) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
@@ -229,6 +387,7 @@ double FieldValue(const uint8_t* p, uint8_t datatype, bool big) {
 
 std::vector<BagTopic> BagInfo(const std::string& file) {
   return Guard(file, [&] {
+    CheckBagStructure(file);
     rosbag::Bag bag;
     bag.open(file, rosbag::bagmode::Read);
     std::map<std::string, BagTopic> topics;
@@ -261,6 +420,7 @@ std::vector<BagTopic> BagInfo(const std::string& file) {
 BagCloud ReadBagCloud(const std::string& file, const BagOptions& o) {
   const std::vector<BagTopic> topics = BagInfo(file);
   return Guard(file, [&] {
+    CheckBagStructure(file);
     rosbag::Bag bag;
     bag.open(file, rosbag::bagmode::Read);
     const TfTree tf = ReadTf(bag);
@@ -330,6 +490,7 @@ BagCloud ReadBagCloud(const std::string& file, const BagOptions& o) {
 DepthFrame ReadBagDepth(const std::string& file, const BagOptions& o) {
   const std::vector<BagTopic> topics = BagInfo(file);
   return Guard(file, [&] {
+    CheckBagStructure(file);
     rosbag::Bag bag;
     bag.open(file, rosbag::bagmode::Read);
     const TfTree tf = ReadTf(bag);

@@ -15,6 +15,8 @@ cropsim_test(datasets_reader_mutation_test SOURCES reader_mutation_test.cpp muta
 target_include_directories(datasets_reader_mutation_test SYSTEM PRIVATE /usr/include/pluginlib
   /usr/include/class_loader /usr/include/rcpputils /usr/include/rcutils /usr/include/ament_index_cpp)
 set_target_properties(datasets_reader_mutation_test PROPERTIES CXX_STANDARD 17)
+target_compile_definitions(datasets_reader_mutation_test PRIVATE
+  CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The long run (not in ctest): a million mutated inputs per reader for the manifest and PLY;
 # 200 000 per seed file for PCD (3 seeds) and bags (2 seeds): a million more.
 add_custom_target(datasets_mutation_long

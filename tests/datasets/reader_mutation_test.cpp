@@ -327,5 +327,20 @@ TEST_F(ReaderMutation, BagReaderReadsOrRefusesEveryInput) {
   EXPECT_GT(c.refused, 0);
 }
 
+// The input the mutation test found (seed 20, after 50 000 inputs): an index entry pointing
+// past its chunk made rosbag read beyond its buffer and crash; now refused by name.
+TEST(BagRegression, IndexEntryOutsideItsChunkIsRefused) {
+  const std::string file =
+      std::string(CROPSIM_SOURCE_DIR) + "/tests/datasets/data/mutated-index-past-chunk.bag";
+  std::string message;
+  try {
+    BagInfo(file);
+  } catch (const InputError& e) {
+    message = e.what();
+  }
+  EXPECT_NE(message.find(file + ": not a readable ROS 1 bag"), std::string::npos) << message;
+  EXPECT_NE(message.find("index record"), std::string::npos) << message;
+}
+
 }  // namespace
 }  // namespace cropsim::datasets
