@@ -187,8 +187,9 @@ bool StageLook(TrialRun& r) {
   LookWatch watch;
   if (r.video) {
     const CameraConfig camera = sim::FindCamera(r.s, r.s.look.camera);
-    r.video->SetTitle("cropsim trial: " + r.s.crop.preset + ", planner " + r.s.planner_name +
-                      ", " + r.s.stem_estimate.mode + ": looking with '" + camera.name + "' (" + camera.noise + ")");
+    r.video->SetTitle("cropsim trial: " + r.s.crop.preset + ", planner " + r.s.planner_name + ", " +
+                      r.s.stem_estimate.mode + ": looking with '" + camera.name + "' (" +
+                      camera.noise + ")");
     const Eigen::Vector3d p_W_target = LookTarget(r.s, r.scene);
     std::vector<Eigen::Vector3d> cameras;
     if (camera.mount == "eye_in_hand")
