@@ -278,7 +278,13 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
         md << (li ? "; " : " ") << est[li] << " " << Fmt(n ? 100.0 * k / n : NAN, "%.0f") << " % ("
            << Fmt(100 * w.lo, "%.0f") << "–" << Fmt(100 * w.hi, "%.0f") << ", n = " << n << ")";
         if (li) {
+          // On its own pairs: a level measured on fewer strata (an `exclude`) is compared
+          // with the baseline on those strata only.
           const PairedComparison c = Compare(rows, estimate, est[li], est[0], {{planner, pl}});
+          if (c.pairs != n ||
+              c.pairs != success({{planner, pl}, {estimate, est[0]}}, nullptr).second)
+            md << ", against " << Fmt(100 * c.baseline_rate, "%.0f") << " % on the same " << c.pairs
+               << " plants";
           md << ", " << DifferencePhrase(c);
           const double d = Detectable(c);
           detect_lo = std::min(detect_lo, d);
@@ -315,7 +321,11 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
           md << "| " << cr << " | " << pl << " |";
           for (size_t li = 0; li < est.size(); ++li) {
             const auto [k, n] = success({{crop, cr}, {planner, pl}, {estimate, est[li]}}, nullptr);
-            md << " " << Fmt(n ? 100.0 * k / n : NAN, "%.0f") << " %";
+            if (n == 0) {  // left out of the cross product
+              md << " — |";
+              continue;
+            }
+            md << " " << Fmt(100.0 * k / n, "%.0f") << " %";
             if (li) {
               const PairedComparison c =
                   Compare(rows, estimate, est[li], est[0], {{crop, cr}, {planner, pl}});

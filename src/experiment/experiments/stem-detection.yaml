@@ -6,7 +6,7 @@
 # plant luck. The report opens with the answer in numbers.
 name: stem-detection
 seed: 2026
-trials_per_cell: 24
+trials_per_cell: 40
 scenario:
   # The injected control at the strength perception measured with the D435: fitted (the
   # report's "Perception's stem error, fitted" table, FitStemErrorModel, row "all crops,
@@ -41,7 +41,7 @@ factors:
     levels: [front, behind]
 # Fewer cells before fewer trials: the camera without noise is measured in the lab only (its
 # contrast with the D435 there isolates the sensor noise); the greenhouse runs the realistic
-# sensor. Each planner then has 96 pairs for the D435 against perfect knowledge (48 for the
+# sensor. Each planner then has 160 pairs for the D435 against perfect knowledge (80 for the
 # noise-free camera).
 exclude:
   - {crop: greenhouse, stem estimate: [perceived, none]}
