@@ -52,6 +52,7 @@ add_library(cropsim_sim
   world_arm.cpp
   world_contacts.cpp
   world_render.cpp
+  bullet_ray_reference.cpp
   depth_camera.cpp
   depth_camera_noise.cpp
   camera_rig.cpp

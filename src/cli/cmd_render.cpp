@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/random.h"
 #include "core/scenario.h"
+#include "sim/bullet_ray_reference.h"
 #include "sim/camera_rig.h"
 #include "sim/depth_camera.h"
 #include "sim/execution.h"
@@ -165,8 +166,75 @@ void Bench(const BenchArgs& a) {
       naive_label[k] = hit.label;
     }
   const double naive_ms = 1e3 * (CpuNow() - t);
-  // Depth difference where both saw the same part. Bullet's leaf is a 2 mm box, ours the
-  // blade's mid-plane (1 mm apart) with a lanceolate outline: leaves are reported apart.
+
+  // Accuracy: Bullet's ray test on exactly the geometry we render (see bullet_ray_reference.h).
+  double tb = CpuNow();
+  const sim::BulletRayReference exact(g);
+  const double exact_build_ms = 1e3 * (CpuNow() - tb);
+  std::vector<double> exact_z(f.depth_m.size(), NAN);
+  std::vector<uint32_t> exact_label(f.depth_m.size(), 0);
+  tb = CpuNow();
+  for (int v = 0; v < K.height; ++v)
+    for (int u = 0; u < K.width; ++u) {
+      const Eigen::Vector3d d_W = X_WC.linear() * K.Ray(u, v);
+      const sim::BulletRayReference::Hit hit = exact.RayTest(o, o + K.far_m * d_W);
+      const size_t k = static_cast<size_t>(v) * K.width + u;
+      if (!hit.hit) continue;
+      const double z = (hit.p_W - o).dot(z_W);
+      if (z >= K.near_m && z <= K.far_m) exact_z[k] = z, exact_label[k] = hit.label.Code();
+    }
+  const double exact_ms = 1e3 * (CpuNow() - tb);
+  // A pixel is compared where both see the same primitive's part. Excluded, each for a
+  // checked reason: (a) within one pixel (8-neighbourhood) of a part boundary in either image,
+  // where a sub-pixel difference in outline (the blade's and the disc's polygons) decides which
+  // part, hence which depth, a neighbour shows; (b) incidence so grazing that the tube mesh's
+  // chord error / cos θ could exceed half the goal.
+  const double grazing_cos = exact.chord_error_m() / 5e-5;
+  const std::vector<float>& cos_theta = ours.cos_incidence();
+  double e_all = 0, e_kept = 0;
+  size_t e_k = 0;
+  int e_same = 0, e_kept_n = 0, e_boundary = 0, e_boundary_over = 0, e_grazing = 0, e_differ = 0;
+  std::array<double, kPartKindCount> e_kind{};
+  std::array<int, kPartKindCount> e_kind_n{};
+  auto boundary = [&](const std::vector<uint32_t>& labels, size_t k) {
+    const int u = static_cast<int>(k % K.width), v = static_cast<int>(k / K.width);
+    for (int dv = -1; dv <= 1; ++dv)
+      for (int du = -1; du <= 1; ++du) {
+        const int nu = u + du, nv = v + dv;
+        if (nu < 0 || nv < 0 || nu >= K.width || nv >= K.height) continue;
+        if (labels[static_cast<size_t>(nv) * K.width + nu] != labels[k]) return true;
+      }
+    return false;
+  };
+  for (size_t k = 0; k < exact_z.size(); ++k) {
+    const bool a_ok = std::isfinite(f.depth_m[k]), b_ok = std::isfinite(exact_z[k]);
+    if (!a_ok && !b_ok) continue;
+    if (!a_ok || !b_ok || f.labels[k] != exact_label[k]) {
+      ++e_differ;
+      continue;
+    }
+    const double dz = std::abs(f.depth_m[k] - exact_z[k]);
+    ++e_same;
+    e_all = std::max(e_all, dz);
+    if (boundary(f.labels, k) || boundary(exact_label, k)) {
+      ++e_boundary;
+      e_boundary_over += dz > 1e-4;
+      continue;
+    }
+    if (cos_theta[k] < grazing_cos) {
+      ++e_grazing;
+      continue;
+    }
+    ++e_kept_n;
+    const int kk = static_cast<int>(InstanceLabel::FromCode(f.labels[k]).kind);
+    e_kind[kk] = std::max(e_kind[kk], dz);
+    ++e_kind_n[kk];
+    if (dz >= e_kept) e_kept = dz, e_k = k;
+  }
+
+  // Shape differences: the simulation's own world, where Bullet's shapes are not ours.
+  // Bullet's leaf is a 2 mm box, ours the blade's mid-plane (1 mm apart) with a lanceolate
+  // outline: leaves are reported apart.
   double worst = 0, worst_leaf = 0;
   size_t worst_k = 0;
   std::array<double, kPartKindCount> kind_worst{}, kind_interior{};
@@ -218,6 +286,7 @@ void Bench(const BenchArgs& a) {
   };
   const double rays = static_cast<double>(K.width) * K.height;
   const double ours_ms = median(render_ms);
+  const InstanceLabel e_l = InstanceLabel::FromCode(f.labels[e_k]);
   std::cout << std::fixed << "render: greenhouse seed " << a.seed << ", observer camera " << K.width
             << "x" << K.height << ", " << g.primitives.size()
             << " primitives, one thread's CPU time, load average " << LoadAverage() << "\n"
@@ -229,22 +298,46 @@ void Bench(const BenchArgs& a) {
             << median(noisy_ms) << " ms   " << std::setprecision(1) << rays / median(noisy_ms) / 1e3
             << " Mrays/s   (goal: <= 15 ms)\n"
             << std::setprecision(2) << "  naive rayTest per pixel " << std::setw(9) << naive_ms
-            << " ms   " << std::setprecision(2) << rays / naive_ms / 1e3 << " Mrays/s\n"
+            << " ms   " << std::setprecision(2) << rays / naive_ms / 1e3
+            << " Mrays/s   (the simulation's own world)\n"
             << "  ratio naive / ours      " << std::setw(9) << std::setprecision(1)
             << naive_ms / ours_ms << " x   (goal: >= 30x)\n"
+            << "  accuracy: Bullet rayTest on the geometry we render (spheres and ellipsoids as "
+               "btSphereShape, tubes within "
+            << std::scientific << std::setprecision(0) << exact.chord_error_m() << " m, "
+            << exact.triangles() << " triangles; built in " << std::fixed << std::setprecision(0)
+            << exact_build_ms << " ms, " << exact_ms << " ms per frame)\n"
             << std::scientific << std::setprecision(2)
-            << "  largest |depth difference|, same part, not leaves: " << worst << " m over "
-            << same << " pixels (goal: <= 1e-4 m), at pixel (" << worst_k % K.width << ", "
-            << worst_k / K.width << ") on " << PartKindName(naive_label[worst_k].kind) << " "
+            << "    largest |depth difference|, same part: " << e_kept << " m over " << e_kept_n
+            << " pixels (goal: <= 1e-4 m), at pixel (" << e_k % K.width << ", " << e_k / K.width
+            << ") on " << PartKindName(e_l.kind) << " " << e_l.index << "\n"
+            << "    excluded: " << e_boundary
+            << " pixels within one pixel of a part boundary (either image; " << e_boundary_over
+            << " of them differ by more than 1e-4 m), " << e_grazing << " at incidence cos < "
+            << std::setprecision(2) << grazing_cos
+            << " (chord error / cos > 5e-5 m); with them: " << e_all << " m over " << e_same
+            << " pixels\n"
+            << "    pixels where the two see different parts or only one sees a surface: "
+            << e_differ << "\n    per part: largest |difference| / pixels:";
+  for (int i = 1; i < kPartKindCount; ++i)
+    if (e_kind_n[i] > 0)
+      std::cout << " " << PartKindName(static_cast<PartKind>(i)) << " " << e_kind[i] << " / "
+                << e_kind_n[i] << ";";
+  std::cout << "\n  shape differences (not renderer error): the simulation's own world, whose "
+               "Bullet shapes have rounded margins, a scaled multi-sphere fruit and a 2 mm box "
+               "leaf\n"
+            << "    largest |depth difference|, same part, not leaves: " << worst << " m over "
+            << same << " pixels, at pixel (" << worst_k % K.width << ", " << worst_k / K.width
+            << ") on " << PartKindName(naive_label[worst_k].kind) << " "
             << naive_label[worst_k].index << "\n"
-            << "  largest |depth difference| on leaves (2 mm box vs mid-plane blade): "
+            << "    largest |depth difference| on leaves (2 mm box vs mid-plane blade): "
             << worst_leaf << " m over " << same_leaf << " pixels\n"
-            << "  pixels where the two see different parts or only one sees a surface: " << differ
-            << " (leaf outlines: lanceolate vs box)\n  per part: largest |difference| (all; "
+            << "    pixels where the two see different parts or only one sees a surface: " << differ
+            << " (leaf outlines: lanceolate vs box)\n    per part: largest |difference| (all; "
                "interior pixels), pixels above 1e-4 m / pixels:\n";
   for (int i = 1; i < kPartKindCount; ++i)
     if (kind_pixels[i] > 0)
-      std::cout << "    " << std::setw(8) << PartKindName(static_cast<PartKind>(i)) << " "
+      std::cout << "    " << std::setw(10) << PartKindName(static_cast<PartKind>(i)) << " "
                 << kind_worst[i] << " m; " << kind_interior[i] << " m; " << kind_over[i] << " / "
                 << kind_pixels[i] << "\n";
 }
