@@ -188,6 +188,9 @@ class World {
     bool hit = false;
     Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
     InstanceLabel label;
+    /// Bullet's collision margin on the hit object's convex shapes [m]: a box or cylinder is
+    /// the true one shrunk by it and rounded by a sphere of it (a sphere or capsule is exact).
+    double margin_m = 0;
   };
   RayHit RayTest(const Eigen::Vector3d& from_W, const Eigen::Vector3d& to_W) const;
 

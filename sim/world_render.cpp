@@ -203,6 +203,9 @@ World::RayHit World::RayTest(const Eigen::Vector3d& from_W, const Eigen::Vector3
   hit.p_W = Ei(cb.m_hitPointWorld);
   const btCollisionObject* o = cb.m_collisionObject;
   const int i2 = o->getUserIndex2(), i3 = o->getUserIndex3();
+  hit.margin_m = o->getUserIndex() == kGround ? 0.0
+                 : o->getUserIndex() == kArm  ? kArmMargin_m
+                                              : kPlantMargin_m;
   switch (o->getUserIndex()) {
     case kGround:
       hit.label = {-1, PartKind::kGround, -1};

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -119,6 +120,31 @@ std::string LoadAverage() {
   return in >> one ? one : "unknown";
 }
 
+/// Signed distance [m] from p_W to Bullet's shape for a primitive of the simulation's world
+/// with collision margin m: a box or cylinder shrunk by m and rounded by a sphere of m; a
+/// sphere or capsule as is. NaN for the other shapes (Bullet's fruit and leaf differ anyway).
+double SdfBullet(const RenderPrimitive& p, const Eigen::Vector3d& p_W, double m) {
+  const Eigen::Vector3d q = p.X_WP.inverse() * p_W;
+  auto rounded = [m](const Eigen::VectorXd& d) {  // d: per-axis excess over the shrunk shape
+    return d.cwiseMax(0.0).norm() + std::min(d.maxCoeff(), 0.0) - m;
+  };
+  switch (p.shape) {
+    case PrimitiveShape::kBox:
+      return rounded(q.cwiseAbs() - (p.half_extents_m - Eigen::Vector3d::Constant(m)));
+    case PrimitiveShape::kCylinder:
+      return rounded(Eigen::Vector2d(std::hypot(q.x(), q.y()) - (p.radius_m - m),
+                                     std::abs(q.z()) - (0.5 * p.length_m - m)));
+    case PrimitiveShape::kSphere:
+      return q.norm() - p.radius_m;
+    case PrimitiveShape::kCapsule: {
+      const double h = 0.5 * p.length_m;
+      return (q - Eigen::Vector3d(0, 0, std::clamp(q.z(), -h, h))).norm() - p.radius_m;
+    }
+    default:
+      return NAN;
+  }
+}
+
 struct BenchArgs {
   uint64_t seed = 1;
   int repeats = 20;
@@ -154,6 +180,8 @@ void Bench(const BenchArgs& a) {
   const Eigen::Vector3d o = X_WC.translation(), z_W = X_WC.linear().col(2);
   std::vector<double> naive_z(f.depth_m.size(), NAN);
   std::vector<InstanceLabel> naive_label(f.depth_m.size());
+  std::vector<Eigen::Vector3d> naive_p(f.depth_m.size());
+  std::vector<double> naive_margin(f.depth_m.size(), 0);
   const double t = CpuNow();
   for (int v = 0; v < K.height; ++v)
     for (int u = 0; u < K.width; ++u) {
@@ -164,6 +192,7 @@ void Bench(const BenchArgs& a) {
       const double z = (hit.p_W - o).dot(z_W);
       if (z >= K.near_m && z <= K.far_m) naive_z[k] = z;
       naive_label[k] = hit.label;
+      naive_p[k] = hit.p_W, naive_margin[k] = hit.margin_m;
     }
   const double naive_ms = 1e3 * (CpuNow() - t);
 
@@ -232,12 +261,56 @@ void Bench(const BenchArgs& a) {
     if (dz >= e_kept) e_kept = dz, e_k = k;
   }
 
+  // Is Bullet's reported hit on its own shape? For stems, arm and gripper (boxes, cylinders,
+  // spheres, capsules) the rounded shape is known exactly: the distance from the hit point to
+  // the union of the object's shapes. A point more than 1e-4 m off it is Bullet's ray-cast
+  // error (its GJK-based cast), not geometry.
+  std::vector<double> off_shape(naive_z.size(), NAN);
+  {
+    std::map<uint32_t, std::vector<const RenderPrimitive*>> by_label;
+    for (const RenderPrimitive& p : g.primitives) by_label[p.label.Code()].push_back(&p);
+    for (size_t k = 0; k < naive_z.size(); ++k) {
+      const PartKind kd = naive_label[k].kind;
+      if (!std::isfinite(naive_z[k]) ||
+          (kd != PartKind::kStem && kd != PartKind::kArm && kd != PartKind::kGripper))
+        continue;
+      double sdf = INFINITY;
+      for (const RenderPrimitive* p : by_label[naive_label[k].Code()])
+        sdf = std::min(sdf, SdfBullet(*p, naive_p[k], naive_margin[k]));
+      off_shape[k] = std::abs(sdf);
+    }
+  }
+  int off_n = 0, off_checked = 0, over_off = 0, over_on = 0;
+  double off_worst = 0, on_worst = 0;
+  size_t off_k = 0;
+  for (size_t k = 0; k < off_shape.size(); ++k) {
+    if (!std::isfinite(off_shape[k])) continue;
+    ++off_checked;
+    if (off_shape[k] > 1e-4) ++off_n;
+    if (off_shape[k] > off_worst) off_worst = off_shape[k], off_k = k;
+  }
+
+  // The fruit: Bullet's body is a btMultiSphereShape (one unit sphere) scaled by the semi-axes
+  // S; its support point in a unit direction d is S d, which lies on the ellipsoid but is not
+  // its extreme point S² d / |S d|: in direction d it reaches d·S d, short of |S d|.
+  double fruit_short = 0;
+  for (const RenderPrimitive& p : g.primitives)
+    if (p.shape == PrimitiveShape::kEllipsoid)
+      for (int i = 0; i <= 1000; ++i)
+        for (int j = 0; j <= 2; ++j) {
+          const double t = 0.5 * M_PI * i / 1000;
+          Eigen::Vector3d d = Eigen::Vector3d::Zero();
+          d[j] = std::cos(t), d[(j + 1) % 3] = std::sin(t);
+          const Eigen::Vector3d Sd = p.semi_axes_m.cwiseProduct(d);
+          fruit_short = std::max(fruit_short, Sd.norm() - d.dot(Sd));
+        }
+
   // Shape differences: the simulation's own world, where Bullet's shapes are not ours.
   // Bullet's leaf is a 2 mm box, ours the blade's mid-plane (1 mm apart) with a lanceolate
   // outline: leaves are reported apart.
   double worst = 0, worst_leaf = 0;
   size_t worst_k = 0;
-  std::array<double, kPartKindCount> kind_worst{}, kind_interior{};
+  std::array<double, kPartKindCount> kind_worst{}, kind_interior{}, kind_interior_on{};
   std::array<int, kPartKindCount> kind_over{}, kind_pixels{};
   int same = 0, same_leaf = 0, differ = 0;
   for (size_t k = 0; k < naive_z.size(); ++k) {
@@ -258,6 +331,14 @@ void Bench(const BenchArgs& a) {
     const double dz = std::abs(f.depth_m[k] - naive_z[k]);
     const int kk = static_cast<int>(naive_label[k].kind);
     kind_worst[kk] = std::max(kind_worst[kk], dz);
+    if (std::isfinite(off_shape[k]) && dz > 1e-4) {
+      if (off_shape[k] > 1e-4) {
+        ++over_off;
+      } else {
+        ++over_on;
+        on_worst = std::max(on_worst, dz);
+      }
+    }
     kind_over[kk] += dz > 1e-4;
     // Interior: no 4-neighbour whose depth (ours) steps by more than 1 cm, nor a different
     // part there (silhouettes are where Bullet's rounded margins and ours part ways).
@@ -271,6 +352,8 @@ void Bench(const BenchArgs& a) {
         interior = false;
     }
     if (interior) kind_interior[kk] = std::max(kind_interior[kk], dz);
+    if (interior && !(off_shape[k] > 1e-4))
+      kind_interior_on[kk] = std::max(kind_interior_on[kk], dz);
     ++kind_pixels[kk];
     if (naive_label[k].kind == PartKind::kLeaf) {
       ++same_leaf;
@@ -323,23 +406,37 @@ void Bench(const BenchArgs& a) {
     if (e_kind_n[i] > 0)
       std::cout << " " << PartKindName(static_cast<PartKind>(i)) << " " << e_kind[i] << " / "
                 << e_kind_n[i] << ";";
-  std::cout << "\n  shape differences (not renderer error): the simulation's own world, whose "
-               "Bullet shapes have rounded margins, a scaled multi-sphere fruit and a 2 mm box "
-               "leaf\n"
-            << "    largest |depth difference|, same part, not leaves: " << worst << " m over "
-            << same << " pixels, at pixel (" << worst_k % K.width << ", " << worst_k / K.width
-            << ") on " << PartKindName(naive_label[worst_k].kind) << " "
-            << naive_label[worst_k].index << "\n"
-            << "    largest |depth difference| on leaves (2 mm box vs mid-plane blade): "
-            << worst_leaf << " m over " << same_leaf << " pixels\n"
-            << "    pixels where the two see different parts or only one sees a surface: " << differ
-            << " (leaf outlines: lanceolate vs box)\n    per part: largest |difference| (all; "
-               "interior pixels), pixels above 1e-4 m / pixels:\n";
+  std::cout
+      << "\n  shape differences (not renderer error): the simulation's own world, whose "
+         "Bullet shapes have rounded margins, a scaled multi-sphere fruit and a 2 mm box "
+         "leaf\n"
+      << "    largest |depth difference|, same part, not leaves: " << worst << " m over " << same
+      << " pixels, at pixel (" << worst_k % K.width << ", " << worst_k / K.width << ") on "
+      << PartKindName(naive_label[worst_k].kind) << " " << naive_label[worst_k].index
+      << ", where Bullet's hit lies " << off_shape[worst_k] << " m off its own shape\n"
+      << "    largest |depth difference| on leaves (2 mm box vs mid-plane blade): " << worst_leaf
+      << " m over " << same_leaf << " pixels\n"
+      << "    pixels where the two see different parts or only one sees a surface: " << differ
+      << " (leaf outlines: lanceolate vs box)\n"
+      << "    Bullet's hit on its own (margin-rounded) shape, stems, arm and gripper: " << off_n
+      << " of " << off_checked << " pixels lie more than 1e-4 m off it, up to " << off_worst
+      << " m at pixel (" << off_k % K.width << ", " << off_k / K.width << ") on "
+      << PartKindName(naive_label[off_k].kind) << " " << naive_label[off_k].index
+      << " (Bullet's convex ray-cast error)\n"
+      << "    of their same-part pixels differing from ours by more than 1e-4 m: " << over_off
+      << " are such off-shape hits, " << over_on
+      << " lie on the rounded shape (margin rounding at edges), up to " << on_worst
+      << " m\n    fruit: Bullet's scaled multi-sphere reaches, in direction d, d.S d instead of "
+         "the ellipsoid's |S d|: up to "
+      << fruit_short << " m short (the physics' fruit is not quite the ellipsoid we draw)\n"
+      << "    per part: largest |difference| (all; "
+         "interior pixels; interior pixels where Bullet's hit is on its shape), pixels above 1e-4 "
+         "m / pixels:\n";
   for (int i = 1; i < kPartKindCount; ++i)
     if (kind_pixels[i] > 0)
       std::cout << "    " << std::setw(10) << PartKindName(static_cast<PartKind>(i)) << " "
-                << kind_worst[i] << " m; " << kind_interior[i] << " m; " << kind_over[i] << " / "
-                << kind_pixels[i] << "\n";
+                << kind_worst[i] << " m; " << kind_interior[i] << " m; " << kind_interior_on[i]
+                << " m; " << kind_over[i] << " / " << kind_pixels[i] << "\n";
 }
 
 }  // namespace
