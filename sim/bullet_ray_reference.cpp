@@ -42,14 +42,17 @@ int Sides(double r, double e) {
 /// true surface; the faces are planar, so only the tube's curvature is approximated. Bullet's
 /// point-in-triangle test has a tolerance of 1e-4 of the triangle's |normal|² (its doubled
 /// area, squared): a sliver's plane counts as hit up to 1e-4 of its long edge beyond its short
-/// ones, so a 1.5 m long facet reached 0.15 mm past the tube's end. Facets are therefore cut
-/// to at most e / 1e-4 long.
+/// ones, so a 1.5 m long facet was hit 0.15 mm past the tube's end. Each facet column is one
+/// plane, so that slack matters only at the ends: the end rings are at most e / 1e-4 long.
 void Tube(double r, double h, double e, bool caps, Mesh* m) {
   const int n = Sides(r, e);
-  const int rings = std::max(1, static_cast<int>(std::ceil(2 * h / (e / 1e-4))));
+  const double end = e / 1e-4;
+  std::vector<double> z = {-h, h};
+  if (h > end) z = {-h, -h + end, h - end, h};
+  const int rings = static_cast<int>(z.size()) - 1;
   auto p = [&](int j, int i) {
     const double a = 2 * M_PI * j / n;
-    return Eigen::Vector3d(r * std::cos(a), r * std::sin(a), -h + 2 * h * i / rings);
+    return Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z[i]);
   };
   const Eigen::Vector3d top(0, 0, h), bottom(0, 0, -h);
   for (int j = 0; j < n; ++j) {
