@@ -7,8 +7,8 @@
 /// Bullet's ray test against a convex shape is a GJK cast. Measured here (margin 0, 20 000
 /// random rays each): btSphereShape within 1e-5 m of the sphere; but capsules, cylinders and
 /// boxes get hits centimetres to metres off the surface (the subsimplex cast, Bullet's
-/// default) or stop up to 1 mm short and miss most boxes (kF_UseGjkConvexCastRaytest). Its
-/// ray test against a triangle mesh is an exact ray–plane intersection (in double precision
+/// default), or 1 mm (capsules) to 2 cm off with most boxes missed (kF_UseGjkConvexCastRaytest).
+/// Its ray test against a triangle mesh is an exact ray–plane intersection (in double precision
 /// here). So each primitive becomes what Bullet intersects exactly:
 ///   sphere     btSphereShape;
 ///   ellipsoid  the unit btSphereShape, the ray mapped into the ellipsoid's scaled frame (an
@@ -18,11 +18,10 @@
 ///   box        12 triangles; leaf blade: its outline at 256 stations, both windings;
 ///   ground     a 2 km square of two triangles.
 /// Tubes are prisms inscribed in the cylinder with sagitta ≤ `chord_error_m`: the only
-/// approximation (a depth error ≤ chord_error_m / cos θ at incidence θ); polygonal outlines
-/// (discs, blades) move silhouettes by less than that, never depth. Back faces are filtered,
+/// approximation of depth (an error ≤ chord_error_m / cos θ at incidence θ); the polygonal
+/// outlines of discs and blades move silhouettes within their plane, never depth. Back faces are filtered,
 /// as the renderer counts entering hits only.
 #include <Eigen/Geometry>
-#include <limits>
 #include <memory>
 
 #include "core/render_geometry.h"
