@@ -266,21 +266,25 @@ void Bench(const BenchArgs& a) {
   // the union of the object's shapes. A point more than 1e-4 m off it is Bullet's ray-cast
   // error (its GJK-based cast), not geometry.
   std::vector<double> off_shape(naive_z.size(), NAN);
+  std::map<uint32_t, std::vector<const RenderPrimitive*>> by_label;
+  for (const RenderPrimitive& p : g.primitives) by_label[p.label.Code()].push_back(&p);
+  auto sdf_bullet = [&](const InstanceLabel& l, const Eigen::Vector3d& p_W, double margin) {
+    double sdf = INFINITY;  // to the union of the object's shapes
+    for (const RenderPrimitive* p : by_label[l.Code()])
+      sdf = std::min(sdf, SdfBullet(*p, p_W, margin));
+    return sdf;
+  };
   {
-    std::map<uint32_t, std::vector<const RenderPrimitive*>> by_label;
-    for (const RenderPrimitive& p : g.primitives) by_label[p.label.Code()].push_back(&p);
     for (size_t k = 0; k < naive_z.size(); ++k) {
       const PartKind kd = naive_label[k].kind;
       if (!std::isfinite(naive_z[k]) ||
           (kd != PartKind::kStem && kd != PartKind::kArm && kd != PartKind::kGripper))
         continue;
-      double sdf = INFINITY;
-      for (const RenderPrimitive* p : by_label[naive_label[k].Code()])
-        sdf = std::min(sdf, SdfBullet(*p, naive_p[k], naive_margin[k]));
-      off_shape[k] = std::abs(sdf);
+      off_shape[k] = std::abs(sdf_bullet(naive_label[k], naive_p[k], naive_margin[k]));
     }
   }
-  int off_n = 0, off_checked = 0, over_off = 0, over_on = 0;
+  int off_n = 0, off_checked = 0, over_off = 0, over_on = 0, over_on_rounded = 0;
+  double rest_dz = 0, rest_off = 0, rest_dz_cos = 0;  // the others: Bullet's hit near its shape
   double off_worst = 0, on_worst = 0;
   size_t off_k = 0;
   for (size_t k = 0; k < off_shape.size(); ++k) {
@@ -337,6 +341,17 @@ void Bench(const BenchArgs& a) {
       } else {
         ++over_on;
         on_worst = std::max(on_worst, dz);
+        // Ours hits the sharp shape; where it lies outside Bullet's rounded one, the ray
+        // crosses the edge rounding that Bullet trims.
+        const Eigen::Vector3d ray_W = X_WC.linear() * K.Ray(static_cast<double>(k % K.width),
+                                                            static_cast<double>(k / K.width));
+        if (sdf_bullet(naive_label[k], o + ours.ideal_depth()[k] * ray_W, naive_margin[k]) > 1e-6) {
+          ++over_on_rounded;
+        } else {
+          rest_dz = std::max(rest_dz, dz);
+          rest_off = std::max(rest_off, off_shape[k]);
+          rest_dz_cos = std::max(rest_dz_cos, dz * ours.cos_incidence()[k]);
+        }
       }
     }
     kind_over[kk] += dz > 1e-4;
@@ -424,9 +439,12 @@ void Bench(const BenchArgs& a) {
       << PartKindName(naive_label[off_k].kind) << " " << naive_label[off_k].index
       << " (Bullet's convex ray-cast error)\n"
       << "    of their same-part pixels differing from ours by more than 1e-4 m: " << over_off
-      << " are such off-shape hits, " << over_on
-      << " lie on the rounded shape (margin rounding at edges), up to " << on_worst
-      << " m\n    fruit: Bullet's scaled multi-sphere reaches, in direction d, d.S d instead of "
+      << " are such off-shape hits, " << over_on << " lie on the rounded shape, up to " << on_worst
+      << " m, " << over_on_rounded
+      << " of them where ours lies outside Bullet's rounded shape (the margin's edge rounding); "
+      << "the others differ by up to " << rest_dz << " m, times cos θ up to " << rest_dz_cos
+      << " m, with Bullet's hit up to " << rest_off << " m off its shape"
+      << "\n    fruit: Bullet's scaled multi-sphere reaches, in direction d, d.S d instead of "
          "the ellipsoid's |S d|: up to "
       << fruit_short << " m short (the physics' fruit is not quite the ellipsoid we draw)\n"
       << "    per part: largest |difference| (all; "
