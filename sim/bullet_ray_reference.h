@@ -19,8 +19,8 @@
 ///   ground     a 2 km square of two triangles.
 /// Tubes are prisms inscribed in the cylinder with sagitta ≤ `chord_error_m`: the only
 /// approximation of depth (an error ≤ chord_error_m / cos θ at incidence θ); the polygonal
-/// outlines of discs and blades move silhouettes within their plane, never depth. Back faces are filtered,
-/// as the renderer counts entering hits only.
+/// outlines of discs and blades move silhouettes within their plane, never depth. Back faces are
+/// filtered, as the renderer counts entering hits only.
 #include <Eigen/Geometry>
 #include <memory>
 
