@@ -2,6 +2,9 @@
 
 #include <fcntl.h>
 #include <unistd.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <atomic>
@@ -90,6 +93,23 @@ void CheckOutDir(const Experiment& e, const Shard& shard, const fs::path& dir,
                      "'; use another --out");
 }
 
+// A trial allocates and frees tens of MB (depth frames and their scratch, point clouds, the
+// Bullet world). With glibc's defaults each arena hands its freed top back to the kernel after
+// every trial and faults it in again, zeroed, in the next (about 1500 page faults per
+// perceived lab trial); on this kind of VM (shadow paging) a fault and the TLB flush of a trim
+// cost far more than the guest's sys time shows, and both threads' faults meet in the
+// hypervisor. Keeping freed memory in the arenas costs at most each worker's peak heap.
+void KeepFreedMemoryInArenas() {
+#ifdef __GLIBC__
+  static const bool done = [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum; also stops the dynamic threshold
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    return true;
+  }();
+  (void)done;
+#endif
+}
+
 bool IsRetried(const nlohmann::json& record) {
   const std::string outcome = record.value("outcome", "");
   return outcome == kInternalErrorOutcome || outcome == "error";  // "error": before schema 1.1
@@ -116,6 +136,7 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
                       const WorkerFactory& make_worker, const ScenarioValidator& validate) {
   const auto t0 = std::chrono::steady_clock::now();
   if (std::string why; !options.IsValid(&why)) throw InputError("sweep options: " + why);
+  KeepFreedMemoryInArenas();
   // Every cell's scenario is checked before anything is written: a bad factor path or level
   // fails now, not after an hour of trials.
   for (int c = 0; c < e.num_cells(); ++c) {
@@ -244,14 +265,19 @@ SweepSummary RunSweep(const Experiment& e, const SweepOptions& options,
                                      {"factors", spec.factors},
                                      {"record", std::move(record)}};
         const std::string text = line.dump() + "\n";
-        std::lock_guard<std::mutex> lock(write_mutex);
-        WriteAll(fd, text, rec_path.string());
-        ::fsync(fd);  // a record on disk survives a SIGKILL or power loss
-        ++finished;
-        ++done_total;
-        const std::string outcome = line["record"].value("outcome", "");
-        if (outcome == "harvested") ++harvested;
-        if (IsRetried(line["record"])) ++summary.internal_errors;
+        const bool is_harvested = line["record"].value("outcome", "") == "harvested";
+        const bool is_retried = IsRetried(line["record"]);
+        {
+          std::lock_guard<std::mutex> lock(write_mutex);
+          WriteAll(fd, text, rec_path.string());
+          ++finished;
+          ++done_total;
+          if (is_harvested) ++harvested;
+          if (is_retried) ++summary.internal_errors;
+        }
+        // A record on disk survives a SIGKILL or power loss. Outside the lock: a busy disk's
+        // fsync (tens of ms) then does not stall the other workers' records.
+        ::fsync(fd);
       }
     } catch (...) {
       std::lock_guard<std::mutex> lock(write_mutex);
