@@ -1,7 +1,9 @@
 // `cropsim bench sweep`: sweep throughput (trials per minute) in injected mode for both crop
 // presets and in perceived mode (looking, rendering, perception) on the lab preset, at 1 and
 // 2 worker threads, through the same runner and trial pipeline as `cropsim sweep` (records
-// are fsync'ed as in a real sweep).
+// are fsync'ed as in a real sweep). A last row measures the machine itself: how much faster
+// N threads of pure arithmetic run than one, the ceiling of every speed-up above.
+#include <chrono>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -45,6 +47,46 @@ experiment::Experiment BenchExperiment(const std::string& preset, const std::str
   return experiment::LoadExperimentString(text, "<bench sweep " + preset + " " + mode + ">");
 }
 
+// `iterations` rounds of register-only arithmetic (no memory, no locks): its time on N
+// threads against one is what the machine (other processes, the hypervisor) leaves a sweep.
+double SpinSeconds(int threads, uint64_t iterations) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::thread> pool;
+  std::vector<double> sink(threads);
+  for (int t = 0; t < threads; ++t)
+    pool.emplace_back([&sink, t, iterations] {
+      double a = 1 + t, b = 0.5;
+      uint64_t x = 88172645463325252ull + t;
+      for (uint64_t i = 0; i < iterations; ++i) {
+        x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+        a = a * 0.999999 + static_cast<double>(x & 1023) * 1e-9;
+        b = b * 1.000001 - a * 1e-12;
+      }
+      sink[t] = a + b;
+    });
+  for (auto& t : pool) t.join();
+  volatile double keep = sink[0];
+  (void)keep;
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void PrintMachineReference(const std::vector<int>& thread_counts) {
+  // About 1 s per thread count: long enough to average over the scheduler's time slices.
+  uint64_t n = 1 << 20;
+  while (SpinSeconds(1, n) < 0.05) n *= 2;
+  n = static_cast<uint64_t>(n / SpinSeconds(1, n));  // iterations in about 1 s
+  double base_s = 0;
+  for (int threads : thread_counts) {
+    if (threads < 1) throw InputError("--threads " + std::to_string(threads) + " must be >= 1");
+    const double s = SpinSeconds(threads, n);
+    if (base_s == 0) base_s = s;
+    std::cout << std::left << std::setw(12) << "machine" << std::setw(11) << "arithmetic"
+              << std::setw(9) << threads << std::setw(8) << "-" << std::setw(10) << std::fixed
+              << std::setprecision(2) << s << std::setw(15) << "-" << std::setprecision(2)
+              << threads * base_s / (thread_counts.front() * s) << "x\n";
+  }
+}
+
 void Run(const BenchSweepArgs& a) {
   namespace fs = std::filesystem;
   const fs::path tmp =
@@ -82,6 +124,7 @@ void Run(const BenchSweepArgs& a) {
     }
   }
   fs::remove_all(tmp);
+  PrintMachineReference(a.threads);
 }
 
 }  // namespace

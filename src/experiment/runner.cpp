@@ -95,10 +95,10 @@ void CheckOutDir(const Experiment& e, const Shard& shard, const fs::path& dir,
 
 // A trial allocates and frees tens of MB (depth frames and their scratch, point clouds, the
 // Bullet world). With glibc's defaults each arena hands its freed top back to the kernel after
-// every trial and faults it in again, zeroed, in the next (about 1500 page faults per
-// perceived lab trial); on this kind of VM (shadow paging) a fault and the TLB flush of a trim
-// cost far more than the guest's sys time shows, and both threads' faults meet in the
-// hypervisor. Keeping freed memory in the arenas costs at most each worker's peak heap.
+// every trial and faults it in again, zeroed, in the next: about 1500 page faults per
+// perceived lab trial. On this kind of VM a fault costs ~10 µs of CPU, and two threads'
+// faults slow each other (1.3× the fault rate of one thread where arithmetic gets 1.6×).
+// Keeping freed memory in the arenas costs at most each worker's peak heap.
 void KeepFreedMemoryInArenas() {
 #ifdef __GLIBC__
   static const bool done = [] {
