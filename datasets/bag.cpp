@@ -15,6 +15,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -45,11 +46,12 @@ class BagStructure {
  public:
   explicit BagStructure(const std::string& file) : file_(file) {}
   void Check() {
-    std::ifstream in(file_, std::ios::binary);
+    // One read into a buffer of the file's size (a stringstream copied it twice, growing).
+    std::ifstream in(file_, std::ios::binary | std::ios::ate);
     if (!in) Bad("cannot open");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    bytes_ = ss.str();
+    bytes_.resize(static_cast<size_t>(std::max<std::streamoff>(0, in.tellg())));
+    in.seekg(0);
+    if (!in.read(bytes_.data(), static_cast<std::streamsize>(bytes_.size()))) Bad("cannot read");
     static const std::string kMagic = "#ROSBAG V2.0\n";
     if (bytes_.compare(0, kMagic.size(), kMagic) != 0) Bad("no '#ROSBAG V2.0' magic line");
     std::set<uint64_t> starts, chunks;
@@ -103,13 +105,13 @@ class BagStructure {
   [[noreturn]] void Bad(const std::string& what) const {
     throw InputError(file_ + ": not a readable ROS 1 bag (corrupt or truncated?): " + what);
   }
-  uint32_t ReadU32(const std::string& b, uint64_t at, const std::string& where) const {
+  uint32_t ReadU32(std::string_view b, uint64_t at, const std::string& where) const {
     if (at + 4 > b.size()) Bad(where + " runs past the end");
     uint32_t v;
     std::memcpy(&v, b.data() + at, 4);
     return v;
   }
-  Record ReadRecord(const std::string& b, uint64_t at, const std::string& where) const {
+  Record ReadRecord(std::string_view b, uint64_t at, const std::string& where) const {
     Record r;
     const uint64_t header_len = ReadU32(b, at, where);
     const uint64_t h = at + 4;
@@ -117,10 +119,10 @@ class BagStructure {
     for (uint64_t f = h; f < h + header_len;) {
       const uint64_t len = ReadU32(b, f, where);
       if (f + 4 + len > h + header_len) Bad(where + ": a header field runs past the header");
-      const std::string field = b.substr(f + 4, len);
+      const std::string_view field = b.substr(f + 4, len);
       const size_t eq = field.find('=');
-      if (eq == std::string::npos) Bad(where + ": a header field without '='");
-      r.fields[field.substr(0, eq)] = field.substr(eq + 1);
+      if (eq == std::string_view::npos) Bad(where + ": a header field without '='");
+      r.fields[std::string(field.substr(0, eq))] = std::string(field.substr(eq + 1));
       f += 4 + len;
     }
     r.data_len = ReadU32(b, h + header_len, where);
@@ -154,23 +156,26 @@ class BagStructure {
     if (!r.fields.count("compression")) Bad(where + " has no compression field");
     const std::string& compression = r.fields.at("compression");
     if (size > (1u << 30)) Bad(where + " claims " + std::to_string(size) + " bytes");
-    std::string chunk;
+    std::string_view chunk;  // an uncompressed chunk is read where it lies
+    std::string decompressed;
     if (compression == "none") {
       if (r.data_len != size) Bad(where + ": size and data length disagree");
-      chunk = bytes_.substr(r.data, r.data_len);
+      chunk = std::string_view(bytes_).substr(r.data, r.data_len);
     } else if (compression == "lz4" || compression == "bz2") {
-      chunk.resize(size);
-      std::string input = bytes_.substr(r.data, r.data_len);
+      decompressed.resize(size);
+      // Both decompressors take a non-const input pointer but only read it.
+      char* input = const_cast<char*>(bytes_.data() + r.data);
+      const auto input_len = static_cast<unsigned>(r.data_len);
       unsigned int out = size;
-      const bool ok =
-          compression == "lz4"
-              ? roslz4_buffToBuffDecompress(input.data(), static_cast<unsigned>(input.size()),
-                                            chunk.data(), &out) == ROSLZ4_OK
-              : BZ2_bzBuffToBuffDecompress(chunk.data(), &out, input.data(),
-                                           static_cast<unsigned>(input.size()), 0, 0) == BZ_OK;
+      const bool ok = compression == "lz4"
+                          ? roslz4_buffToBuffDecompress(input, input_len, decompressed.data(),
+                                                        &out) == ROSLZ4_OK
+                          : BZ2_bzBuffToBuffDecompress(decompressed.data(), &out, input, input_len,
+                                                       0, 0) == BZ_OK;
       if (!ok || out != size)
         Bad(where + ": does not decompress (" + compression + ") to its " + std::to_string(size) +
             " bytes");
+      chunk = decompressed;
     } else {
       Bad(where + ": unknown compression '" + compression.substr(0, 20) + "'");
     }
@@ -187,8 +192,6 @@ class BagStructure {
   std::string file_;
   std::string bytes_;
 };
-
-void CheckBagStructure(const std::string& file) { BagStructure(file).Check(); }
 
 Eigen::Isometry3d ToIsometry(const geometry_msgs::Transform& t) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
@@ -303,39 +306,6 @@ TfTree ReadTf(rosbag::Bag& bag) {
   return tree;
 }
 
-/// The index-th message of `topic`; throws naming the topics there are if it has none.
-rosbag::MessageInstance NthMessage(rosbag::View& view, const std::string& file,
-                                   const std::string& topic, int index,
-                                   const std::vector<BagTopic>& topics) {
-  int k = 0;
-  for (const rosbag::MessageInstance& m : view)
-    if (k++ == index) return m;
-  std::ostringstream out;
-  if (k == 0) {
-    out << file << ": no topic '" << topic << "' (the bag has:";
-    for (const auto& t : topics) out << " " << t.topic << " [" << t.type << "]";
-    out << ")";
-  } else {
-    out << file << ": topic '" << topic << "' has " << k << " messages; index " << index
-        << " does not exist";
-  }
-  throw InputError(out.str());
-}
-
-/// Message `index` of `topic` as a Msg; an error naming the file, topic and both types if it
-/// is another type.
-template <typename Msg>
-boost::shared_ptr<Msg> ReadMessage(rosbag::Bag& bag, const std::string& file,
-                                   const std::string& topic, int index,
-                                   const std::vector<BagTopic>& topics, const char* type) {
-  rosbag::View view(bag, rosbag::TopicQuery(topic));
-  const rosbag::MessageInstance m = NthMessage(view, file, topic, index, topics);
-  auto msg = m.instantiate<Msg>();
-  if (!msg)
-    throw InputError(file + ": topic '" + topic + "' is " + m.getDataType() + ", expected " + type);
-  return msg;
-}
-
 double FieldValue(const uint8_t* p, uint8_t datatype, bool big) {
   uint8_t b[8];
   const int n =
@@ -385,14 +355,70 @@ double FieldValue(const uint8_t* p, uint8_t datatype, bool big) {
 
 }  // namespace
 
-std::vector<BagTopic> BagInfo(const std::string& file) {
-  return Guard(file, [&] {
-    CheckBagStructure(file);
-    rosbag::Bag bag;
-    bag.open(file, rosbag::bagmode::Read);
+struct Bag::Impl {
+  std::string file;
+  rosbag::Bag bag;
+  std::optional<TfTree> tf;  // read on the first message that needs placing
+
+  /// Every topic and its type, from the bag's connection records (no message is read).
+  std::vector<std::pair<std::string, std::string>> Connections() {
+    std::set<std::pair<std::string, std::string>> out;
+    rosbag::View view(bag);
+    for (const rosbag::ConnectionInfo* c : view.getConnections())
+      out.emplace(c->topic, c->datatype);
+    return {out.begin(), out.end()};
+  }
+  const TfTree& Tf() {
+    if (!tf) tf = ReadTf(bag);
+    return *tf;
+  }
+  /// Message `index` of `topic` as a Msg; an error naming the file and the topics there are if
+  /// the topic has no such message, or both types if it is another type.
+  template <typename Msg>
+  boost::shared_ptr<Msg> Read(const std::string& topic, int index, const char* type) {
+    rosbag::View view(bag, rosbag::TopicQuery(topic));
+    int k = 0;
+    for (const rosbag::MessageInstance& m : view) {
+      if (k++ != index) continue;
+      auto msg = m.instantiate<Msg>();
+      if (!msg)
+        throw InputError(file + ": topic '" + topic + "' is " + m.getDataType() + ", expected " +
+                         type);
+      return msg;
+    }
+    std::ostringstream out;
+    if (k == 0) {
+      out << file << ": no topic '" << topic << "' (the bag has:";
+      for (const auto& [name, datatype] : Connections())
+        out << " " << name << " [" << datatype << "]";
+      out << ")";
+    } else {
+      out << file << ": topic '" << topic << "' has " << k << " messages; index " << index
+          << " does not exist";
+    }
+    throw InputError(out.str());
+  }
+  std::string Where(const BagOptions& o) const {
+    return file + ": " + o.topic + " message " + std::to_string(o.index);
+  }
+};
+
+Bag::Bag(const std::string& file) : impl_(std::make_unique<Impl>()) {
+  impl_->file = file;
+  Guard(file, [&] {
+    BagStructure(file).Check();
+    impl_->bag.open(file, rosbag::bagmode::Read);
+  });
+}
+Bag::~Bag() = default;
+Bag::Bag(Bag&&) noexcept = default;
+Bag& Bag::operator=(Bag&&) noexcept = default;
+
+std::vector<BagTopic> Bag::Info() {
+  return Guard(impl_->file, [&] {
     std::map<std::string, BagTopic> topics;
     std::map<std::string, std::set<std::string>> frames;
-    rosbag::View view(bag);
+    rosbag::View view(impl_->bag);
     for (const rosbag::MessageInstance& m : view) {
       BagTopic& t = topics[m.getTopic()];
       t.topic = m.getTopic();
@@ -417,16 +443,20 @@ std::vector<BagTopic> BagInfo(const std::string& file) {
   });
 }
 
-BagCloud ReadBagCloud(const std::string& file, const BagOptions& o) {
-  const std::vector<BagTopic> topics = BagInfo(file);
-  return Guard(file, [&] {
-    CheckBagStructure(file);
-    rosbag::Bag bag;
-    bag.open(file, rosbag::bagmode::Read);
-    const TfTree tf = ReadTf(bag);
-    const auto cloud = ReadMessage<sensor_msgs::PointCloud2>(bag, file, o.topic, o.index, topics,
-                                                             "sensor_msgs/PointCloud2");
-    const std::string where = file + ": " + o.topic + " message " + std::to_string(o.index);
+std::string Bag::TopicType(const std::string& topic) const {
+  return Guard(impl_->file, [&] {
+    for (const auto& [name, type] : impl_->Connections())
+      if (name == topic) return type;
+    return std::string();
+  });
+}
+
+BagCloud Bag::Cloud(const BagOptions& o) {
+  Impl& b = *impl_;
+  return Guard(b.file, [&] {
+    const auto cloud =
+        b.Read<sensor_msgs::PointCloud2>(o.topic, o.index, "sensor_msgs/PointCloud2");
+    const std::string where = b.Where(o);
     int ix = -1, iy = -1, iz = -1, irgb = -1;
     for (int i = 0; i < static_cast<int>(cloud->fields.size()); ++i) {
       const auto& f = cloud->fields[i];
@@ -457,7 +487,7 @@ BagCloud ReadBagCloud(const std::string& file, const BagOptions& o) {
                        " bytes, fewer than width × height × point_step say");
     const double t = cloud->header.stamp.toSec();
     const Eigen::Isometry3d X_WS =
-        tf.Lookup(o.fixed_frame, cloud->header.frame_id, t, o.tf_tolerance_s, file);
+        b.Tf().Lookup(o.fixed_frame, cloud->header.frame_id, t, o.tf_tolerance_s, b.file);
     BagCloud out;
     out.stamp_s = t;
     out.frame_id = cloud->header.frame_id;
@@ -487,20 +517,14 @@ BagCloud ReadBagCloud(const std::string& file, const BagOptions& o) {
   });
 }
 
-DepthFrame ReadBagDepth(const std::string& file, const BagOptions& o) {
-  const std::vector<BagTopic> topics = BagInfo(file);
-  return Guard(file, [&] {
-    CheckBagStructure(file);
-    rosbag::Bag bag;
-    bag.open(file, rosbag::bagmode::Read);
-    const TfTree tf = ReadTf(bag);
-    const auto image =
-        ReadMessage<sensor_msgs::Image>(bag, file, o.topic, o.index, topics, "sensor_msgs/Image");
-    const std::string where = file + ": " + o.topic + " message " + std::to_string(o.index);
+DepthFrame Bag::Depth(const BagOptions& o) {
+  Impl& b = *impl_;
+  return Guard(b.file, [&] {
+    const auto image = b.Read<sensor_msgs::Image>(o.topic, o.index, "sensor_msgs/Image");
+    const std::string where = b.Where(o);
     std::string info_topic = o.camera_info_topic;
     if (info_topic.empty()) info_topic = o.topic.substr(0, o.topic.rfind('/') + 1) + "camera_info";
-    const auto info = ReadMessage<sensor_msgs::CameraInfo>(bag, file, info_topic, 0, topics,
-                                                           "sensor_msgs/CameraInfo");
+    const auto info = b.Read<sensor_msgs::CameraInfo>(info_topic, 0, "sensor_msgs/CameraInfo");
     DepthFrame f;
     CameraIntrinsics& K = f.intrinsics;
     K.width = static_cast<int>(info->width);
@@ -510,7 +534,7 @@ DepthFrame ReadBagDepth(const std::string& file, const BagOptions& o) {
     K.cx = info->K[2];
     K.cy = info->K[5];
     if (const std::string why = K.Validate(); !why.empty())
-      throw InputError(file + ": " + info_topic + ": " + why);
+      throw InputError(b.file + ": " + info_topic + ": " + why);
     if (static_cast<int>(image->width) != K.width || static_cast<int>(image->height) != K.height)
       throw InputError(where + ": image is " + std::to_string(image->width) + "x" +
                        std::to_string(image->height) + " px but " + info_topic + " says " +
@@ -536,9 +560,14 @@ DepthFrame ReadBagDepth(const std::string& file, const BagOptions& o) {
                                       : std::numeric_limits<float>::quiet_NaN();
       }
     f.time_s = image->header.stamp.toSec();
-    f.X_WC = tf.Lookup(o.fixed_frame, image->header.frame_id, f.time_s, o.tf_tolerance_s, file);
+    f.X_WC =
+        b.Tf().Lookup(o.fixed_frame, image->header.frame_id, f.time_s, o.tf_tolerance_s, b.file);
     return f;
   });
 }
+
+std::vector<BagTopic> BagInfo(const std::string& file) { return Bag(file).Info(); }
+BagCloud ReadBagCloud(const std::string& file, const BagOptions& o) { return Bag(file).Cloud(o); }
+DepthFrame ReadBagDepth(const std::string& file, const BagOptions& o) { return Bag(file).Depth(o); }
 
 }  // namespace cropsim::datasets

@@ -5,6 +5,7 @@
 /// (a missing topic, a cloud without x/y/z, a transform not available at a stamp, a corrupt
 /// or truncated bag).
 #include <Eigen/Geometry>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -38,8 +39,30 @@ struct BagCloud {
   double stamp_s = 0;
   std::string frame_id;
 };
+/// One bag, opened once: its structure is checked as it opens (a corrupt bag is refused
+/// before rosbag reads it) and its /tf tree is read at most once, however many messages are
+/// read from it. Every method throws InputError naming the file.
+class Bag {
+ public:
+  explicit Bag(const std::string& file);
+  ~Bag();
+  Bag(Bag&&) noexcept;
+  Bag& operator=(Bag&&) noexcept;
+  /// Topics, types, counts and frames (reads every message: for `cropsim bag info`).
+  std::vector<BagTopic> Info();
+  /// The type of `topic` ("" if the bag has no such topic), from the connections alone.
+  std::string TopicType(const std::string& topic) const;
+  BagCloud Cloud(const BagOptions& options);
+  /// A depth image (16UC1 in mm or 32FC1 in m) with its CameraInfo, as a frame with X_WC.
+  DepthFrame Depth(const BagOptions& options);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// One message from a bag opened for it alone.
 BagCloud ReadBagCloud(const std::string& file, const BagOptions& options);
-/// A depth image (16UC1 in mm or 32FC1 in m) with its CameraInfo, as a frame with X_WC.
 DepthFrame ReadBagDepth(const std::string& file, const BagOptions& options);
 
 }  // namespace cropsim::datasets

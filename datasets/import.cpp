@@ -482,13 +482,11 @@ Dataset OpenInput(const std::string& path, const InputOptions& o) {
                     {"topic", b.topic},
                     {"fixed_frame", b.fixed_frame},
                     {"index", b.index}};
-    std::string type;
-    for (const BagTopic& t : BagInfo(path))
-      if (t.topic == b.topic) type = t.type;
-    if (type == "sensor_msgs/Image") {
-      d.frames.push_back(ReadBagDepth(path, b));
+    Bag bag(path);  // checked and opened once for the type and the message
+    if (bag.TopicType(b.topic) == "sensor_msgs/Image") {
+      d.frames.push_back(bag.Depth(b));
     } else {
-      BagCloud c = ReadBagCloud(path, b);
+      BagCloud c = bag.Cloud(b);
       if (c.points.empty()) throw InputError(path + ": " + b.topic + ": the cloud has no points");
       d.cloud_points = std::move(c.points);
       d.cloud_origin_W = c.origin_W;

@@ -217,5 +217,33 @@ TEST_F(BagFixture, BadBagsAreRefusedNamingTheFile) {
             std::string::npos);
 }
 
+// One Bag opened once serves the type look-up, the cloud and the depth image (as `cropsim
+// perceive` and `replay` use it), with the same results as a bag opened for each.
+TEST_F(BagFixture, OneOpenBagReadsTypeCloudAndDepth) {
+  const std::string file = WriteBag("one.bag");
+  Bag bag(file);
+  EXPECT_EQ(bag.TopicType("/camera/points"), "sensor_msgs/PointCloud2");
+  EXPECT_EQ(bag.TopicType("/camera/depth/image"), "sensor_msgs/Image");
+  EXPECT_EQ(bag.TopicType("/nope"), "");
+  BagOptions o;
+  o.topic = "/camera/points";
+  const BagCloud c = bag.Cloud(o), alone = ReadBagCloud(file, o);
+  ASSERT_EQ(c.points.size(), alone.points.size());
+  ASSERT_GT(c.points.size(), 1000u);
+  EXPECT_EQ(c.points[1000].p, alone.points[1000].p);
+  o.topic = "/camera/depth/image";
+  const DepthFrame f = bag.Depth(o);
+  EXPECT_LT((f.X_WC.matrix() - frame.X_WC.matrix()).norm(), 1e-9);
+  o.topic = "/nope";
+  const std::string e = ErrorOf([&] { bag.Cloud(o); });
+  EXPECT_NE(e.find(file + ": no topic '/nope' (the bag has:"), std::string::npos) << e;
+  EXPECT_NE(e.find("/camera/points [sensor_msgs/PointCloud2]"), std::string::npos) << e;
+  o.topic = "/camera/depth/camera_info";
+  EXPECT_NE(ErrorOf([&] {
+              bag.Cloud(o);
+            }).find("is sensor_msgs/CameraInfo, expected sensor_msgs/PointCloud2"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace cropsim::datasets

@@ -19,6 +19,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
@@ -302,12 +303,18 @@ TEST_F(ReaderMutation, BagReaderReadsOrRefusesEveryInput) {
         if (!refused++) first = e.what();
       }
     };
-    attempt([&] { BagInfo(f); });
-    BagOptions o;
-    o.topic = "/camera/points";
-    attempt([&] { ReadBagCloud(f, o); });
-    o.topic = "/camera/depth/image";
-    attempt([&] { ReadBagDepth(f, o); });
+    // One open as `cropsim perceive` does it: the structure checked once, then each reader.
+    std::optional<Bag> bag;
+    attempt([&] { bag.emplace(f); });
+    if (bag) {
+      attempt([&] { bag->Info(); });
+      BagOptions o;
+      o.topic = "/camera/points";
+      attempt([&] { bag->TopicType(o.topic); });
+      attempt([&] { bag->Cloud(o); });
+      o.topic = "/camera/depth/image";
+      attempt([&] { bag->Depth(o); });
+    }
     if (refused) throw InputError(first);
   };
   Counts c;
