@@ -17,12 +17,10 @@ target_include_directories(datasets_reader_mutation_test SYSTEM PRIVATE /usr/inc
 set_target_properties(datasets_reader_mutation_test PROPERTIES CXX_STANDARD 17)
 target_compile_definitions(datasets_reader_mutation_test PRIVATE
   CROPSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-# The long run (not in ctest): a million mutated inputs per reader for the manifest and PLY;
-# 200 000 per seed file for PCD (3 seeds) and bags (2 seeds): a million more.
+# The long run (not in ctest): tools/fuzz-readers [INPUTS_PER_READER] (default 200 000 for each
+# of the manifest, perceived-scene, PLY, PCD and bag readers: a million in all).
 add_custom_target(datasets_mutation_long
-  COMMAND ${CMAKE_COMMAND} -E env CROPSIM_MUTATIONS=1000000 $<TARGET_FILE:datasets_mutation_test>
-  COMMAND ${CMAKE_COMMAND} -E env CROPSIM_MUTATIONS=200000
-          $<TARGET_FILE:datasets_reader_mutation_test>
+  COMMAND ${CMAKE_COMMAND} -E env CROPSIM_FUZZ_NO_BUILD=1 ${PROJECT_SOURCE_DIR}/tools/fuzz-readers
   DEPENDS datasets_mutation_test datasets_reader_mutation_test USES_TERMINAL)
 # ROS 1 bags written with the rosbag writer API (C++17: the ROS 1 message headers).
 cropsim_test(datasets_bag_test SOURCES bag_test.cpp LIBS cropsim::datasets cropsim::perception

@@ -1,6 +1,45 @@
 #include "mutation.h"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
 namespace cropsim::datasets::test {
+
+namespace {
+// For the crash handler (async-signal-safe: open, write and close only).
+const std::string* g_current = nullptr;
+char g_crash_file[512];
+
+void OnCrash(int sig) {
+  if (g_current) {
+    const int fd = ::open(g_crash_file, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      [[maybe_unused]] ssize_t n = ::write(fd, g_current->data(), g_current->size());
+      ::close(fd);
+    }
+  }
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);
+}
+}  // namespace
+
+void SaveInputOnCrash(const std::string& name) {
+  std::snprintf(g_crash_file, sizeof g_crash_file, "%s/cropsim-mutation-crash-%s.bin",
+                std::filesystem::temp_directory_path().c_str(), name.c_str());
+  for (int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL}) ::signal(sig, OnCrash);
+}
+
+void CurrentInput(const std::string* input) { g_current = input; }
+
+long MutationCount(long fallback) {
+  const char* env = std::getenv("CROPSIM_MUTATIONS");
+  return env ? std::atol(env) : fallback;
+}
 
 uint64_t Mutator::Next() {  // splitmix64
   uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);

@@ -1,24 +1,30 @@
-// The manifest and PLY readers under seeded mutations of valid inputs: every input either
-// parses or throws InputError; nothing crashes (run under ASan in CI). The default ctest run
-// does CROPSIM_MUTATIONS (20 000) per reader; the `datasets_mutation_long` target a million.
+// The manifest, PLY and perceived-scene (external detectors' output) readers under seeded
+// mutations of valid inputs: every input either reads or throws InputError; nothing crashes
+// (run under ASan in CI). The JSON readers get byte-level mutations of the text and, for every
+// other input, a structural one (a value replaced by another type or an extreme, a key
+// removed), which gets past the JSON parser into the readers' own checks. The default ctest
+// run does CROPSIM_MUTATIONS (20 000) per seed input; tools/fuzz-readers as many as it is told.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "core/error.h"
 #include "datasets/dataset.h"
+#include "datasets/external_detector.h"
 #include "datasets/import.h"
 #include "mutation.h"
 
 namespace cropsim::datasets {
 namespace {
 
-long Count() {
-  const char* env = std::getenv("CROPSIM_MUTATIONS");
-  return env ? std::atol(env) : 20000;
-}
+using nlohmann::json;
+
+long Count() { return test::MutationCount(20000); }
 
 std::string Slurp(const std::string& file) {
   std::ifstream in(file, std::ios::binary);
@@ -27,34 +33,107 @@ std::string Slurp(const std::string& file) {
   return ss.str();
 }
 
+struct Counts {
+  long inputs = 0, read = 0, refused = 0;
+};
+
 template <typename F>
-void Mutations(const std::string& seed_input, uint64_t seed, F parse, long* parsed, long* refused) {
+void Mutations(const std::string& seed_input, uint64_t seed, F parse, Counts* c,
+               bool json_edits = false) {
   test::Mutator m(seed);
+  const json seed_json = json_edits ? json::parse(seed_input) : json();
+  std::vector<json::json_pointer> nodes;  // every value in the seed, for structural edits
+  if (json_edits) {
+    const json flat = seed_json.flatten();
+    std::set<std::string> seen;
+    for (const auto& item : flat.items())
+      for (json::json_pointer p(item.key()); !p.empty(); p = p.parent_pointer())
+        if (seen.insert(p.to_string()).second) nodes.push_back(p);
+  }
   for (long i = 0, n = Count(); i < n; ++i) {
-    const std::string input = m.Mutate(seed_input);
+    std::string input;
+    if (json_edits && (i & 1)) {
+      static const json kValues[] = {nullptr,
+                                     -1,
+                                     0,
+                                     1e308,
+                                     -1e308,
+                                     4294967297.0,
+                                     "x",
+                                     "",
+                                     json::array(),
+                                     json::object(),
+                                     true,
+                                     2.5,
+                                     -0.0,
+                                     std::numeric_limits<double>::denorm_min()};
+      json j = seed_json;
+      for (int e = 0, edits = 1 + static_cast<int>(m.Next() % 3); e < edits; ++e) {
+        const json::json_pointer& p = nodes[m.Next() % nodes.size()];
+        if (!j.contains(p)) continue;
+        if (m.Next() % 4 == 0 && j.at(p.parent_pointer()).is_object())
+          j.at(p.parent_pointer()).erase(p.back());
+        else
+          j.at(p) = kValues[m.Next() % (sizeof kValues / sizeof *kValues)];
+      }
+      input = j.dump();
+    } else {
+      input = m.Mutate(seed_input);
+    }
+    test::CurrentInput(&input);
+    ++c->inputs;
     try {
       parse(input);
-      ++*parsed;
+      ++c->read;
     } catch (const InputError&) {
-      ++*refused;
+      ++c->refused;
     }
+    test::CurrentInput(nullptr);
   }
 }
 
-TEST(Mutation, ManifestReaderParsesOrRefusesEveryInput) {
+TEST(Mutation, ManifestReaderReadsOrRefusesEveryInput) {
+  test::SaveInputOnCrash("manifest");
   const std::string manifest =
       Slurp(std::string(CROPSIM_SOURCE_DIR) + "/datasets/samples/lab-perceived/manifest.json");
   ASSERT_NO_THROW(ParseManifest(manifest, "manifest.json"));
-  long parsed = 0, refused = 0;
+  Counts c;
   Mutations(
-      manifest, 1, [](const std::string& s) { ParseManifest(s, "m.json"); }, &parsed, &refused);
-  std::printf("manifest: %ld mutated inputs, %ld parsed, %ld refused, no crash\n", Count(), parsed,
-              refused);
-  EXPECT_EQ(parsed + refused, Count());
-  EXPECT_GT(refused, 0);
+      manifest, 1, [](const std::string& s) { ParseManifest(s, "m.json"); }, &c, true);
+  std::printf("manifest: %ld mutated inputs, %ld read, %ld refused, no crash\n", c.inputs, c.read,
+              c.refused);
+  EXPECT_EQ(c.read + c.refused, Count());
+  EXPECT_GT(c.refused, 0);
 }
 
-TEST(Mutation, PlyReaderParsesOrRefusesEveryInput) {
+// What an external detector writes (datasets/README.md): the sample's perceived scene.
+TEST(Mutation, PerceivedSceneReaderReadsOrRefusesEveryInput) {
+  test::SaveInputOnCrash("scene");
+  const json outputs = json::parse(
+      Slurp(std::string(CROPSIM_SOURCE_DIR) + "/datasets/samples/lab-perceived/" + "outputs.json"));
+  const std::string scene = outputs.at("perceived_scene").dump(1);
+  ASSERT_FALSE(ParsePerceivedScene(json::parse(scene), "s.json").fruits.empty());
+  Counts c;
+  Mutations(
+      scene, 4,
+      [](const std::string& s) {
+        json j;
+        try {  // as the detector runner reads it (ReadJsonFile)
+          j = json::parse(s);
+        } catch (const json::exception& e) {
+          throw InputError(std::string("s.json: not valid JSON: ") + e.what());
+        }
+        ParsePerceivedScene(j, "s.json");
+      },
+      &c, true);
+  std::printf("scene: %ld mutated inputs, %ld read, %ld refused, no crash\n", c.inputs, c.read,
+              c.refused);
+  EXPECT_EQ(c.read + c.refused, Count());
+  EXPECT_GT(c.refused, 0);
+}
+
+TEST(Mutation, PlyReaderReadsOrRefusesEveryInput) {
+  test::SaveInputOnCrash("ply");
   std::string ascii =
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
       "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
@@ -71,16 +150,15 @@ TEST(Mutation, PlyReaderParsesOrRefusesEveryInput) {
     bin.append(reinterpret_cast<const char*>(c), 3);
   }
   bin += std::string("\x03\0\0\0\0\1\0\0\0\2\0\0\0", 13);
-  long parsed = 0, refused = 0;
+  Counts c;
   for (const std::string* s : {&ascii, &bin}) {
     ASSERT_NO_THROW(ParsePly(*s, "p.ply"));
     Mutations(
-        *s, s == &ascii ? 2 : 3, [](const std::string& x) { ParsePly(x, "p.ply"); }, &parsed,
-        &refused);
+        *s, s == &ascii ? 2 : 3, [](const std::string& x) { ParsePly(x, "p.ply"); }, &c);
   }
-  std::printf("ply: %ld mutated inputs, %ld parsed, %ld refused, no crash\n", 2 * Count(), parsed,
-              refused);
-  EXPECT_EQ(parsed + refused, 2 * Count());
+  std::printf("ply: %ld mutated inputs (ascii, binary), %ld read, %ld refused, no crash\n",
+              c.inputs, c.read, c.refused);
+  EXPECT_EQ(c.read + c.refused, 2 * Count());
 }
 
 }  // namespace

@@ -1,15 +1,14 @@
 // The PCD and ROS bag readers under seeded mutations of valid files (byte flips, insertions,
 // deletions, truncation, splices, header edits): every input either reads or throws InputError
 // naming the file; nothing crashes. The default ctest run does CROPSIM_MUTATIONS (500) per
-// seed file; the `datasets_mutation_long` target runs enough for a million inputs in all. An
-// input that crashes the process is written to $TMPDIR/cropsim-mutation-crash.bin first.
+// seed file; tools/fuzz-readers runs as many as it is told. An input that crashes the process
+// is written to $TMPDIR/cropsim-mutation-crash-{pcd,bag}.bin first.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
-#include <signal.h>
 #include <tf2_msgs/TFMessage.h>
 #include <unistd.h>
 
@@ -35,26 +34,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-long Count() {
-  const char* env = std::getenv("CROPSIM_MUTATIONS");
-  return env ? std::atol(env) : 500;
-}
-
-// The input being read, for the crash handler (async-signal-safe: write(2) only).
-const std::string* g_current = nullptr;
-char g_crash_file[512];
-
-void OnCrash(int sig) {
-  if (g_current) {
-    const int fd = ::open(g_crash_file, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) {
-      [[maybe_unused]] ssize_t n = ::write(fd, g_current->data(), g_current->size());
-      ::close(fd);
-    }
-  }
-  ::signal(sig, SIG_DFL);
-  ::raise(sig);
-}
+long Count() { return test::MutationCount(500); }
 
 struct Counts {
   long inputs = 0, read = 0, refused = 0;
@@ -72,12 +52,11 @@ class ReaderMutation : public ::testing::Test {
     dir_ = base / ("cropsim-mutation-" + std::to_string(::getpid()) + "-" +
                    ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(dir_);
-    std::snprintf(g_crash_file, sizeof g_crash_file, "%s/cropsim-mutation-crash.bin",
-                  fs::temp_directory_path().c_str());
-    for (int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL}) ::signal(sig, OnCrash);
+    const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    test::SaveInputOnCrash(test.find("Bag") != std::string::npos ? "bag" : "pcd");
   }
   void TearDown() override {
-    g_current = nullptr;
+    test::CurrentInput(nullptr);
     fs::remove_all(dir_);
   }
   std::string File(const std::string& name) const { return (dir_ / name).string(); }
@@ -103,7 +82,7 @@ class ReaderMutation : public ::testing::Test {
     for (long i = 0, n = Count(); i < n; ++i) {
       std::string input = m.Mutate(seed_bytes);
       HeaderEdit(&input, &m);
-      g_current = &input;
+      test::CurrentInput(&input);
       Write(file, input);
       ++c->inputs;
       try {
@@ -115,7 +94,7 @@ class ReaderMutation : public ::testing::Test {
         if (std::string(e.what()).find(file) == std::string::npos)
           ADD_FAILURE() << "the message does not name " << file << ": " << e.what();
       }
-      g_current = nullptr;
+      test::CurrentInput(nullptr);
       if ((i + 1) % 50000 == 0) {  // progress of the long run
         std::printf("  seed %llu: %ld of %ld inputs, no crash\n",
                     static_cast<unsigned long long>(seed), i + 1, n);
