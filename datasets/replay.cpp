@@ -288,12 +288,4 @@ std::vector<Difference> CompareOutputs(const json& recorded, const json& replaye
   return out;
 }
 
-std::string FreeReplayDir(const std::string& dir) {
-  namespace fs = std::filesystem;
-  if (!fs::exists(fs::path(dir) / "replay")) return dir + "/replay";
-  for (int k = 2;; ++k)
-    if (!fs::exists(fs::path(dir) / ("replay-" + std::to_string(k))))
-      return dir + "/replay-" + std::to_string(k);
-}
-
 }  // namespace cropsim::datasets

@@ -66,7 +66,4 @@ perception::PcdPoints PointsWithNormals(const std::vector<CloudPointRgb>& points
                                         const Eigen::Vector3d& origin_W,
                                         const perception::PipelineOptions& options);
 
-/// The next free output folder beside the recorded outputs: DIR/replay, DIR/replay-2, ...
-std::string FreeReplayDir(const std::string& dataset_dir);
-
 }  // namespace cropsim::datasets

@@ -1,6 +1,7 @@
 // `cropsim replay DIR`: reruns perception, target selection, planning and IK on a dataset's
-// frames without Bullet (datasets/replay.h), writes the new outputs beside the recorded ones
-// and, with --check, compares them with the recorded outputs.
+// frames without Bullet (datasets/replay.h), with --check compares them with the recorded
+// outputs, and writes them only where --out says: a dataset is input (the repo's sample, a
+// colleague's folder, read-only media) and replay never writes into it on its own.
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -23,9 +24,28 @@ struct ReplayArgs {
   std::string scenario;
   std::string out;
   std::string intrinsics, pose, base_pose, topic, fixed_frame = "world";
-  bool check = false;
+  bool check = false, force = false;
   double tolerance = 0;
 };
+
+/// What a replay writes into --out: outputs.json, check.json, detector/ (external-detector
+/// recordings). Refused before the replay runs if one exists, unless --force, which removes
+/// them all (so no stale check.json or detector frames sit beside new outputs).
+void PrepareOut(const ReplayArgs& a) {
+  namespace fs = std::filesystem;
+  if (a.out.empty()) return;
+  if (fs::exists(a.out) && !fs::is_directory(a.out))
+    throw InputError("--out " + a.out + ": exists and is not a folder");
+  for (const char* name : {"outputs.json", "check.json", "detector"}) {
+    const fs::path f = fs::path(a.out) / name;
+    if (!fs::exists(f)) continue;
+    if (!a.force)
+      throw InputError("--out " + a.out + ": " + f.string() +
+                       " exists already (an earlier replay?); give another --out, or --force "
+                       "to replace it");
+    fs::remove_all(f);
+  }
+}
 
 void Run(const ReplayArgs& a) {
   datasets::InputOptions in;
@@ -35,17 +55,22 @@ void Run(const ReplayArgs& a) {
   if (!a.pose.empty()) in.X_WS = perception::LoadPoseJson(a.pose);
   if (!a.base_pose.empty()) in.X_WB = perception::LoadPoseJson(a.base_pose);
   const datasets::Dataset d = datasets::OpenInput(a.dir, in);
-  if (!std::filesystem::exists(a.dir + "/manifest.json") && a.out.empty())
-    throw InputError(a.dir + ": an import: give --out DIR for the replay's outputs");
+  if (a.check && !d.outputs.is_object())
+    throw InputError(a.dir + "/manifest.json: --check needs recorded outputs (files.outputs)");
+  PrepareOut(a);  // before the replay's time is spent
+  const std::string outputs_file = a.out + "/outputs.json", check_file = a.out + "/check.json";
   datasets::ReplayOptions o;
   o.planner = a.planner;
   o.overrides = a.sets;
   o.scenario_file = a.scenario;
-  const std::string out = a.out.empty() ? datasets::FreeReplayDir(a.dir) : a.out;
-  o.detector_dir = out + "/detector";  // used by external-detector recordings only
+  // External-detector recordings: the detector's frames are kept in OUT/detector (else in a
+  // temporary folder, removed afterwards).
+  if (!a.out.empty()) o.detector_dir = a.out + "/detector";
   const datasets::ReplayResult r = datasets::Replay(d, o);
-  std::filesystem::create_directories(out);
-  datasets::WriteNewFile(out + "/outputs.json", r.outputs.dump(1) + "\n");
+  if (!a.out.empty()) {
+    std::filesystem::create_directories(a.out);
+    datasets::WriteNewFile(outputs_file, r.outputs.dump(1) + "\n");
+  }
   const nlohmann::json& x = r.outputs;
   std::cout << "replay " << a.dir << ": " << r.frames << " frames, "
             << x["estimate"]["stems"].size() << " stems, " << x["estimate"]["fruits"].size()
@@ -59,23 +84,26 @@ void Run(const ReplayArgs& a) {
     std::cout << x["selection_outcome"].get<std::string>() << ": "
               << x["selection_reason"].get<std::string>();
   std::cout << "\n  perception " << 1000 * r.perception_s << " ms, selection+planning+IK "
-            << 1000 * r.plan_s << " ms\n  wrote " << out << "/outputs.json\n";
+            << 1000 * r.plan_s << " ms\n  "
+            << (a.out.empty() ? std::string("nothing written (--out DIR writes outputs.json)")
+                              : "wrote " + outputs_file)
+            << "\n";
   if (!a.check) return;
-  if (!d.outputs.is_object())
-    throw InputError(a.dir + "/manifest.json: --check needs recorded outputs (files.outputs)");
   const auto diffs = datasets::CompareOutputs(d.outputs, r.outputs, a.tolerance);
   nlohmann::json report = {{"tolerance", a.tolerance}, {"differences", nlohmann::json::array()}};
   for (const auto& df : diffs)
     report["differences"].push_back({{"field", df.field}, {"what", df.message}});
-  datasets::WriteNewFile(out + "/check.json", report.dump(1) + "\n");
+  if (!a.out.empty()) datasets::WriteNewFile(check_file, report.dump(1) + "\n");
   if (diffs.empty()) {
     std::cout << "check: the replayed outputs equal the recorded ones (tolerance " << a.tolerance
               << ")\n";
     return;
   }
   std::cout << "check: " << diffs.size() << (diffs.size() >= 1000 ? "+" : "")
-            << " differences beyond tolerance " << a.tolerance << " (all in " << out
-            << "/check.json):\n";
+            << " differences beyond tolerance " << a.tolerance
+            << (a.out.empty() ? std::string(" (all of them: --out DIR writes check.json)")
+                              : " (all in " + check_file + ")")
+            << ":\n";
   for (size_t i = 0; i < diffs.size() && i < 20; ++i)
     std::cout << "  " << diffs[i].field << ": " << diffs[i].message << "\n";
   throw std::runtime_error("replay --check: the outputs differ from the recording, first at '" +
@@ -106,7 +134,11 @@ void AddReplayCommand(CLI::App& app) {
   cmd->add_option("--pose", a->pose, "clouds: X_WS JSON {\"matrix\": 4x4} placing it in W");
   cmd->add_option("--base-pose", a->base_pose,
                   "imports: the robot base X_WB JSON {\"matrix\": 4x4} (default identity)");
-  cmd->add_option("--out", a->out, "output folder (default: DIR/replay, DIR/replay-2, ...)");
+  cmd->add_option("--out", a->out,
+                  "write outputs.json (and check.json, detector/) into this folder; without it "
+                  "nothing is written");
+  cmd->add_flag("--force", a->force,
+                "replace an earlier replay's outputs.json, check.json and detector/ in --out");
   cmd->add_flag("--check", a->check,
                 "compare with the recorded outputs; exit 1 naming the first field that differs");
   cmd->add_option("--tolerance", a->tolerance,

@@ -75,9 +75,14 @@ for f in manifest.json outputs.json record.json detector/manifest.json \
   [ -f "$WORK/rec/$f" ] || fail "the recording lacks $f"
 done
 [ ! -e "$WORK/rec/detector/frames/000/labels.png" ] || fail "the detector was given the labels"
-"$CROPSIM" replay "$WORK/rec" --check > "$WORK/replay.txt" 2>&1 || fail "replay --check: $(cat "$WORK/replay.txt")"
+"$CROPSIM" replay "$WORK/rec" --check --out "$WORK/rep" > "$WORK/replay.txt" 2>&1 ||
+  fail "replay --check: $(cat "$WORK/replay.txt")"
 grep -qF "equal the recorded ones" "$WORK/replay.txt" || fail "replay: $(cat "$WORK/replay.txt")"
-[ -f "$WORK/rec/replay/detector/perceived_scene.json" ] || fail "replay did not rerun the detector"
+[ -f "$WORK/rep/detector/perceived_scene.json" ] || fail "replay did not rerun the detector"
+# Without --out the detector's frames go to a temporary folder: the recording gains nothing.
+"$CROPSIM" replay "$WORK/rec" --check > "$WORK/replay.txt" 2>&1 ||
+  fail "replay --check without --out: $(cat "$WORK/replay.txt")"
+[ ! -e "$WORK/rec/replay" ] || fail "replay without --out wrote into the recording"
 echo "replay of the external-detector recording is exact"
 
 # A detector that fails: the outcome, the reason and its stderr in the record; no crash.

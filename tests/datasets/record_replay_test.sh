@@ -36,13 +36,27 @@ a = json.loads(open(sys.argv[1]).readline()); b = json.load(open(sys.argv[2]))
 assert a == b, "record.json differs from the printed record"
 PY
 
-# Same revision: exact.
+# Same revision: exact. Without --out nothing is written (the dataset is input: the repo's
+# sample, a colleague's folder, read-only media).
+before="$(cd "$WORK/rec" && find . -type f -exec md5sum {} + | sort)"
 expect_rc 0 "equal the recorded ones (tolerance 0)" "$CROPSIM" replay "$WORK/rec" --check
-[ -f "$WORK/rec/replay/outputs.json" ] || fail "replay wrote no outputs"
-# A changed planner parameter: reported by field, exit 1, written beside (replay-2).
-expect_rc 1 "joint_trajectory" "$CROPSIM" replay "$WORK/rec" --check --set planner.heuristic.s_a=0.5
+grep -qF "nothing written" "$WORK/out.txt" || fail "replay without --out: $(cat "$WORK/out.txt")"
+after="$(cd "$WORK/rec" && find . -type f -exec md5sum {} + | sort)"
+[ "$before" = "$after" ] || fail "replay without --out changed the dataset folder"
+# --out writes outputs.json and check.json there, and never over an earlier replay's...
+expect_rc 0 "wrote $WORK/r1/outputs.json" "$CROPSIM" replay "$WORK/rec" --check --out "$WORK/r1"
+[ -f "$WORK/r1/check.json" ] || fail "replay --check --out wrote no check.json"
+expect_rc 2 "r1/outputs.json exists already" "$CROPSIM" replay "$WORK/rec" --out "$WORK/r1"
+# ...unless --force, which also removes the stale check.json.
+expect_rc 0 "wrote $WORK/r1/outputs.json" "$CROPSIM" replay "$WORK/rec" --out "$WORK/r1" --force
+[ ! -e "$WORK/r1/check.json" ] || fail "--force left the earlier check.json beside new outputs"
+printf 'x' > "$WORK/notdir"
+expect_rc 2 "exists and is not a folder" "$CROPSIM" replay "$WORK/rec" --out "$WORK/notdir"
+# A changed planner parameter: reported by field, exit 1, all differences in check.json.
+expect_rc 1 "joint_trajectory" "$CROPSIM" replay "$WORK/rec" --check --set planner.heuristic.s_a=0.5 \
+  --out "$WORK/r2"
 grep -qF "differ from the recording, first at" "$WORK/out.txt" || fail "no summary line"
-[ -f "$WORK/rec/replay-2/check.json" ] || fail "the second replay did not go to replay-2"
+grep -qF "joint_trajectory" "$WORK/r2/check.json" || fail "check.json lacks the differences"
 # Another planner: differs too.
 expect_rc 1 "differences beyond tolerance" "$CROPSIM" replay "$WORK/rec" --check --planner straight
 
