@@ -43,9 +43,15 @@ struct Row {
   bool harvested = false;
   double stem_error_m = NAN;  // measured; NaN where no stem estimate was made
   std::string crop;           // the record's crop preset
-  bool perceived = false;
+  /// The stem was measured (perception: `perceived`, or an `external` detector), not given
+  /// (oracle) or drawn (injected): its error is perception's, for the error model.
+  bool measured = false;
+  std::string mode;  // the record's estimate.mode
   bool stem_detected = false;
-  StemErrorSample sample;  // perceived with the stem detected
+  StemErrorSample sample;     // measured with the stem detected
+  bool detector_ran = false;  // an external detector was run for the trial
+  bool detector_failed = false;
+  double detector_s = NAN;  // its wall time [s] (timings_s.detector, when recorded)
 };
 
 /// The paired difference this comparison detects with 80 % power, from its discordance.
@@ -104,6 +110,30 @@ PairedComparison Compare(const std::vector<Row>& rows, size_t f, const std::stri
   return ComparePaired(pairs);
 }
 
+bool Inside(const Row& r, const std::vector<Stratum>& strata) {
+  for (const Stratum& s : strata)
+    if (s.factor >= 0 && r.levels[s.factor] != s.level) return false;
+  return true;
+}
+
+/// What an external detector cost on these rows: "; detector failed in 2 of 10, 0.41 s median"
+/// (empty where no detector ran; the time only where the records have timings).
+std::string DetectorPhrase(const std::vector<Row>& rows, const std::vector<Stratum>& strata) {
+  int ran = 0, failed = 0;
+  std::vector<double> wall;
+  for (const Row& r : rows)
+    if (r.detector_ran && Inside(r, strata)) {
+      ++ran;
+      failed += r.detector_failed;
+      wall.push_back(r.detector_s);
+    }
+  if (!ran) return "";
+  std::string out = "; detector failed in " + std::to_string(failed) + " of " + std::to_string(ran);
+  const double median = Quantile(wall, 0.5);
+  if (std::isfinite(median)) out += ", " + Fmt(median, "%.2f") + " s median";
+  return out;
+}
+
 /// "−26 points (−38 to −14, p 0.001)": a paired difference in one phrase.
 std::string DifferencePhrase(const PairedComparison& c) {
   return Fmt(100 * c.difference, "%+.0f") + " points (" + Fmt(100 * c.lo, "%+.0f") + " to " +
@@ -139,8 +169,13 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
         rec.at("stem_error_m").get<double>() >= 0)
       r.stem_error_m = rec.at("stem_error_m").get<double>();
     r.crop = rec.value("crop_preset", "");
-    if (e.is_object() && e.value("mode", "") == "perceived") {
-      r.perceived = true;
+    r.mode = e.is_object() ? e.value("mode", "") : "";
+    r.detector_ran = rec.contains("detector") && rec.at("detector").is_object();
+    r.detector_failed = rec.value("outcome", "") == "detector_failed";
+    if (rec.contains("timings_s") && rec.at("timings_s").is_object())
+      r.detector_s = Number(rec.at("timings_s"), "detector");
+    if (r.mode == "perceived" || r.mode == "external") {
+      r.measured = true;
       StemErrorSample& x = r.sample;
       x.along_m = Number(e, "stem_error_along_ray_m");
       x.across_m = Number(e, "stem_error_across_ray_m");
@@ -209,18 +244,27 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
     a.logistic.push_back(lr);
   }
   // Perception's error per crop and estimate level, fitted as the injected control draws it.
-  const int estimate = FactorIndex(paths, "stem_estimate.mode");
+  // The estimate's factor: its mode, else the whole block or the detector's command (a sweep
+  // comparing detectors).
+  int estimate = FactorIndex(paths, "stem_estimate.mode");
+  for (size_t f = 0; f < paths.size() && estimate < 0; ++f)
+    if (paths[f] == "stem_estimate" || paths[f] == "stem_estimate.command")
+      estimate = static_cast<int>(f);
   const int noise = FactorIndex(paths, "camera.noise");
   {
     std::map<std::string, ErrorModelRow> groups_by_name;
     std::map<std::string, std::vector<StemErrorSample>> samples;
     std::set<std::string> crops;
     for (const Row& r : rows)
-      if (r.perceived) crops.insert(r.crop);
+      if (r.measured) crops.insert(r.crop);
     for (const Row& r : rows) {
-      if (!r.perceived) continue;
+      if (!r.measured) continue;
       std::string level;
       if (estimate >= 0) level = r.levels[estimate];
+      // An external detector's error is its own, never pooled with our perception's, even
+      // where no factor's level says which estimate a trial used.
+      if (r.mode == "external" && level.find("external") == std::string::npos)
+        level = "external" + (level.empty() ? "" : ", " + level);
       if (noise >= 0 && noise != estimate)
         level += (level.empty() ? "noise " : ", noise ") + r.levels[noise];
       // Per crop, and pooled over the crops: one injected control serves every crop.
@@ -294,6 +338,7 @@ Analysis Analyse(const json& header, const std::vector<json>& trials) {
         if (Quantile(err, 0.95) > 0)
           md << ", error " << Fmt(1000 * Quantile(err, 0.5), "%.1f") << " / "
              << Fmt(1000 * Quantile(err, 0.95), "%.1f") << " mm";
+        md << DetectorPhrase(rows, {{planner, pl}, {estimate, est[li]}});
       }
       const LogisticRow& lr = a.logistic[pi];
       if (lr.adjusted.converged)
@@ -463,7 +508,9 @@ void WriteAnalysisMarkdown(const Analysis& a, std::ostream& md) {
   }
   if (!a.error_models.empty()) {
     md << "\n## Perception's stem error, fitted as the injected control draws it\n\nPer crop "
-          "and stem-estimate level, over the perceived trials whose target stem was found: "
+          "and stem-estimate level, over the trials whose stem was measured (our perception, "
+          "or an external detector: its own rows, never pooled with ours) and whose target "
+          "stem was found: "
           "robust σ (1.4826·MAD) along and across the viewing ray, the share of outliers "
           "beyond 3 σ and their σ, the tilt, radius and fruit-centre σ, the wrong-association "
           "rate. These are the `stem_estimate` values an injected control of matching "

@@ -38,8 +38,8 @@ struct LogisticRow {
 /// Perception's measured stem error in one condition (crop, stem-estimate level), fitted as
 /// the injected control draws it: the values the control should use.
 struct ErrorModelRow {
-  std::string group;  // e.g. "greenhouse, perceived/d435"
-  int trials = 0;     // perceived trials of the group
+  std::string group;  // e.g. "greenhouse, perceived/d435", "lab, external"
+  int trials = 0;     // measured trials of the group (perceived or external)
   int detected = 0;   // ... with the target's stem found (the fit's sample)
   StemErrorModel model;
 };
