@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "datasets/scalar.h"
 
 namespace cropsim::datasets {
 namespace {
@@ -306,51 +307,18 @@ TfTree ReadTf(rosbag::Bag& bag) {
   return tree;
 }
 
+/// A PointField datatype (1-8: INT8 … FLOAT64) as a ScalarType; others read as UINT32, the
+/// 4 bytes the field checks allow.
+static_assert(sensor_msgs::PointField::UINT16 - sensor_msgs::PointField::INT8 ==
+                  static_cast<int>(ScalarType::kU16) &&
+              sensor_msgs::PointField::FLOAT64 - sensor_msgs::PointField::INT8 ==
+                  static_cast<int>(ScalarType::kF64));
 double FieldValue(const uint8_t* p, uint8_t datatype, bool big) {
-  uint8_t b[8];
-  const int n =
-      datatype == sensor_msgs::PointField::FLOAT64                                              ? 8
-      : datatype == sensor_msgs::PointField::INT8 || datatype == sensor_msgs::PointField::UINT8 ? 1
-      : datatype == sensor_msgs::PointField::INT16 || datatype == sensor_msgs::PointField::UINT16
-          ? 2
-          : 4;
-  for (int i = 0; i < n; ++i) b[i] = big ? p[n - 1 - i] : p[i];
-  switch (datatype) {
-    case sensor_msgs::PointField::FLOAT32: {
-      float v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case sensor_msgs::PointField::FLOAT64: {
-      double v;
-      std::memcpy(&v, b, 8);
-      return v;
-    }
-    case sensor_msgs::PointField::INT8:
-      return static_cast<int8_t>(b[0]);
-    case sensor_msgs::PointField::UINT8:
-      return b[0];
-    case sensor_msgs::PointField::INT16: {
-      int16_t v;
-      std::memcpy(&v, b, 2);
-      return v;
-    }
-    case sensor_msgs::PointField::UINT16: {
-      uint16_t v;
-      std::memcpy(&v, b, 2);
-      return v;
-    }
-    case sensor_msgs::PointField::INT32: {
-      int32_t v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    default: {
-      uint32_t v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-  }
+  const ScalarType t =
+      datatype >= sensor_msgs::PointField::INT8 && datatype <= sensor_msgs::PointField::FLOAT64
+          ? static_cast<ScalarType>(datatype - sensor_msgs::PointField::INT8)
+          : ScalarType::kU32;
+  return DecodeScalar(p, t, big);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include "core/error.h"
 #include "datasets/bag.h"
+#include "datasets/scalar.h"
 
 namespace cropsim::datasets {
 namespace {
@@ -72,7 +73,7 @@ std::string InFolder(const std::string& dir, const std::string& name, const std:
 
 // ---- PLY ----
 
-enum class PlyType { kI8, kU8, kI16, kU16, kI32, kU32, kF32, kF64 };
+using PlyType = ScalarType;
 
 bool ParsePlyType(const std::string& s, PlyType* t) {
   static const std::map<std::string, PlyType> kTypes = {
@@ -86,67 +87,6 @@ bool ParsePlyType(const std::string& s, PlyType* t) {
   if (it == kTypes.end()) return false;
   *t = it->second;
   return true;
-}
-
-int PlySize(PlyType t) {
-  switch (t) {
-    case PlyType::kI8:
-    case PlyType::kU8:
-      return 1;
-    case PlyType::kI16:
-    case PlyType::kU16:
-      return 2;
-    case PlyType::kI32:
-    case PlyType::kU32:
-    case PlyType::kF32:
-      return 4;
-    case PlyType::kF64:
-      return 8;
-  }
-  return 1;
-}
-
-double DecodeBinary(const char* p, PlyType t, bool big_endian) {
-  char b[8];
-  const int n = PlySize(t);
-  for (int i = 0; i < n; ++i) b[i] = big_endian ? p[n - 1 - i] : p[i];
-  switch (t) {
-    case PlyType::kI8:
-      return static_cast<int8_t>(b[0]);
-    case PlyType::kU8:
-      return static_cast<uint8_t>(b[0]);
-    case PlyType::kI16: {
-      int16_t v;
-      std::memcpy(&v, b, 2);
-      return v;
-    }
-    case PlyType::kU16: {
-      uint16_t v;
-      std::memcpy(&v, b, 2);
-      return v;
-    }
-    case PlyType::kI32: {
-      int32_t v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case PlyType::kU32: {
-      uint32_t v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case PlyType::kF32: {
-      float v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case PlyType::kF64: {
-      double v;
-      std::memcpy(&v, b, 8);
-      return v;
-    }
-  }
-  return 0;
 }
 
 struct PlyProperty {
@@ -359,29 +299,29 @@ std::vector<CloudPointRgb> ParsePly(const std::string& bytes, const std::string&
           }
         } else {
           if (p.is_list) {
-            const int cs = PlySize(p.count_type);
+            const int cs = ScalarSize(p.count_type);
             if (pos + cs > bytes.size()) {
               if (!is_vertex) return out;
               throw InputError(name + ": the body ends at vertex " + std::to_string(k) + " of " +
                                std::to_string(e.count) + " (truncated)");
             }
-            const double n = DecodeBinary(bytes.data() + pos, p.count_type, big);
+            const double n = DecodeScalar(bytes.data() + pos, p.count_type, big);
             pos += cs;
             if (n < 0 || n > 1e6) throw InputError(name + ": list length is not valid");
-            const size_t skip = static_cast<size_t>(n) * PlySize(p.type);
+            const size_t skip = static_cast<size_t>(n) * ScalarSize(p.type);
             if (pos + skip > bytes.size()) {
               if (!is_vertex) return out;
               throw InputError(name + ": truncated list at vertex " + std::to_string(k));
             }
             pos += skip;
           } else {
-            const int s = PlySize(p.type);
+            const int s = ScalarSize(p.type);
             if (pos + s > bytes.size()) {
               if (!is_vertex) return out;
               throw InputError(name + ": the body ends at vertex " + std::to_string(k) + " of " +
                                std::to_string(e.count) + " (truncated)");
             }
-            values[i] = DecodeBinary(bytes.data() + pos, p.type, big);
+            values[i] = DecodeScalar(bytes.data() + pos, p.type, big);
             pos += s;
           }
         }

@@ -92,6 +92,14 @@ void Mutations(const std::string& seed_input, uint64_t seed, F parse, Counts* c,
   }
 }
 
+/// The summary line tools/fuzz-readers reads, and what every reader's run must show.
+void Summarise(const char* reader, const char* seeds, const Counts& c, long expected) {
+  std::printf("%s: %ld mutated inputs%s, %ld read, %ld refused, no crash\n", reader, c.inputs,
+              seeds, c.read, c.refused);
+  EXPECT_EQ(c.read + c.refused, expected);
+  EXPECT_GT(c.refused, 0);
+}
+
 TEST(Mutation, ManifestReaderReadsOrRefusesEveryInput) {
   test::SaveInputOnCrash("manifest");
   const std::string manifest =
@@ -100,10 +108,7 @@ TEST(Mutation, ManifestReaderReadsOrRefusesEveryInput) {
   Counts c;
   Mutations(
       manifest, 1, [](const std::string& s) { ParseManifest(s, "m.json"); }, &c, true);
-  std::printf("manifest: %ld mutated inputs, %ld read, %ld refused, no crash\n", c.inputs, c.read,
-              c.refused);
-  EXPECT_EQ(c.read + c.refused, Count());
-  EXPECT_GT(c.refused, 0);
+  Summarise("manifest", "", c, Count());
 }
 
 // What an external detector writes (datasets/README.md): the sample's perceived scene.
@@ -126,10 +131,7 @@ TEST(Mutation, PerceivedSceneReaderReadsOrRefusesEveryInput) {
         ParsePerceivedScene(j, "s.json");
       },
       &c, true);
-  std::printf("scene: %ld mutated inputs, %ld read, %ld refused, no crash\n", c.inputs, c.read,
-              c.refused);
-  EXPECT_EQ(c.read + c.refused, Count());
-  EXPECT_GT(c.refused, 0);
+  Summarise("scene", "", c, Count());
 }
 
 TEST(Mutation, PlyReaderReadsOrRefusesEveryInput) {
@@ -156,9 +158,7 @@ TEST(Mutation, PlyReaderReadsOrRefusesEveryInput) {
     Mutations(
         *s, s == &ascii ? 2 : 3, [](const std::string& x) { ParsePly(x, "p.ply"); }, &c);
   }
-  std::printf("ply: %ld mutated inputs (ascii, binary), %ld read, %ld refused, no crash\n",
-              c.inputs, c.read, c.refused);
-  EXPECT_EQ(c.read + c.refused, 2 * Count());
+  Summarise("ply", " (ascii, binary)", c, 2 * Count());
 }
 
 }  // namespace
