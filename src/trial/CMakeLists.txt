@@ -4,7 +4,8 @@
 add_library(cropsim_trial_stages stages.cpp estimate_geometry.cpp perceived_estimate.cpp)
 add_library(cropsim::trial_stages ALIAS cropsim_trial_stages)
 target_link_libraries(cropsim_trial_stages PUBLIC cropsim::core cropsim::planning cropsim::perception)
-add_library(cropsim_trial trial.cpp scene_estimate.cpp look.cpp)
+add_library(cropsim_trial trial.cpp trial_sense.cpp trial_harvest.cpp trial_outputs.cpp
+  scene_estimate.cpp look.cpp)
 add_library(cropsim::trial ALIAS cropsim_trial)
 target_link_libraries(cropsim_trial PUBLIC cropsim::core cropsim::trial_stages
   PRIVATE cropsim::sim cropsim::planning cropsim::perception cropsim::datasets)

@@ -1,0 +1,177 @@
+// The stages that act on the estimate: select, plan, execute in Bullet, evaluate.
+#include "trial/trial_run.h"
+
+#include <cmath>
+#include <functional>
+#include <numbers>
+#include <optional>
+#include <sstream>
+
+#include "core/error.h"
+#include "planning/ik.h"
+
+namespace cropsim::trial::run {
+
+using nlohmann::json;
+
+/// Candidate targets from the estimate: the given fruit, or every estimated fruit on the
+/// requested side (against its estimated stem), nearest the robot first (trial/stages.h).
+bool StageSelectCandidates(TrialRun& r) {
+  const Scenario& s = r.s;
+  std::optional<Eigen::Vector3d> p_W_numbered;
+  if (s.target.index != "auto" && s.target.index != "each") {
+    // A numbered target names a real fruit (the experimenter's choice).
+    const int index = std::stoi(s.target.index);
+    const int count = r.scene.FruitCount();
+    if (index >= count)
+      throw InputError(s.source + ": key 'target.index': value " + s.target.index +
+                       " does not exist; the scene has " + std::to_string(count) + " fruits (0.." +
+                       std::to_string(count - 1) + ")");
+    p_W_numbered = r.world->FruitPose(r.scene.FruitByIndex(index)).translation();
+  }
+  r.selection = SelectCandidates(s, r.estimate, r.scene.X_WB.translation(), p_W_numbered);
+  r.candidates = r.selection.candidates;
+  if (r.candidates.empty()) return r.Fail(r.selection.outcome, r.selection.reason);
+  return true;
+}
+
+/// Target selection and planning: the first candidate the planner reaches ("auto"), or the
+/// given one. The injected error is drawn for each candidate's stem.
+bool StagePlan(TrialRun& r) {
+  const auto t = Clock::now();
+  std::function<void(int, SceneEstimate*)> perturb;
+  if (r.s.stem_estimate.mode == "injected")
+    perturb = [&r](int index, SceneEstimate* e) {
+      InjectError(r.s.stem_estimate, r.s.seed, index, r.p_W_view, e);
+    };
+  r.tried =
+      PlanCandidates(r.candidates, r.estimate, r.scene.X_WB, *r.robot, r.q0, r.planner, perturb);
+  r.Time("plan", t);
+  r.chosen = &ChosenPlan(r.tried);
+  double plan_wall = 0;
+  for (const auto& c : r.tried) plan_wall += c.plan.metrics.total_time_s;
+  r.rec.timings_s["planner_internal"] = plan_wall;
+  const Planned& p = *r.chosen;
+  TrialRecord& rec = r.rec;
+  // Scoring against the truth (never read before this point).
+  r.target_truth = r.estimate.mode == "perceived" || r.estimate.mode == "external"
+                       ? MatchFruitToTruth(p.estimate.fruits[p.index], r.scene, *r.world)
+                       : r.scene.FruitByIndex(p.index);
+  const int views = rec.estimate.views, frames = rec.estimate.frames;
+  {
+    const EstimateRecord counts = rec.estimate;  // the whole-estimate counts of StageEstimate
+    rec.estimate =
+        ScoreEstimate(p.estimate, p.index, r.target_truth, r.scene, *r.world, r.p_W_view);
+    rec.estimate.stems_found = counts.stems_found;
+    rec.estimate.stems_matched = counts.stems_matched;
+    rec.estimate.fruits_found = counts.fruits_found;
+    rec.estimate.fruits_matched = counts.fruits_matched;
+  }
+  rec.estimate.views = views;
+  rec.estimate.frames = frames;
+  rec.target_index = p.index;
+  rec.candidates_tried = static_cast<int>(r.tried.size());
+  rec.fruit_side = SideName(p.side);
+  if (r.target_truth.valid()) {
+    rec.target_plant = r.target_truth.plant;
+    rec.target_fruit = r.target_truth.fruit;
+    const Eigen::Vector3d p_WF = r.world->FruitPose(r.target_truth).translation();
+    rec.fruit_center_m = p_WF;
+    rec.stem_true_m = r.world->StemAxisAt(r.target_truth.plant, p_WF.z());
+    const EstimatedFruit& f = p.estimate.fruits[p.index];
+    if (f.stem >= 0) rec.stem_estimate_m = p.estimate.stems[f.stem].AxisAt(p_WF.z());
+    rec.stem_error_m = rec.estimate.stem_error_m;
+  }
+  rec.planner_status =
+      p.scene_problem.empty() ? planning::PlannerStatusName(p.plan.status) : "invalid_scene";
+  rec.planner_metrics = MetricsJson(p.plan.metrics, *r.robot);
+  rec.ik = IkJson(p);
+  if (!r.target_truth.valid())
+    return r.Fail("fruit_not_detected", "the selected fruit " + std::to_string(p.index) +
+                                            " of the estimate matches no real fruit within 5 cm");
+  if (p.unreachable()) {
+    rec.ik["feasible"] = false;
+    rec.ik["reason"] = std::string("no IK solution for the grasp pose: ") +
+                       planning::IkStatusName(p.goal_ik->status);
+    std::ostringstream out;
+    out << "no IK solution for the grasp pose of fruit " << p.index << " ("
+        << planning::IkStatusName(p.goal_ik->status) << ", residual " << p.goal_ik->position_error_m
+        << " m after " << p.goal_ik->attempts << " attempts)";
+    return r.Fail(sim::Outcome::kUnreachable, out.str());
+  }
+  if (!p.scene_problem.empty())
+    return r.Fail(sim::Outcome::kPlannerFailed, "planning scene: " + p.scene_problem);
+  if (p.plan.status != planning::PlannerStatus::kSuccess)
+    return r.Fail(sim::Outcome::kPlannerFailed, std::string("planner ") +
+                                                    planning::PlannerStatusName(p.plan.status) +
+                                                    ": " + p.plan.message);
+  if (p.plan.trajectory.empty())
+    return r.Fail(sim::Outcome::kPlannerFailed,
+                  "the planner returned an empty trajectory: " + p.plan.feasibility.reason);
+  if (!p.plan.feasibility.feasible) {
+    std::string reason = "no feasible joint trajectory to fruit " + std::to_string(p.index) + ": " +
+                         p.plan.feasibility.reason;
+    if (!p.plan.feasibility.within_joint_limits) {
+      const std::string worst = WorstJointLimitExcess(*r.robot, p.plan.trajectory);
+      if (!worst.empty()) reason += " (" + worst + ")";
+    }
+    return r.Fail(sim::Outcome::kUnreachable, reason);
+  }
+  return true;
+}
+
+/// The video's harvest overlay: the target, the planner's stem estimate, the title.
+void WatchHarvest(TrialRun& r) {
+  const Planned& p = *r.chosen;
+  r.video->SetOverlay(r.target_truth, r.rec.stem_estimate_m,
+                      "cropsim trial: " + r.s.crop.preset + ", planner " + r.s.planner_name + ", " +
+                          r.s.stem_estimate.mode + ", fruit " + std::to_string(p.index) + " (" +
+                          SideName(p.side) + ")");
+}
+
+/// Approach, grasp, cut and carry in Bullet, on the real fruit the estimate showed.
+bool StageExecute(TrialRun& r) {
+  const Scenario& s = r.s;
+  sim::World& world = *r.world;
+  world.SetTarget(r.target_truth);
+  world.ResetContacts();
+  sim::ExecutionOptions eo;
+  eo.grasp_position_m = s.thresholds.grasp_position_m;
+  eo.grasp_angle_rad = s.thresholds.grasp_angle_deg * std::numbers::pi / 180;
+  eo.stem_damage_force_N = s.thresholds.stem_damage_force_N;
+  eo.hold_distance_m = s.thresholds.hold_distance_m;
+  eo.cut_reach_m = s.thresholds.cut_reach_m;
+  eo.grasp_hold_s = s.physics.grasp_hold_s;
+  if (!r.options.snapshot_png.empty() || !r.options.record_dir.empty())
+    eo.record_every = 12;  // the arm as simulated, drawn or recorded
+  if (r.video) {
+    WatchHarvest(r);
+    eo.on_step = [&r](const sim::World& w) { r.video->OnStep(w); };
+  }
+  r.executed = sim::ExecuteHarvest(world, *r.robot, r.chosen->plan.trajectory, r.target_truth, eo);
+  r.rec.timings_s["approach"] = r.executed.approach_wall_s;
+  if (r.executed.carry_wall_s > 0) r.rec.timings_s["carry"] = r.executed.carry_wall_s;
+  return true;
+}
+
+/// The harvest outcome and its metrics.
+void StageEvaluate(TrialRun& r) {
+  const sim::ExecutionResult& ex = r.executed;
+  TrialRecord& rec = r.rec;
+  rec.outcome = sim::OutcomeName(ex.outcome);
+  rec.reason = ex.reason;
+  rec.tracking_error_m = ex.tracking_error_max_m;
+  rec.tracking_error_rms_m = ex.tracking_error_rms_m;
+  rec.grasp_position_error_m = ex.grasp_position_error_m;
+  rec.grasp_residual_m = ex.grasp_residual_m;
+  if (ex.grasp_residual_m >= 0) rec.p_TF_grasp_m = ex.p_TF_grasp;
+  rec.grasp_angle_error_deg =
+      ex.grasp_angle_error_rad < 0 ? -1.0 : ex.grasp_angle_error_rad * 180 / std::numbers::pi;
+  rec.cycle_time_s = rec.view_time_s + ex.cycle_time_s;
+  rec.contacts = ContactsJson(ex.contacts);
+  rec.fruits_knocked_off = ex.fruits_knocked_off;
+  rec.cut_distance_m = ex.cut_distance_m;
+  rec.swept_foliage_m3 = ex.swept_foliage_m3;
+}
+
+}  // namespace cropsim::trial::run

@@ -1,0 +1,107 @@
+// What a trial leaves besides its record: the snapshot and the recorded dataset.
+#include "trial/trial_run.h"
+
+#include "core/config.h"
+#include "datasets/dataset.h"
+#include "perception/io.h"
+#include "sim/camera_rig.h"
+#include "sim/frame_io.h"
+#include "sim/snapshot.h"
+
+namespace cropsim::trial::run {
+
+using nlohmann::json;
+
+void WriteTrialSnapshot(TrialRun& r) {
+  const auto t = Clock::now();
+  const Planned& p = *r.chosen;
+  sim::SnapshotInput in;
+  in.scene = &r.scene;
+  in.robot = r.robot;
+  // The arm as it moved in the simulation (the plan where nothing was executed).
+  const auto& qs = r.executed.q_executed.empty() ? p.plan.trajectory.q : r.executed.q_executed;
+  for (int k = 0; k <= 5; ++k) in.arm_configurations.push_back(qs[(qs.size() - 1) * k / 5]);
+  in.world = r.world.get();
+  in.perspective = sim::ObserverCamera(r.s);
+  in.p_W_tcp_path = r.executed.p_W_tcp;
+  in.target = r.target_truth;
+  if (r.rec.stem_estimate_m) in.p_W_stem_estimate = *r.rec.stem_estimate_m;
+  in.title = "cropsim trial: " + r.s.crop.preset + ", planner " + r.s.planner_name + ", fruit " +
+             std::to_string(p.index) + " (" + SideName(p.side) + "), outcome " + r.rec.outcome;
+  sim::WriteSnapshot(in, r.options.snapshot_png);
+  r.Time("snapshot", t);
+}
+
+/// The trial as a dataset (datasets/README.md): what replay needs to rerun the stages after
+/// the frames, and what it compares against.
+void RecordTrial(const TrialRun& r, bool estimated) {
+  const Scenario& s = r.s;
+  datasets::Dataset d;
+  d.provenance = {{"source", "cropsim trial"},
+                  {"seed", s.seed},
+                  {"scenario_digest", r.rec.scenario_digest},
+                  {"scene_digest", r.rec.scene_digest},
+                  {"crop_preset", s.crop.preset},
+                  {"stem_estimate_mode", s.stem_estimate.mode}};
+  d.scenario_yaml = ScenarioToYamlString(s);
+  d.effective_scenario = EffectiveScenarioYaml(s);
+  if (s.stem_estimate.mode == "perceived") {
+    const perception::PipelineOptions o = PerceptionOptions(s);
+    d.perception = {{"stem_radius_min_m", o.stem_radius_min_m},
+                    {"stem_radius_max_m", o.stem_radius_max_m},
+                    {"depth_sigma_per_m2", o.depth_sigma_per_m2},
+                    {"seed", o.seed}};
+  }
+  d.X_WB = r.scene.X_WB;
+  d.frames = r.look.frames;
+  if (estimated) {
+    json truth = EstimateToJson(r.truth_at_estimate);
+    for (int i = 0; i < r.scene.FruitCount(); ++i) {
+      const FruitRef ref = r.scene.FruitByIndex(i);
+      truth["fruits"][i]["plant"] = ref.plant;
+      truth["fruits"][i]["fruit"] = ref.fruit;
+      truth["fruits"][i]["diameter_m"] = r.scene.fruit(ref).diameter_m;
+    }
+    json leaves = json::array();
+    for (int p = 0; p < static_cast<int>(r.scene.plants.size()); ++p)
+      for (const LeafSpec& l : r.scene.plants[p].leaves)
+        leaves.push_back({{"plant", p},
+                          {"attach_m", {l.p_W_attach.x(), l.p_W_attach.y(), l.p_W_attach.z()}},
+                          {"azimuth_rad", l.azimuth_rad},
+                          {"pitch_down_rad", l.pitch_down_rad},
+                          {"blade_length_m", l.blade_length_m},
+                          {"blade_width_m", l.blade_width_m}});
+    truth["leaves_as_generated"] = leaves;
+    truth["mode"] = "truth";
+    truth["note"] = "settled stems and fruits when the estimate was made; leaves as generated";
+    truth["X_WB"] = datasets::PoseToJson(r.scene.X_WB);
+    d.ground_truth = truth;
+    d.outputs = PlanOutputsJson(r.estimate, r.selection, r.tried, *r.robot);
+    if (s.stem_estimate.mode == "perceived" || s.stem_estimate.mode == "external") {
+      json p = perception::SceneToJson(r.perceived);
+      p.erase("timings_ms");
+      d.outputs["perceived_scene"] = p;
+    }
+    if (s.stem_estimate.mode == "external") d.outputs["detector"] = r.rec.detector;
+  }
+  d.record = r.rec.ToJson();
+  json q = json::array(), tcp = json::array();
+  for (const auto& qk : r.executed.q_executed)
+    q.push_back(std::vector<double>(qk.data(), qk.data() + qk.size()));
+  for (size_t k = 0; k < r.executed.p_W_tcp.size(); k += 12) {
+    const Eigen::Vector3d& p = r.executed.p_W_tcp[k];
+    tcp.push_back({p.x(), p.y(), p.z()});
+  }
+  d.executed = {{"q_every_12_steps", q},
+                {"p_W_tcp_every_12_steps", tcp},
+                {"outcome", r.rec.outcome},
+                {"reason", r.rec.reason}};
+  datasets::WriteOptions wo;
+  if (r.options.record_pcd)
+    wo.write_cloud = [](const DepthFrame& f, const std::string& file) {
+      sim::WritePcd(FrameToCloud(f, true), f.X_WC, file);
+    };
+  datasets::WriteDataset(r.options.record_dir, d, wo);
+}
+
+}  // namespace cropsim::trial::run

@@ -1,0 +1,190 @@
+// The stages that sense the scene: settle the world, look (frames), estimate.
+#include "trial/trial_run.h"
+
+#include <algorithm>
+
+#include "core/error.h"
+#include "core/random.h"
+#include "datasets/external_detector.h"
+#include "sim/camera_rig.h"
+#include "sim/greenhouse.h"
+
+namespace cropsim::trial::run {
+
+using nlohmann::json;
+
+json ContactsJson(const sim::ContactSummary& c) {
+  json out = json::object();
+  for (int i = 0; i < sim::kContactCategoryCount; ++i)
+    out[sim::ContactCategoryName(static_cast<sim::ContactCategory>(i))] = {
+        {"steps", c[i].steps},
+        {"peak_force_N", c[i].peak_force_N},
+        {"impulse_Ns", c[i].impulse_Ns},
+        {"episodes", c[i].episodes},
+        {"peak_episode_impulse_Ns", c[i].peak_episode_impulse_Ns},
+        {"peak_frame", c[i].peak_frame}};
+  return out;
+}
+
+/// Scene generation, the world, and settling until the plants hang at rest.
+bool StageSettle(TrialRun& r) {
+  const Scenario& s = r.s;
+  if (!(r.robot = r.options.robot)) {
+    r.owned = LoadTrialRobot(s);
+    r.robot = &r.owned;
+  }
+  r.planner = PlannerFromScenario(s);
+  r.q0 = TrialStartConfiguration(s, *r.robot);
+  auto t = Clock::now();
+  r.scene = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
+  r.Time("scene", t);
+  TrialRecord& rec = r.rec;
+  rec.seed = s.seed;
+  rec.scenario_digest = ScenarioDigest(s);
+  rec.scene_digest = SceneDigest(r.scene);
+  rec.crop_preset = s.crop.preset;
+  rec.planner = s.planner_name;
+  rec.stem_estimate_mode = s.stem_estimate.mode;
+  rec.estimate.mode = s.stem_estimate.mode;
+  rec.contacts = ContactsJson(sim::ContactSummary{});
+  r.p_W_view = r.scene.X_WB.translation();
+
+  t = Clock::now();
+  const sim::WorldOptions wo = sim::WorldOptionsFrom(s.physics);
+  if (std::string why; !wo.IsValid(&why)) throw InputError(s.source + ": physics: " + why);
+  r.world = std::make_unique<sim::World>(r.scene, *r.robot, r.q0, wo);
+  r.Time("build", t);
+  t = Clock::now();
+  // The planner must see the plant as it hangs, not as it was generated: settle_s is the
+  // minimum, then until every plant body is at rest.
+  sim::SettleToRestOptions so;
+  so.min_s = s.physics.settle_s;
+  so.max_s = std::max(so.max_s, s.physics.settle_s);
+  const sim::SettleToRestResult settle = sim::SettleToRest(*r.world, r.q0, so);
+  r.Time("settle", t);
+  rec.physics = {{"rate_hz", s.physics.rate_hz},
+                 {"bodies", r.world->body_count()},
+                 {"constraints", r.world->constraint_count()},
+                 {"settle_s", settle.time_s},
+                 {"settled_at_rest", settle.at_rest},
+                 {"settle_max_stem_fruit_speed_m_s", settle.max_stem_fruit_speed_m_s}};
+  if (!settle.ok)
+    return r.Fail(sim::Outcome::kSimulationDiverged,
+                  "simulation diverged while the plants settled: " + *r.world->diverged());
+  return true;
+}
+
+/// Perceived and external modes: the viewing poses and their frames (the world moves as it does).
+bool StageLook(TrialRun& r) {
+  if (!r.options.video_file.empty())
+    r.video =
+        std::make_unique<sim::TrialVideo>(r.options.video_file, sim::ObserverCamera(r.s), 20.0);
+  if (r.s.stem_estimate.mode != "perceived" && r.s.stem_estimate.mode != "external") return true;
+  const auto t = Clock::now();
+  LookWatch watch;
+  if (r.video) {
+    const CameraConfig camera = sim::FindCamera(r.s, r.s.look.camera);
+    r.video->SetTitle("cropsim trial: " + r.s.crop.preset + ", planner " + r.s.planner_name + ", " +
+                      r.s.stem_estimate.mode + ": looking with '" + camera.name + "' (" +
+                      camera.noise + ")");
+    const Eigen::Vector3d p_W_target = LookTarget(r.s, r.scene);
+    std::vector<Eigen::Vector3d> cameras;
+    if (camera.mount == "eye_in_hand")
+      for (const auto& X_WC : ViewingPoses(r.s.look, p_W_target, r.scene.X_WB.translation()))
+        cameras.push_back(X_WC.translation());
+    r.video->SetLookTarget(p_W_target, cameras);
+    watch.on_step = [&r](const sim::World& w, const std::string& phase) {
+      r.video->SetStage(phase);
+      r.video->OnStep(w);
+    };
+    watch.on_frame = [&r](const DepthFrame& f, int view) {
+      r.video->AddCameraFrame(f, "view " + std::to_string(view));
+    };
+  }
+  r.look = Look(r.s, r.scene, *r.robot, r.planner.ik, r.q0, r.world.get(), watch);
+  r.Time("look", t);
+  r.rec.look = r.look.ToJson();
+  r.rec.look["contacts"] = ContactsJson(r.look.contacts);
+  r.rec.view_time_s = r.look.motion_s;
+  r.rec.estimate.views = r.look.views_reached;
+  r.rec.estimate.frames = static_cast<int>(r.look.frames.size());
+  if (r.options.after_look) r.options.after_look(&r.scene);
+  if (!r.look.failure.empty()) return r.Fail(r.look.failure, r.look.reason);
+  if (r.look.frames.empty()) return r.Fail("view_unreachable", r.look.reason);
+  r.p_W_view = r.look.p_W_first_camera;
+  return true;
+}
+
+/// Perception's options for this crop and camera: the stem radius range from the crop, the
+/// depth noise the radius-bias correction assumes from the camera's model.
+perception::PipelineOptions PerceptionOptions(const Scenario& s) {
+  perception::PipelineOptions o;
+  o.stem_radius_min_m = std::max(0.002, 0.5 * 0.6 * s.crop.stem_head_diameter_m);
+  o.stem_radius_max_m =
+      std::max(o.stem_radius_min_m + 0.002, 0.5 * 1.4 * s.crop.stem_diameter_m.hi);
+  const CameraConfig camera = sim::FindCamera(s, s.look.camera);
+  const sim::NoiseParams noise = sim::NoiseFromName(camera.noise);
+  o.depth_sigma_per_m2 =
+      noise.model == sim::NoiseModel::kNone ? 0.0 : noise.AxialSigma(0.5, 0) / 0.25;
+  o.seed = DeriveSeed(s.seed, "perception");
+  return o;
+}
+
+namespace {
+
+/// The external detector's run for this trial: its frames folder is options.detector_dir,
+/// else DIR/detector of a recording, else a temporary folder (removed afterwards).
+datasets::DetectorOptions DetectorOptionsFor(const TrialRun& r) {
+  datasets::DetectorOptions o;
+  o.command = r.s.stem_estimate.command;
+  o.timeout_s = r.s.stem_estimate.timeout_s;
+  o.dir = !r.options.detector_dir.empty() ? r.options.detector_dir
+          : !r.options.record_dir.empty() ? r.options.record_dir + "/detector"
+                                          : "";
+  o.provenance = {{"source", "cropsim trial (frames for an external detector)"},
+                  {"seed", r.s.seed},
+                  {"scenario_digest", r.rec.scenario_digest},
+                  {"crop_preset", r.s.crop.preset}};
+  return o;
+}
+
+}  // namespace
+
+/// What the planner will know. Oracle and injected read the settled world (the injected
+/// error is drawn per target in StagePlan: it depends on which fruit is the target);
+/// perceived runs perception on the frames and nothing else.
+bool StageEstimate(TrialRun& r) {
+  const auto t = Clock::now();
+  if (r.s.stem_estimate.mode == "perceived") {
+    const perception::Pipeline pipeline(PerceptionOptions(r.s));
+    r.perceived = pipeline.Run(r.look.frames);
+    r.estimate = EstimateFromPerception(r.perceived);
+  } else if (r.s.stem_estimate.mode == "external") {
+    const datasets::DetectorOptions o = DetectorOptionsFor(r);
+    const datasets::DetectorResult d = datasets::RunExternalDetector(r.look.frames, o);
+    r.rec.detector = d.ToJson(o);
+    r.rec.timings_s["detector"] = d.wall_s;
+    if (!d.ok()) return r.Fail("detector_failed", d.reason);
+    r.perceived = d.scene;
+    r.estimate = ExternalEstimate(r.perceived);
+  } else {
+    r.estimate = OracleEstimate(r.scene, *r.world);
+    r.estimate.mode = r.s.stem_estimate.mode;
+  }
+  r.Time("estimate", t);
+  EstimateRecord& rec = r.rec.estimate;
+  rec.note = r.estimate.note;
+  rec.stems_found = static_cast<int>(r.estimate.stems.size());
+  rec.fruits_found = static_cast<int>(r.estimate.fruits.size());
+  rec.stems_matched = rec.fruits_matched = 0;
+  for (const EstimatedStem& stem : r.estimate.stems) {
+    const double z = 0.5 * (stem.axis_W.front().z() + stem.axis_W.back().z());
+    rec.stems_matched += MatchStemToTruth(stem, z, r.scene, *r.world) >= 0;
+  }
+  for (const EstimatedFruit& fruit : r.estimate.fruits)
+    rec.fruits_matched += MatchFruitToTruth(fruit, r.scene, *r.world).valid();
+  if (!r.options.record_dir.empty()) r.truth_at_estimate = OracleEstimate(r.scene, *r.world);
+  return true;
+}
+
+}  // namespace cropsim::trial::run
