@@ -5,7 +5,7 @@
 
 #include "core/error.h"
 #include "core/process.h"
-#include "planning/ik.h"
+#include "planning/planner_config.h"
 #include "sim/camera_rig.h"
 #include "sim/greenhouse.h"
 #include "trial/trial_run.h"
@@ -91,59 +91,8 @@ void ValidateScenario(const Scenario& s, const RobotModel& robot) {
 
 std::string EffectiveScenarioYaml(const Scenario& s) {
   Scenario full = s;
-  const planning::PlannerConfig c = PlannerFromScenario(s);
-  YAML::Node n(YAML::NodeType::Map);
-  n["name"] = s.planner_name;
-  n["heuristic"]["entry_radius_m"] = c.heuristic.entry_radius_m;
-  n["heuristic"]["s_a"] = c.heuristic.s_a;
-  n["heuristic"]["s_e"] = c.heuristic.s_e;
-  n["heuristic"]["length_scale_m"] = c.heuristic.length_scale_m;
-  n["heuristic"]["entry_radius"] = c.heuristic_entry_from_gripper ? "gripper" : "fixed";
-  n["heuristic"]["entry_margin_m"] = c.heuristic_entry_margin_m;
-  const auto& d = c.navfn.descent;
-  n["navfn"]["kappa"] = d.kappa;
-  n["navfn"]["goal_tolerance_m"] = d.goal_tolerance_m;
-  n["navfn"]["max_step_m"] = d.max_step_m;
-  n["navfn"]["clearance_step_fraction"] = d.clearance_step_fraction;
-  n["navfn"]["stall_step_m"] = d.stall_step_m;
-  n["navfn"]["max_iterations"] = d.max_iterations;
-  n["navfn"]["stem_margin_m"] = c.navfn.stem_margin_m;
-  n["navfn"]["obstacle_margin_m"] = c.navfn.obstacle_margin_m;
-  n["navfn"]["include_other_obstacles"] = c.navfn.include_other_obstacles;
-  n["navfn"]["resample_spacing_m"] = c.navfn.resample_spacing_m;
-  n["navfn"]["footprint"] = c.navfn_gripper_footprint ? "gripper" : "tcp";
-  n["navfn"]["approach_extra_m"] = c.navfn.approach_extra_m;
-  n["navfn"]["jaw_margin_m"] = c.navfn.jaw_margin_m;
-  n["gripper_check"] = c.gripper_check;
-  n["limits"]["tcp_speed_max_m_s"] = c.limits.tcp_speed_max_m_s;
-  n["limits"]["tcp_angular_speed_max_rad_s"] = c.limits.tcp_angular_speed_max_rad_s;
-  n["limits"]["min_duration_s"] = c.limits.min_duration_s;
-  const planning::IkOptions& o = c.ik;
-  n["ik"]["damping_max"] = o.damping_max;
-  n["ik"]["singular_threshold"] = o.singular_threshold;
-  n["ik"]["gain_position"] = o.gain_position;
-  n["ik"]["gain_orientation"] = o.gain_orientation;
-  n["ik"]["null_space_gain"] = o.null_space_gain;
-  n["ik"]["weight_joint_limits"] = o.weight_joint_limits;
-  n["ik"]["weight_self_collision"] = o.weight_self_collision;
-  n["ik"]["self_collision_margin_m"] = o.self_collision_margin_m;
-  n["ik"]["weight_obstacles"] = o.weight_obstacles;
-  n["ik"]["obstacle_margin_m"] = o.obstacle_margin_m;
-  n["ik"]["integrator"] = o.integrator == planning::IkIntegrator::kEuler ? "euler" : "rk4";
-  n["ik"]["saturate_joint_limits"] = o.saturate_joint_limits;
-  n["ik"]["max_restarts"] = o.max_restarts;
-  n["ik"]["seed"] = o.seed;
-  n["sample_rate_hz"] = c.sample_rate_hz;
-  n["max_time_scaling_rounds"] = c.max_time_scaling_rounds;
-  n["joint_speed_margin"] = c.joint_speed_margin;
-  n["max_duration_s"] = c.max_duration_s;
-  n["max_trajectory_samples"] = c.max_trajectory_samples;
-  n["time_scaling_min_gain"] = c.time_scaling_min_gain;
-  n["max_position_error_m"] = c.max_position_error_m;
-  n["max_orientation_error_rad"] = c.max_orientation_error_rad;
-  n["start_pose_tolerance_m"] = c.start_pose_tolerance_m;
-  n["start_pose_tolerance_rad"] = c.start_pose_tolerance_rad;
-  full.planner = n;
+  // The planning library's field tables write the section (one schema: planner_config.h).
+  full.planner = planning::PlannerConfigToYaml(PlannerFromScenario(s), "name");
   return ScenarioToYamlString(full);
 }
 
