@@ -43,6 +43,7 @@ if(NOT CROPSIM_GIT_REVISION)
   set(CROPSIM_GIT_REVISION "unknown")
 endif()
 
+include(cmake/include_roots.cmake)
 add_subdirectory(src/core)
 add_subdirectory(planning)
 add_subdirectory(sim)
@@ -64,10 +65,7 @@ install(DIRECTORY tools/plot/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cropsim/plot
         FILES_MATCHING PATTERN "*.py")
 install(TARGETS cropsim_core cropsim_planning EXPORT cropsimTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY src/core/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cropsim/core
-        FILES_MATCHING PATTERN "*.h")
-install(DIRECTORY planning/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cropsim/planning
-        FILES_MATCHING PATTERN "*.h" PATTERN "*_internal.h" EXCLUDE)
+cropsim_install_headers(cropsim_core cropsim_planning)
 install(EXPORT cropsimTargets NAMESPACE cropsim::
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cropsim)
 include(CMakePackageConfigHelpers)

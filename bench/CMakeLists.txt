@@ -3,6 +3,7 @@
 add_library(cropsim_kdl_peer
   kdl_peer.cpp
 )
+cropsim_include_root(cropsim_kdl_peer PREFIX bench PUBLIC kdl_peer.h)
 target_link_libraries(cropsim_kdl_peer
   PUBLIC cropsim::core
   PRIVATE orocos-kdl urdfdom::urdfdom_model)

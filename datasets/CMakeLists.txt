@@ -3,6 +3,8 @@
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_library(cropsim_datasets dataset.cpp replay.cpp import.cpp bag.cpp external_detector.cpp)
 add_library(cropsim::datasets ALIAS cropsim_datasets)
+cropsim_include_root(cropsim_datasets PREFIX datasets PUBLIC
+  bag.h dataset.h external_detector.h import.h replay.h)
 target_link_libraries(cropsim_datasets
   PUBLIC cropsim::core
   PRIVATE cropsim::trial_stages cropsim::perception cropsim::planning opencv_core opencv_imgproc

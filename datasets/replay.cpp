@@ -16,7 +16,7 @@
 #include "perception/io.h"
 #include "perception/pipeline.h"
 #include "trial/stages.h"
-#include "trial/trial.h"
+#include "trial/trial_robot.h"
 
 namespace cropsim::datasets {
 namespace {

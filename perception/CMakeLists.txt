@@ -22,6 +22,9 @@ add_library(cropsim_perception
   stem_fit.cpp
 )
 add_library(cropsim::perception ALIAS cropsim_perception)
+# Public headers; pipeline_internal.h stays private.
+cropsim_include_root(cropsim_perception PREFIX perception PUBLIC
+  fitting.h io.h occupancy.h perceived_scene.h pipeline.h)
 # Only perception's own sources may include perception/pipeline_internal.h.
 target_compile_definitions(cropsim_perception PRIVATE CROPSIM_BUILDING_PERCEPTION)
 target_link_libraries(cropsim_perception
@@ -40,4 +43,5 @@ target_link_libraries(cropsim_perception_peers
   PUBLIC cropsim::perception
   PRIVATE ${PCL_LIBRARIES} CGAL::CGAL)
 target_include_directories(cropsim_perception_peers SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+cropsim_include_root(cropsim_perception_peers PREFIX perception PUBLIC peers/peers.h)
 target_compile_definitions(cropsim_perception_peers PRIVATE ${PCL_DEFINITIONS})

@@ -17,6 +17,12 @@ add_library(cropsim_planning
   gripper.cpp
 )
 add_library(cropsim::planning ALIAS cropsim_planning)
+# Public headers; ik_internal.h stays private (its #error guard is a second line of defence).
+cropsim_include_root(cropsim_planning PREFIX planning PUBLIC
+  chain_kinematics.h distance_field.h gripper.h harvest.h ik.h navigation_function.h
+  paper_scenes.h planar_path.h planner.h planner_config.h scene.h tcp_path.h)
+target_include_directories(cropsim_planning PUBLIC
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/cropsim>)
 # Only planning's own sources may include planning/ik_internal.h.
 target_compile_definitions(cropsim_planning PRIVATE CROPSIM_BUILDING_PLANNING)
 target_link_libraries(cropsim_planning PUBLIC cropsim::core)

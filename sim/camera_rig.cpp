@@ -8,9 +8,7 @@
 namespace cropsim::sim {
 
 NoiseParams NoiseFromName(const std::string& name, const std::string& key) {
-  for (NoiseModel m :
-       {NoiseModel::kNone, NoiseModel::kD435, NoiseModel::kD415, NoiseModel::kKinectV1})
-    if (name == NoiseModelName(m)) return NoiseParams::ForModel(m);
+  if (const auto m = EnumFromName(kNoiseModelNames, name)) return NoiseParams::ForModel(*m);
   std::ostringstream out;
   out << "key '" << key << "': unknown noise model '" << name << "'; expected one of";
   for (const auto& n : NoiseModelNames()) out << " " << n;

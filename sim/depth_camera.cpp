@@ -213,21 +213,9 @@ inline double Pow40(double x) {
 
 }  // namespace
 
-const char* NoiseModelName(NoiseModel model) {
-  switch (model) {
-    case NoiseModel::kNone:
-      return "none";
-    case NoiseModel::kD435:
-      return "d435";
-    case NoiseModel::kD415:
-      return "d415";
-    case NoiseModel::kKinectV1:
-      return "kinect_v1";
-  }
-  return "?";
-}
+const char* NoiseModelName(NoiseModel model) { return NameOf(kNoiseModelNames, model); }
 
-std::vector<std::string> NoiseModelNames() { return {"none", "d435", "d415", "kinect_v1"}; }
+std::vector<std::string> NoiseModelNames() { return EnumNameList(kNoiseModelNames); }
 
 NoiseParams NoiseParams::ForModel(NoiseModel model) {
   NoiseParams n;

@@ -22,12 +22,13 @@
 #include <vector>
 
 #include "core/depth_frame.h"
+#include "core/noise_model.h"
 #include "core/random.h"
 #include "core/render_geometry.h"
 
 namespace cropsim::sim {
 
-enum class NoiseModel { kNone, kD435, kD415, kKinectV1 };
+using cropsim::NoiseModel;  // core/noise_model.h: the enum and its name table
 const char* NoiseModelName(NoiseModel model);
 /// The names the scenario accepts: none, d435, d415, kinect_v1.
 std::vector<std::string> NoiseModelNames();

@@ -1,10 +1,16 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The tests see the public roots of what they link and "tests/common/..." (their own root).
+set(CROPSIM_TESTS_ROOT ${PROJECT_BINARY_DIR}/include-private/tests)
+file(MAKE_DIRECTORY ${CROPSIM_TESTS_ROOT})
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR} ${CROPSIM_TESTS_ROOT}/tests SYMBOLIC)
+
 # cropsim_test(NAME SOURCES... LIBS...): one GoogleTest binary, its tests registered in CTest.
 function(cropsim_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
+  target_include_directories(${name} PRIVATE ${CROPSIM_TESTS_ROOT})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     CROPSIM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
@@ -28,6 +34,26 @@ add_test(NAME Walls.TheCheckRefusesACrossing
 add_test(NAME Walls.LinkAndPrivateHeaderWallsRefuseACrossing
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/walls/link_walls_selftest.sh ${PROJECT_SOURCE_DIR}
                  ${CMAKE_CXX_COMPILER} ${CROPSIM_BULLET_INCLUDE_DIR})
+
+# The include roots: what each module's sources see (include directories and definitions,
+# through the link graph, as the compiler gets them), for probes that cross the walls.
+set(CROPSIM_WALL_FLAGS ${CMAKE_CURRENT_BINARY_DIR}/walls)
+foreach(t cropsim_core cropsim_planning cropsim_sim cropsim_perception cropsim_datasets
+          cropsim_trial_stages cropsim_trial cropsim_experiment cropsim)
+  file(GENERATE OUTPUT ${CROPSIM_WALL_FLAGS}/${t}.includes
+       CONTENT "$<JOIN:$<TARGET_PROPERTY:${t},INCLUDE_DIRECTORIES>,\n>\n")
+  file(GENERATE OUTPUT ${CROPSIM_WALL_FLAGS}/${t}.defines
+       CONTENT "$<JOIN:$<TARGET_PROPERTY:${t},COMPILE_DEFINITIONS>,\n>\n")
+endforeach()
+add_test(NAME Walls.IncludeRootsExposeOnlyPublicHeaders
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/walls/include_roots_test.sh ${CROPSIM_WALL_FLAGS}
+                 ${CMAKE_CXX_COMPILER})
+add_test(NAME Walls.IncludeRootsCheckRefusesAnOpenIncludePath
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/walls/include_roots_selftest.sh
+                 ${CMAKE_CURRENT_SOURCE_DIR}/walls/include_roots_test.sh ${CROPSIM_WALL_FLAGS}
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CXX_COMPILER})
+set_tests_properties(Walls.IncludeRootsExposeOnlyPublicHeaders
+                     Walls.IncludeRootsCheckRefusesAnOpenIncludePath PROPERTIES TIMEOUT 600)
 
 # cmake --install gives a working cropsim and an importable cropsim:: package.
 add_test(NAME Install.BinaryAndPackageWork

@@ -19,6 +19,7 @@ add_executable(cropsim
   cmd_render.cpp
   cmd_replay.cpp
 )
+cropsim_include_root(cropsim PREFIX cli)
 target_link_libraries(cropsim PRIVATE cropsim::core cropsim::planning cropsim::sim cropsim::trial
   cropsim::experiment cropsim_kdl_peer CLI11::CLI11 cropsim::perception cropsim_perception_peers
   cropsim::datasets)

@@ -22,9 +22,12 @@ add_library(cropsim_core
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
 )
 add_library(cropsim::core ALIAS cropsim_core)
-target_include_directories(cropsim_core PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/cropsim>)
+# Every core header is public ("core/error.h"); installed under <includedir>/cropsim/core.
+cropsim_include_root(cropsim_core PREFIX core PUBLIC
+  config.h config_fields.h depth_frame.h enum_names.h error.h geometry.h noise_model.h number_format.h
+  process.h random.h render_geometry.h robot_model.h scenario.h scene.h trajectory.h
+  trial_record.h version.h)
+target_include_directories(cropsim_core PUBLIC $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/cropsim>)
 target_link_libraries(cropsim_core
   PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
   PRIVATE urdfdom::urdfdom_model assimp::assimp)

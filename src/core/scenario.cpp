@@ -7,6 +7,7 @@
 #include "core/config.h"
 #include "core/config_fields.h"
 #include "core/error.h"
+#include "core/noise_model.h"
 #include "core/random.h"
 
 namespace cropsim {
@@ -265,7 +266,7 @@ const std::vector<ConfigField<CameraConfig>>& CameraFields() {
 const std::vector<ConfigField<CameraConfig>>& CameraNoiseFields() {
   using C = CameraConfig;
   static const std::vector<ConfigField<C>> fields = {
-      field::Choice("noise", &C::noise, {"none", "d435", "d415", "kinect_v1"}, "depth noise model"),
+      field::Choice("noise", &C::noise, EnumNameList(kNoiseModelNames), "depth noise model"),
   };
   return fields;
 }

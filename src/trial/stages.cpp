@@ -6,7 +6,7 @@
 
 #include "core/config.h"
 #include "core/error.h"
-#include "trial/trial.h"
+#include "trial/trial_robot.h"
 
 namespace cropsim::trial {
 namespace {
@@ -89,7 +89,7 @@ Side FruitSide(const Eigen::Vector3d& p_WF, const Eigen::Vector3d& p_WS,
   return to_fruit.dot(to_robot) > 0 ? Side::kFront : Side::kBehind;
 }
 
-const char* SideName(Side s) { return s == Side::kFront ? "front" : "behind"; }
+const char* SideName(Side s) { return NameOf(kSideNames, s); }
 
 Side EstimatedSide(const SceneEstimate& e, int fruit, const Eigen::Vector3d& base) {
   const EstimatedFruit& f = e.fruits[fruit];

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/robot_model.h"
 #include "core/scenario.h"
 #include "planning/harvest.h"
@@ -25,6 +26,8 @@ namespace cropsim::trial {
 planning::PlannerConfig PlannerFromScenario(const Scenario& scenario);
 
 enum class Side { kFront, kBehind };
+/// Also the values of the scenario's target.side besides "any".
+inline constexpr EnumName<Side> kSideNames[] = {{Side::kFront, "front"}, {Side::kBehind, "behind"}};
 /// Front: the fruit is on the robot's side of its stem (horizontally).
 Side FruitSide(const Eigen::Vector3d& p_WF, const Eigen::Vector3d& p_WS,
                const Eigen::Vector3d& p_Wbase);

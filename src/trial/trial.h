@@ -21,6 +21,7 @@
 #include "core/scenario.h"
 #include "core/scene.h"
 #include "core/trial_record.h"
+#include "trial/trial_robot.h"
 
 namespace cropsim::trial {
 
@@ -45,17 +46,9 @@ struct TrialOptions {
   bool IsValid(std::string* why) const;
 };
 
-/// The robot of a scenario (built-in arm or robot.urdf); throws InputError naming the key
-/// `robot.urdf` and the file.
-RobotModel LoadTrialRobot(const Scenario& scenario);
-
 /// Checks what LoadScenario cannot (it lives in core): the planner's parameters, the start
 /// configuration against the robot. Throws InputError naming the key.
 void ValidateScenario(const Scenario& scenario, const RobotModel& robot);
-
-/// The arm's configuration at the start of a trial (robot.start_q, or the built-in ready pose,
-/// or mid-range for a URDF); throws InputError naming `robot.start_q`.
-Eigen::VectorXd TrialStartConfiguration(const Scenario& scenario, const RobotModel& robot);
 
 /// The full effective scenario as YAML, with the planner's defaults written out too.
 std::string EffectiveScenarioYaml(const Scenario& scenario);
@@ -74,9 +67,5 @@ nlohmann::json InternalErrorRecord(const Scenario& scenario, const std::string& 
 /// One record per target: for target.index = "each", every fruit on `side` (nearest the
 /// robot first); otherwise the single trial of RunTrial.
 std::vector<nlohmann::json> RunTrials(const Scenario& scenario, const TrialOptions& options = {});
-
-/// The built-in arm's ready pose: TCP ≈ (0.35, −0.25, 1.0) m in B, level, heading 0.28 rad; beside
-/// the plant rather than before it, which leaves the wrist room to reach fruits behind the stem.
-Eigen::VectorXd BuiltInReadyPose();
 
 }  // namespace cropsim::trial

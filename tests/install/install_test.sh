@@ -11,6 +11,16 @@ test -x "$tmp/prefix/bin/cropsim"
 test -f "$tmp/prefix/share/cropsim/plot/report.py"
 test -f "$tmp/prefix/include/cropsim/planning/ik.h"
 test ! -e "$tmp/prefix/include/cropsim/planning/ik_internal.h"
+# Exactly the public headers of core and planning (their include roots in the build) are
+# installed: no private header, no other module.
+listed=$(cd "$build/include" && find cropsim_core/core cropsim_planning/planning -name '*.h' |
+         sed 's|^cropsim_[a-z]*/||' | sort)
+installed=$(cd "$tmp/prefix/include/cropsim" && find . -type f | sed 's|^\./||' | sort)
+[ "$listed" = "$installed" ] || {
+  echo "installed headers differ from the public roots:"
+  printf 'public roots:\n%s\ninstalled:\n%s\n' "$listed" "$installed"
+  exit 1
+}
 "$tmp/prefix/bin/cropsim" --version
 "$tmp/prefix/bin/cropsim" robot | grep -q "9 DOF"
 cmake -S "$src/tests/install/consumer" -B "$tmp/consumer" -DCMAKE_PREFIX_PATH="$tmp/prefix" \

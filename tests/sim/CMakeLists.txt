@@ -10,3 +10,4 @@ add_dependencies(sim_tests cropsim)
 cropsim_test(trial_adapter_tests
   SOURCES trial_adapter_test.cpp ${PROJECT_SOURCE_DIR}/src/cli/trial_adapter.cpp
   LIBS cropsim::trial cropsim::experiment cropsim::core)
+target_include_directories(trial_adapter_tests PRIVATE $<TARGET_PROPERTY:cropsim,CROPSIM_PRIVATE_ROOT>)

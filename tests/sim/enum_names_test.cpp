@@ -9,17 +9,25 @@
 #include <string>
 #include <vector>
 
+#include <yaml-cpp/yaml.h>
+
 #include "core/enum_names.h"
+#include "core/error.h"
+#include "core/noise_model.h"
 #include "core/render_geometry.h"
 #include "core/robot_model.h"
+#include "core/scenario.h"
 #include "core/trial_record.h"
 #include "perception/perceived_scene.h"
 #include "planning/ik.h"
 #include "planning/navigation_function.h"
 #include "planning/planner.h"
 #include "planning/planner_config.h"
+#include "sim/camera_rig.h"
+#include "sim/depth_camera.h"
 #include "sim/execution.h"
 #include "sim/world.h"
+#include "trial/stages.h"
 
 #pragma GCC diagnostic error "-Wswitch"
 
@@ -210,6 +218,29 @@ const std::vector<PartKind> kPartKinds = {
     PartKind::kNone, PartKind::kGround,   PartKind::kWire,  PartKind::kStem, PartKind::kPetiole,
     PartKind::kLeaf, PartKind::kPeduncle, PartKind::kFruit, PartKind::kArm,  PartKind::kGripper};
 
+constexpr bool Listed(NoiseModel e) {
+  switch (e) {
+    case NoiseModel::kNone:
+    case NoiseModel::kD435:
+    case NoiseModel::kD415:
+    case NoiseModel::kKinectV1:
+      return true;
+  }
+  return false;
+}
+const std::vector<NoiseModel> kNoiseModels = {NoiseModel::kNone, NoiseModel::kD435,
+                                              NoiseModel::kD415, NoiseModel::kKinectV1};
+
+constexpr bool Listed(trial::Side e) {
+  switch (e) {
+    case trial::Side::kFront:
+    case trial::Side::kBehind:
+      return true;
+  }
+  return false;
+}
+const std::vector<trial::Side> kSides = {trial::Side::kFront, trial::Side::kBehind};
+
 /// Each of `all` (distinct) has a distinct name from `name_of`, in snake_case unless `words`
 /// (names that are only shown in messages).
 template <typename E, typename F>
@@ -255,6 +286,8 @@ TEST(EnumNames, EveryEnumeratorHasItsOwnNameThatReadsBack) {
   ExpectCompleteTable(
       planning::kIkIntegratorNames, kIntegrators,
       [](IkIntegrator e) { return NameOf(planning::kIkIntegratorNames, e); }, "IkIntegrator");
+  ExpectCompleteTable(kNoiseModelNames, kNoiseModels, sim::NoiseModelName, "NoiseModel");
+  ExpectCompleteTable(trial::kSideNames, kSides, trial::SideName, "Side");
   for (PlannerKind k : kPlannerKinds)
     EXPECT_EQ(planning::PlannerKindFromName(planning::PlannerKindName(k)), k);
 }
@@ -274,6 +307,21 @@ TEST(EnumNames, TheRecordsOutcomeNamesAreTheSimulatorsOutcomes) {
   // perception outcomes, which the stages before the simulation give).
   for (Outcome o : kOutcomes)
     EXPECT_TRUE(IsTrialOutcome(sim::OutcomeName(o))) << sim::OutcomeName(o);
+}
+
+TEST(EnumNames, TheNamesTheScenarioAcceptsAreTheTables) {
+  // cameras[].noise is read by the table's names, and each reads back as its model's
+  // parameters; target.side is a Side's name or "any".
+  EXPECT_EQ(sim::NoiseModelNames(), EnumNameList(kNoiseModelNames));
+  for (NoiseModel m : kNoiseModels)
+    EXPECT_EQ(sim::NoiseFromName(NameOf(kNoiseModelNames, m), "noise").model, m);
+  EXPECT_THROW(sim::NoiseFromName("d455", "noise"), InputError);
+  for (trial::Side side : kSides) {
+    Scenario s = DefaultScenario();
+    YAML::Node n = YAML::Load(ScenarioToYamlString(s));
+    n["target"]["side"] = trial::SideName(side);
+    EXPECT_EQ(LoadScenario(n, "side.yaml").target.side, trial::SideName(side));
+  }
 }
 
 TEST(EnumNames, TwoWordSwitchesHaveTwoNames) {
