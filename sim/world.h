@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "core/enum_names.h"
 #include "core/render_geometry.h"
@@ -179,6 +180,17 @@ class World {
   /// head), the ground, the arm's and gripper's collision shapes and the probe, each at its
   /// current Bullet pose with an instance label and a material.
   RenderGeometry ExportRenderGeometry() const;
+  /// What-ifs of the arm at configuration q, without moving it (world_arm_at.cpp); both
+  /// throw InputError for a q of the wrong size or not finite.
+  /// Its render primitives: the arm's and gripper's part of ExportRenderGeometry, re-posed
+  /// (no ground, no plants).
+  RenderGeometry ArmGeometryAt(const Eigen::VectorXd& q) const;
+  /// The smallest signed distance between its own collision shapes on frames two apart (the
+  /// pairs that touch in the simulation), by Bullet's narrow phase, among the pairs closer
+  /// than clearance_m: +∞ if none is, negative when penetrating [m]; `frames` (may be null)
+  /// gets the robot frames of the closest pair.
+  double ArmSelfDistanceAt(const Eigen::VectorXd& q, double clearance_m,
+                           std::pair<int, int>* frames = nullptr) const;
   /// Pose in W of a link of the robot (URDF name) at the simulated joint positions; throws
   /// InputError for an unknown link.
   Eigen::Isometry3d LinkPoseW(const std::string& link) const;

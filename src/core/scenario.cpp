@@ -208,6 +208,22 @@ const std::vector<ConfigField<LookConfig>>& LookFields() {
   return fields;
 }
 
+/// Written only when one differs from its default, so that scenarios from before the search
+/// keep their digest.
+const std::vector<ConfigField<LookConfig>>& LookSearchFields() {
+  using L = LookConfig;
+  using namespace field;
+  static const std::vector<ConfigField<L>> fields = {
+      Number("search_distance_m", &L::search_distance_m, 0, 1, "m",
+             "a view the arm cannot take is replaced by one up to this much nearer or farther"),
+      Number("search_angle_deg", &L::search_angle_deg, 0, 60, "deg",
+             "... and up to this much turned in azimuth and elevation"),
+      Number("max_arm_fraction", &L::max_arm_fraction, 0, 1, "",
+             "largest share of a view's image the arm's links may cover (gripper not counted)"),
+  };
+  return fields;
+}
+
 const std::vector<ConfigField<ThresholdConfig>>& ThresholdFields() {
   using T = ThresholdConfig;
   using namespace field;
@@ -396,6 +412,7 @@ Scenario LoadScenario(const YAML::Node& doc, const std::string& source_name) {
   if (auto m = root.Child("stem_estimate")) ReadStemEstimate(*m, &s.stem_estimate);
   if (auto m = root.Child("look")) {
     ReadFields(*m, LookFields(), &s.look);
+    ReadFields(*m, LookSearchFields(), &s.look);
     m->Finish();
   }
   if (auto m = root.Child("thresholds")) {
@@ -465,6 +482,11 @@ YAML::Node ScenarioToYaml(const Scenario& s) {
   }
   YAML::Node look = doc["look"];
   WriteFields(s.look, LookFields(), &look);
+  const LookConfig default_look;
+  if (s.look.search_distance_m != default_look.search_distance_m ||
+      s.look.search_angle_deg != default_look.search_angle_deg ||
+      s.look.max_arm_fraction != default_look.max_arm_fraction)
+    WriteFields(s.look, LookSearchFields(), &look);
   YAML::Node thresholds = doc["thresholds"];
   WriteFields(s.thresholds, ThresholdFields(), &thresholds);
   YAML::Node physics = doc["physics"];
@@ -501,6 +523,7 @@ std::vector<std::string> ScenarioKeyDocs() {
       "vector (no shell; \"{dir}\" or an appended last argument is the frames folder)");
   add(FieldDocs(ExternalDetectorFields(), "stem_estimate", d.stem_estimate));
   add(FieldDocs(LookFields(), "look", d.look));
+  add(FieldDocs(LookSearchFields(), "look", d.look));
   add(FieldDocs(ThresholdFields(), "thresholds", d.thresholds));
   add(FieldDocs(PhysicsFields(), "physics", d.physics));
   const CameraConfig c;

@@ -149,6 +149,15 @@ struct LookConfig {
   double settle_max_s = 1.5;
   double speed_fraction = 0.8;  // joint speed of the viewing moves, of each joint's limit
   std::string camera;           // the camera's name ("": the first eye-in-hand camera)
+  /// A requested view the arm cannot take as asked (no IK solution, its collision shapes
+  /// touching each other at the pose or on the way there, or its links in the picture) is
+  /// replaced by the nearest one that works, in steps of 0.05 m and 10°, at most this much
+  /// nearer or farther and this much turned in azimuth and elevation (0 and 0: no search).
+  double search_distance_m = 0.15;
+  double search_angle_deg = 20;
+  /// The arm's links (the gripper, fixed in the eye-in-hand camera's view, not counted) may
+  /// cover at most this share of a view's image [-].
+  double max_arm_fraction = 0.01;
 };
 
 struct ThresholdConfig {
