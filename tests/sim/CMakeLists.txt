@@ -3,7 +3,7 @@
 cropsim_test(sim_tests
   SOURCES world_test.cpp trial_test.cpp convergence_test.cpp depth_camera_test.cpp
           estimate_test.cpp options_test.cpp greenhouse_test.cpp gripper_trial_test.cpp
-          plant_contact_test.cpp enum_names_test.cpp planner_keys_test.cpp
+          plant_contact_test.cpp enum_names_test.cpp planner_keys_test.cpp look_test.cpp
   LIBS cropsim::sim cropsim::trial cropsim::planning cropsim::experiment cropsim::core)
 add_dependencies(sim_tests cropsim)
 # The CLI's runner-to-pipeline adapter, compiled in from src/cli (it is part of the program).
