@@ -6,8 +6,9 @@ add_library(cropsim::datasets ALIAS cropsim_datasets)
 cropsim_include_root(cropsim_datasets PREFIX datasets PUBLIC
   bag.h dataset.h external_detector.h import.h replay.h)
 target_link_libraries(cropsim_datasets
-  PUBLIC cropsim::core
-  PRIVATE cropsim::trial_stages cropsim::perception cropsim::planning opencv_core opencv_imgproc
+  # perception is public: external_detector.h hands out perception::PerceivedScene.
+  PUBLIC cropsim::core cropsim::perception
+  PRIVATE cropsim::trial_stages cropsim::planning opencv_core opencv_imgproc
           opencv_imgcodecs)
 
 # ROS 1 bags through Debian's rosbag_storage (tools/install-deps); only bag.cpp includes ROS.

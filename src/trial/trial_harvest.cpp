@@ -14,6 +14,21 @@ namespace cropsim::trial::run {
 
 using nlohmann::json;
 
+namespace {
+
+/// `scored` with the whole-estimate counts, views and frames StageEstimate put in `counts`.
+EstimateRecord KeepCounts(const EstimateRecord& counts, EstimateRecord scored) {
+  scored.stems_found = counts.stems_found;
+  scored.stems_matched = counts.stems_matched;
+  scored.fruits_found = counts.fruits_found;
+  scored.fruits_matched = counts.fruits_matched;
+  scored.views = counts.views;
+  scored.frames = counts.frames;
+  return scored;
+}
+
+}  // namespace
+
 /// Candidate targets from the estimate: the given fruit, or every estimated fruit on the
 /// requested side (against its estimated stem), nearest the robot first (trial/stages.h).
 bool StageSelectCandidates(TrialRun& r) {
@@ -31,7 +46,13 @@ bool StageSelectCandidates(TrialRun& r) {
   }
   r.selection = SelectCandidates(s, r.estimate, r.scene.X_WB.translation(), p_W_numbered);
   r.candidates = r.selection.candidates;
-  if (r.candidates.empty()) return r.Fail(r.selection.outcome, r.selection.reason);
+  if (r.candidates.empty()) {
+    // No target, so nothing to score: the record says nothing was found (NaN errors), not the
+    // defaults' "found, error 0", which the error model would count.
+    r.rec.estimate = KeepCounts(
+        r.rec.estimate, ScoreEstimate(r.estimate, -1, FruitRef{}, r.scene, *r.world, r.p_W_view));
+    return r.Fail(r.selection.outcome, r.selection.reason);
+  }
   return true;
 }
 
@@ -57,18 +78,8 @@ bool StagePlan(TrialRun& r) {
   r.target_truth = r.estimate.mode == "perceived" || r.estimate.mode == "external"
                        ? MatchFruitToTruth(p.estimate.fruits[p.index], r.scene, *r.world)
                        : r.scene.FruitByIndex(p.index);
-  const int views = rec.estimate.views, frames = rec.estimate.frames;
-  {
-    const EstimateRecord counts = rec.estimate;  // the whole-estimate counts of StageEstimate
-    rec.estimate =
-        ScoreEstimate(p.estimate, p.index, r.target_truth, r.scene, *r.world, r.p_W_view);
-    rec.estimate.stems_found = counts.stems_found;
-    rec.estimate.stems_matched = counts.stems_matched;
-    rec.estimate.fruits_found = counts.fruits_found;
-    rec.estimate.fruits_matched = counts.fruits_matched;
-  }
-  rec.estimate.views = views;
-  rec.estimate.frames = frames;
+  rec.estimate = KeepCounts(rec.estimate, ScoreEstimate(p.estimate, p.index, r.target_truth,
+                                                        r.scene, *r.world, r.p_W_view));
   rec.target_index = p.index;
   rec.candidates_tried = static_cast<int>(r.tried.size());
   rec.fruit_side = SideName(p.side);
