@@ -1,7 +1,7 @@
 // `cropsim replay DIR`: reruns perception, target selection, planning and IK on a dataset's
-// frames without Bullet (datasets/replay.h), with --check compares them with the recorded
-// outputs, and writes them only where --out says: a dataset is input (the repo's sample, a
-// colleague's folder, read-only media) and replay never writes into it on its own.
+// frames without Bullet (datasets/replay.h), writes the new outputs beside the recorded ones
+// (DIR/replay, DIR/replay-2, ...: never over a file) or into --out, and with --check compares
+// them with the recorded outputs.
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -47,7 +47,16 @@ void PrepareOut(const ReplayArgs& a) {
   }
 }
 
-void Run(const ReplayArgs& a) {
+/// The next free folder beside a dataset's recorded outputs: DIR/replay, DIR/replay-2, ...
+std::string FreeReplayDir(const std::string& dir) {
+  namespace fs = std::filesystem;
+  if (!fs::exists(fs::path(dir) / "replay")) return dir + "/replay";
+  for (int k = 2;; ++k)
+    if (!fs::exists(fs::path(dir) / ("replay-" + std::to_string(k))))
+      return dir + "/replay-" + std::to_string(k);
+}
+
+void Run(ReplayArgs a) {
   datasets::InputOptions in;
   in.intrinsics = a.intrinsics;
   in.bag_topic = a.topic;
@@ -55,6 +64,10 @@ void Run(const ReplayArgs& a) {
   if (!a.pose.empty()) in.X_WS = perception::LoadPoseJson(a.pose);
   if (!a.base_pose.empty()) in.X_WB = perception::LoadPoseJson(a.base_pose);
   const datasets::Dataset d = datasets::OpenInput(a.dir, in);
+  // A cropsim dataset's replay goes beside its recorded outputs, in a fresh folder; an import
+  // (a bag, a cloud, a TUM folder) is written only where --out says.
+  if (a.out.empty() && std::filesystem::exists(a.dir + "/manifest.json"))
+    a.out = FreeReplayDir(a.dir);
   if (a.check && !d.outputs.is_object())
     throw InputError(a.dir + "/manifest.json: --check needs recorded outputs (files.outputs)");
   PrepareOut(a);  // before the replay's time is spent
@@ -135,8 +148,8 @@ void AddReplayCommand(CLI::App& app) {
   cmd->add_option("--base-pose", a->base_pose,
                   "imports: the robot base X_WB JSON {\"matrix\": 4x4} (default identity)");
   cmd->add_option("--out", a->out,
-                  "write outputs.json (and check.json, detector/) into this folder; without it "
-                  "nothing is written");
+                  "write outputs.json (and check.json, detector/) into this folder (default for a "
+                  "cropsim dataset: DIR/replay, DIR/replay-2, ...; for an import: nothing written)");
   cmd->add_flag("--force", a->force,
                 "replace an earlier replay's outputs.json, check.json and detector/ in --out");
   cmd->add_flag("--check", a->check,

@@ -79,10 +79,10 @@ done
   fail "replay --check: $(cat "$WORK/replay.txt")"
 grep -qF "equal the recorded ones" "$WORK/replay.txt" || fail "replay: $(cat "$WORK/replay.txt")"
 [ -f "$WORK/rep/detector/perceived_scene.json" ] || fail "replay did not rerun the detector"
-# Without --out the detector's frames go to a temporary folder: the recording gains nothing.
+# Without --out the replay (and the detector's frames) go beside the recorded outputs.
 "$CROPSIM" replay "$WORK/rec" --check > "$WORK/replay.txt" 2>&1 ||
   fail "replay --check without --out: $(cat "$WORK/replay.txt")"
-[ ! -e "$WORK/rec/replay" ] || fail "replay without --out wrote into the recording"
+[ -f "$WORK/rec/replay/detector/perceived_scene.json" ] || fail "replay did not rerun the detector beside"
 echo "replay of the external-detector recording is exact"
 
 # A detector that fails: the outcome, the reason and its stderr in the record; no crash.

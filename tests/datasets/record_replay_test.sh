@@ -36,13 +36,16 @@ a = json.loads(open(sys.argv[1]).readline()); b = json.load(open(sys.argv[2]))
 assert a == b, "record.json differs from the printed record"
 PY
 
-# Same revision: exact. Without --out nothing is written (the dataset is input: the repo's
-# sample, a colleague's folder, read-only media).
+# Same revision: exact. Without --out the new outputs go beside the recorded ones, in a fresh
+# folder each time (replay, replay-2), and no recorded file changes.
 before="$(cd "$WORK/rec" && find . -type f -exec md5sum {} + | sort)"
 expect_rc 0 "equal the recorded ones (tolerance 0)" "$CROPSIM" replay "$WORK/rec" --check
-grep -qF "nothing written" "$WORK/out.txt" || fail "replay without --out: $(cat "$WORK/out.txt")"
-after="$(cd "$WORK/rec" && find . -type f -exec md5sum {} + | sort)"
-[ "$before" = "$after" ] || fail "replay without --out changed the dataset folder"
+grep -qF "wrote $WORK/rec/replay/outputs.json" "$WORK/out.txt" || fail "replay: $(cat "$WORK/out.txt")"
+[ -f "$WORK/rec/replay/check.json" ] || fail "replay --check wrote no check.json beside"
+expect_rc 0 "wrote $WORK/rec/replay-2/outputs.json" "$CROPSIM" replay "$WORK/rec"
+after="$(cd "$WORK/rec" && find . -path ./replay -prune -o -path ./replay-2 -prune -o -type f -exec md5sum {} + | sort)"
+[ "$before" = "$after" ] || fail "replay changed a recorded file"
+rm -rf "$WORK/rec/replay" "$WORK/rec/replay-2"
 # --out writes outputs.json and check.json there, and never over an earlier replay's...
 expect_rc 0 "wrote $WORK/r1/outputs.json" "$CROPSIM" replay "$WORK/rec" --check --out "$WORK/r1"
 [ -f "$WORK/r1/check.json" ] || fail "replay --check --out wrote no check.json"
