@@ -147,9 +147,10 @@ void AddReplayCommand(CLI::App& app) {
   cmd->add_option("--pose", a->pose, "clouds: X_WS JSON {\"matrix\": 4x4} placing it in W");
   cmd->add_option("--base-pose", a->base_pose,
                   "imports: the robot base X_WB JSON {\"matrix\": 4x4} (default identity)");
-  cmd->add_option("--out", a->out,
-                  "write outputs.json (and check.json, detector/) into this folder (default for a "
-                  "cropsim dataset: DIR/replay, DIR/replay-2, ...; for an import: nothing written)");
+  cmd->add_option(
+      "--out", a->out,
+      "write outputs.json (and check.json, detector/) into this folder (default for a "
+      "cropsim dataset: DIR/replay, DIR/replay-2, ...; for an import: nothing written)");
   cmd->add_flag("--force", a->force,
                 "replace an earlier replay's outputs.json, check.json and detector/ in --out");
   cmd->add_flag("--check", a->check,
