@@ -35,13 +35,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Threads REQUIRED)
 find_package(assimp REQUIRED)
 
-# Git revision and host go into every result header.
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE CROPSIM_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET)
-if(NOT CROPSIM_GIT_REVISION)
-  set(CROPSIM_GIT_REVISION "unknown")
-endif()
+# The git revision goes into every result header (src/core: refreshed at each build).
 
 include(cmake/include_roots.cmake)
 add_subdirectory(src/core)

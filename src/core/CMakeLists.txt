@@ -1,7 +1,14 @@
 # The built-in arm's URDF is compiled in, so `cropsim` runs from anywhere.
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/robots/crops9.urdf CROPSIM_BUILTIN_URDF)
 configure_file(builtin_urdf.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_urdf.cpp @ONLY)
-configure_file(version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
+# version.cpp carries the git revision of the build, refreshed at every build (cmake/revision.cmake).
+set(CROPSIM_VERSION_ARGS -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/version.cpp.in
+    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/version.cpp -DPROJECT_VERSION=${PROJECT_VERSION}
+    -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE} -P ${PROJECT_SOURCE_DIR}/cmake/revision.cmake)
+execute_process(COMMAND ${CMAKE_COMMAND} ${CROPSIM_VERSION_ARGS})
+add_custom_target(cropsim_revision COMMAND ${CMAKE_COMMAND} ${CROPSIM_VERSION_ARGS}
+                  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
+                  COMMENT "git revision" VERBATIM)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS robots/crops9.urdf)
 
 add_library(cropsim_core
@@ -22,6 +29,7 @@ add_library(cropsim_core
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
 )
 add_library(cropsim::core ALIAS cropsim_core)
+add_dependencies(cropsim_core cropsim_revision)
 # Every core header is public ("core/error.h"); installed under <includedir>/cropsim/core.
 cropsim_include_root(cropsim_core PREFIX core PUBLIC
   config.h config_fields.h depth_frame.h enum_names.h error.h geometry.h noise_model.h number_format.h
