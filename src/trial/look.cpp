@@ -330,7 +330,8 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
         // Each view is reached from the start configuration (see below).
         const double span = (sol.q - q0).cwiseAbs().maxCoeff();
         const int n = static_cast<int>(std::ceil(span / kPathCheckStep));
-        if (ClearanceFromRow(world->ArmGeometryAt(sol.q), scene) < kRowClearance_m) {
+        const RenderGeometry arm_at_view = world->ArmGeometryAt(sol.q);
+        if (ClearanceFromRow(arm_at_view, scene) < kRowClearance_m) {
           ++rejected["near a plant"];
           continue;
         }
@@ -347,8 +348,7 @@ LookResult Look(const Scenario& s, const SceneSpec& scene, const RobotModel& rob
           continue;
         }
         ForwardKinematics(robot, sol.q, &fk);
-        const DepthFrame f =
-            arm_camera.Render(world->ArmGeometryAt(sol.q), scene.X_WB * fk.X_BT * X_TC, nullptr);
+        const DepthFrame f = arm_camera.Render(arm_at_view, scene.X_WB * fk.X_BT * X_TC, nullptr);
         const double arm = ArmPixelFraction(f, 1.0, PartKind::kArm);
         if (arm > s.look.max_arm_fraction) {
           ++rejected["arm in view"];
