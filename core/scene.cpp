@@ -23,6 +23,17 @@ FruitRef SceneSpec::FruitByIndex(int index) const {
   return {};
 }
 
+FruitRipeness FruitRipenessOf(const SceneSpec& scene, const FruitRef& ref) {
+  FruitRipeness out;
+  if (scene.appearance_seed == 0) return out;
+  const uint64_t plant =
+      DeriveSeed(scene.appearance_seed, "plant", static_cast<uint64_t>(ref.plant));
+  Rng rng(DeriveSeed(plant, "fruit", static_cast<uint64_t>(ref.fruit)));
+  out.shade = rng.Uniform(0, 1);
+  out.unripe = ref.fruit >= 2 && rng.Uniform(0, 1) < kUnripeFruitProbability;
+  return out;
+}
+
 int SceneSpec::IndexOf(const FruitRef& ref) const {
   int index = 0;
   for (int p = 0; p < ref.plant; ++p) index += static_cast<int>(plants[p].fruits.size());

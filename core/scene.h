@@ -94,6 +94,18 @@ struct SceneSpec {
   Eigen::Vector3d StemAxisAt(int plant, double z) const;
 };
 
+/// Fruits above a plant's lowest two are unripe (green like the leaves) with this probability:
+/// peppers ripen from the bottom up (docs/sensors.md "Appearance").
+constexpr double kUnripeFruitProbability = 0.3;
+/// The appearance draw of fruit ref's colour, from the scene's appearance seed: its ripeness
+/// shade in [0, 1] (0 orange-yellow, 1 red) and whether it is unripe. The world's render export
+/// colours the fruit by it, and a harvester's target is a ripe fruit. Seed 0: ripe.
+struct FruitRipeness {
+  double shade = 1;
+  bool unripe = false;
+};
+FruitRipeness FruitRipenessOf(const SceneSpec& scene, const FruitRef& ref);
+
 /// FNV-1a 64 over every number of the scene (16 hex digits): equal digests, equal plants.
 /// Paired cells of an experiment grow plants with the same digest.
 std::string SceneDigest(const SceneSpec& scene);

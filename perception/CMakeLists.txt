@@ -14,6 +14,7 @@ add_library(cropsim_perception
   association.cpp
   fitting.cpp
   frame_points.cpp
+  fruit_blobs.cpp
   fruit_fit.cpp
   io.cpp
   occupancy.cpp

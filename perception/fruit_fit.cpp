@@ -64,8 +64,16 @@ bool MsacSphere(const Work& w, const std::vector<int>& rest, double t, Rng* rng,
   // best hypothesis' inlier share (at least 20, at most fruit_ransac_iterations).
   int needed = o.fruit_ransac_iterations;
   for (int it = 0; it < std::min(needed, o.fruit_ransac_iterations); ++it) {
-    std::vector<Eigen::Vector3d> s4;
-    for (int k = 0; k < 4; ++k) s4.push_back(w.pts[rest[rng->UniformInt(rest.size())]].p_W);
+    // The sample is local: three points within a fruit's largest radius of the first. A
+    // cluster that stereo smear joins across fruits then still gives all-one-fruit samples.
+    std::vector<Eigen::Vector3d> s4{w.pts[rest[rng->UniformInt(rest.size())]].p_W};
+    const double reach2 = o.fruit_radius_max_m * o.fruit_radius_max_m;
+    while (s4.size() < 4) {
+      Eigen::Vector3d q = w.pts[rest[rng->UniformInt(rest.size())]].p_W;
+      for (int tries = 0; tries < 32 && (q - s4[0]).squaredNorm() > reach2; ++tries)
+        q = w.pts[rest[rng->UniformInt(rest.size())]].p_W;
+      s4.push_back(q);
+    }
     Spheroid sph;
     if (!FitSphereAlgebraic(s4, &sph)) continue;
     if (sph.radius_m < o.fruit_radius_min_m || sph.radius_m > o.fruit_radius_max_m) continue;
@@ -148,20 +156,31 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
   const PipelineOptions& o = w.o;
   std::vector<PerceivedFruit> fruits;
   const std::vector<std::vector<int>> clusters = ClusterFruitPoints(w);
-  const double t = 1.5 * o.fit_threshold_m;
   for (size_t ci = 0; ci < clusters.size(); ++ci) {
     std::vector<int> rest = clusters[ci];
+    // The inlier band: 1.5 × fit_threshold_m, or twice the depth noise at the cluster's median
+    // range where the sensor is noisier (passive stereo: σ_z of 12 mm at 0.5 m).
+    std::vector<double> ranges;
+    for (int i : rest) ranges.push_back(w.pts[i].depth_m);
+    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
+    const double z = ranges[ranges.size() / 2];
+    const double t = std::max(1.5 * o.fit_threshold_m, 2 * o.depth_sigma_per_m2 * z * z);
     Rng rng(DeriveSeed(o.seed, "fruit_msac", ci));
     for (int round = 0; round < 6 && static_cast<int>(rest.size()) >= o.fruit_min_inliers;
          ++round) {
       Spheroid best;
       if (!MsacSphere(w, rest, t, &rng, &best)) break;
       SpheroidFitResult f;
-      if (!RefineFruit(w, rest, best, t, &f)) break;
+      const bool refined = RefineFruit(w, rest, best, t, &f);
+      // A sample sphere that does not refine takes its band of points with it and the next
+      // round tries the rest: on a cluster of several fruits the first one may be a phantom.
+      const Spheroid& taken = refined ? f.spheroid : best;
       std::vector<int> remaining;
       for (int i : rest)
-        if (std::abs(f.spheroid.Residual(w.pts[i].p_W)) >= 2 * t) remaining.push_back(i);
+        if (std::abs(taken.Residual(w.pts[i].p_W)) >= 2 * t) remaining.push_back(i);
+      if (remaining.size() == rest.size()) break;
       rest.swap(remaining);
+      if (!refined) continue;
       if (f.spheroid.radius_m < o.fruit_radius_min_m ||
           f.spheroid.radius_m > o.fruit_radius_max_m || f.inliers < o.fruit_min_inliers)
         continue;
@@ -176,6 +195,67 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
     }
   }
   return fruits;
+}
+
+double SeenThroughShare(const PerceivedFruit& fruit, const std::vector<DepthFrame>& frames,
+                        double depth_sigma_per_m2) {
+  int through = 0, seen = 0;
+  const double r = fruit.radius_m;
+  for (const DepthFrame& frame : frames) {
+    const CameraIntrinsics& k = frame.intrinsics;
+    const Eigen::Vector3d c_C = frame.X_WC.inverse() * fruit.p_W_center;
+    if (c_C.z() <= r) continue;
+    const double u0 = k.fx * c_C.x() / c_C.z() + k.cx, v0 = k.fy * c_C.y() / c_C.z() + k.cy;
+    if (u0 < 0 || v0 < 0 || u0 > k.width - 1 || v0 > k.height - 1) continue;
+    const double disc_px = 0.5 * k.fx * r / c_C.z();
+    // About 20 samples across the disc's diameter, whatever its size.
+    const int step = std::max(1, static_cast<int>(disc_px / 10));
+    const int half = static_cast<int>(disc_px);
+    for (int dv = -half; dv <= half; dv += step)
+      for (int du = -half; du <= half; du += step) {
+        if (du * du + dv * dv > disc_px * disc_px) continue;
+        const int u = static_cast<int>(std::lround(u0)) + du;
+        const int v = static_cast<int>(std::lround(v0)) + dv;
+        if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
+        const float z = frame.depth(u, v);
+        if (!std::isfinite(z)) continue;
+        const Eigen::Vector3d ray = k.Ray(u, v).normalized();
+        const double b = ray.dot(c_C), disc = b * b - (c_C.squaredNorm() - r * r);
+        if (disc < 0) continue;
+        const double z_near = (b - std::sqrt(disc)) * ray.z();
+        ++seen;
+        through += z > z_near + r + 3 * depth_sigma_per_m2 * z_near * z_near;
+      }
+  }
+  return seen > 0 ? static_cast<double>(through) / seen : 0.0;
+}
+
+void SuppressOverlappingFruits(double overlap_ratio, std::vector<PerceivedFruit>* fruits) {
+  std::vector<int> order(fruits->size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return (*fruits)[a].rms_m < (*fruits)[b].rms_m; });
+  std::vector<bool> keep(fruits->size(), false);
+  std::vector<int> kept;
+  for (int i : order) {
+    const PerceivedFruit& f = (*fruits)[i];
+    bool clear = true;
+    for (int k : kept) {
+      const PerceivedFruit& g = (*fruits)[k];
+      if ((f.p_W_center - g.p_W_center).norm() < overlap_ratio * (f.radius_m + g.radius_m)) {
+        clear = false;
+        break;
+      }
+    }
+    if (clear) {
+      kept.push_back(i);
+      keep[i] = true;
+    }
+  }
+  std::vector<PerceivedFruit> out;
+  for (size_t i = 0; i < fruits->size(); ++i)
+    if (keep[i]) out.push_back((*fruits)[i]);
+  fruits->swap(out);
 }
 
 }  // namespace cropsim::perception::internal

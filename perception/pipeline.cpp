@@ -135,6 +135,19 @@ bool PipelineOptions::IsValid(std::string* why) const {
   if (fruit_min_inliers < 5) return bad("fruit_min_inliers", fruit_min_inliers, "≥ 5");
   if (!(fruit_min_support >= 0 && fruit_min_support <= 1))
     return bad("fruit_min_support", fruit_min_support, "in [0, 1]");
+  if (!(fruit_overlap_ratio > 0 && fruit_overlap_ratio <= 1))
+    return bad("fruit_overlap_ratio", fruit_overlap_ratio, "in (0, 1]");
+  if (!(fruit_see_through_max >= 0 && fruit_see_through_max <= 1))
+    return bad("fruit_see_through_max", fruit_see_through_max, "in [0, 1]");
+  if (fruit_blob_step_px < 1 || fruit_blob_step_px > 8)
+    return bad("fruit_blob_step_px", fruit_blob_step_px, "in [1, 8] px");
+  if (!(fruit_blob_min_radius_px >= 2))
+    return bad("fruit_blob_min_radius_px", fruit_blob_min_radius_px, "≥ 2 px");
+  if (fruit_blob_max_per_frame < 1)
+    return bad("fruit_blob_max_per_frame", fruit_blob_max_per_frame, "≥ 1");
+  if (fruit_blob_min_depths < 3) return bad("fruit_blob_min_depths", fruit_blob_min_depths, "≥ 3");
+  if (!(fruit_blob_min_fill >= 0 && fruit_blob_min_fill <= 1))
+    return bad("fruit_blob_min_fill", fruit_blob_min_fill, "in [0, 1]");
   if (fruit_ransac_iterations < 1)
     return bad("fruit_ransac_iterations", fruit_ransac_iterations, "≥ 1");
   if (!(fruit_voxel_m > 0)) return bad("fruit_voxel_m", fruit_voxel_m, "> 0 [m]");
@@ -177,7 +190,7 @@ PerceivedScene Pipeline::Run(const std::vector<DepthFrame>& frames) const {
     else
       pts.insert(pts.end(), fp.begin(), fp.end());
   }
-  scene = RunPoints(pts);
+  scene = Fit(pts, &frames);
   scene.frames = static_cast<int>(frames.size());
   const double inner = scene.timings.total_ms;
   scene.timings.cloud_ms = timings.cloud_ms;
@@ -191,6 +204,11 @@ PerceivedScene Pipeline::Run(const std::vector<DepthFrame>& frames) const {
 }
 
 PerceivedScene Pipeline::RunPoints(const std::vector<SurfacePoint>& points) const {
+  return Fit(points, nullptr);
+}
+
+PerceivedScene Pipeline::Fit(const std::vector<SurfacePoint>& points,
+                             const std::vector<DepthFrame>* frames) const {
   using namespace internal;
   const auto t0 = Clock::now();
   PerceivedScene scene;
@@ -228,6 +246,32 @@ PerceivedScene Pipeline::RunPoints(const std::vector<SurfacePoint>& points) cons
         2 * M_PI * f.radius_m * f.radius_m / (o.fruit_voxel_m * o.fruit_voxel_m);
     return f.inliers < o.fruit_min_support * hemisphere_voxels;
   });
+  SuppressOverlappingFruits(o.fruit_overlap_ratio, &scene.fruits);
+  if (frames) {
+    if (o.fruit_from_images) {
+      const std::vector<PerceivedFruit> seen = FruitsFromImages(*frames, o);
+      auto overlap = [&](const PerceivedFruit& a, const PerceivedFruit& b) {
+        return (a.p_W_center - b.p_W_center).norm() <
+               o.fruit_overlap_ratio * (a.radius_m + b.radius_m);
+      };
+      // A fit with a residual above the noise must show in a colour image as a fruit: the
+      // matching's smear puts fruit-coloured points where the images show no fruit.
+      std::erase_if(scene.fruits, [&](const PerceivedFruit& f) {
+        return f.status == ObjectStatus::kAmbiguous &&
+               std::none_of(seen.begin(), seen.end(),
+                            [&](const PerceivedFruit& g) { return overlap(f, g); });
+      });
+      const size_t fitted = scene.fruits.size();
+      for (const PerceivedFruit& f : seen) {
+        bool clear = true;
+        for (size_t k = 0; k < fitted && clear; ++k) clear = !overlap(f, scene.fruits[k]);
+        if (clear) scene.fruits.push_back(f);
+      }
+    }
+    std::erase_if(scene.fruits, [&](const PerceivedFruit& f) {
+      return SeenThroughShare(f, *frames, o.depth_sigma_per_m2) > o.fruit_see_through_max;
+    });
+  }
   scene.timings.fruits_ms = MsSince(t1);
   t1 = Clock::now();
   Associate(w, scene.stems, &scene.fruits);

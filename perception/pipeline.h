@@ -132,6 +132,27 @@ struct PipelineOptions {
   /// a hemisphere of its fitted radius. Stereo matching smears a fruit's colour onto wrong
   /// depths at its edges; MSAC fits those few hundred points with large, thin spheres.
   double fruit_min_support = 0.12;
+  /// Fruits do not interpenetrate: of two fits whose centres are closer than this × the sum of
+  /// their radii only the better fit (smaller RMS) is kept: the other is a phantom of the smear
+  /// or a sphere across two fruits, which has more inliers but fits none of them.
+  double fruit_overlap_ratio = 0.75;
+  /// A fitted fruit through which the frames see farther than its centre is no fruit: over
+  /// the frames that see its centre, the valid pixels of its inner disc (half its projected
+  /// radius) whose depth lies more than its radius behind the sphere's near surface, out of all
+  /// valid ones there; above this share it is dropped. Stereo smear puts fruit-coloured points
+  /// into the air beside a fruit; a sphere fitted to them has the background behind it.
+  double fruit_see_through_max = 0.1;
+  /// Fruits from the colour images too (Run on frames only): per frame, discs inscribed in the
+  /// fruit-coloured regions at the median depth of their inner pixels, fused over the frames,
+  /// added where no fitted fruit is. They hold where the depth is too noisy to fit a surface.
+  bool fruit_from_images = true;
+  int fruit_blob_step_px = 2;           // the colour mask's pixel step
+  double fruit_blob_min_radius_px = 8;  // smaller inscribed discs are not fruits [px]
+  int fruit_blob_max_per_frame = 8;
+  int fruit_blob_min_depths = 12;  // inner pixels with a depth, at least
+  /// A disc must cover this share of its connected fruit-coloured region (a lone fruit 0.6–0.7,
+  /// one of two touching ~0.3; a wall of a fruit's hue far less).
+  double fruit_blob_min_fill = 0.2;
   int fruit_ransac_iterations = 150;
   double fruit_voxel_m = 0.003;  // fruit points are thinned to one per voxel
   double stem_voxel_m = 0.0015;  // stem candidates are thinned to one per voxel
@@ -195,6 +216,10 @@ class Pipeline {
   const PipelineOptions& options() const { return options_; }
 
  private:
+  /// Our stages on points in W; with frames, the image cue for fruits and the see-through
+  /// check as well.
+  PerceivedScene Fit(const std::vector<SurfacePoint>& points,
+                     const std::vector<DepthFrame>* frames) const;
   PipelineOptions options_;
 };
 

@@ -74,6 +74,19 @@ std::vector<PerceivedStem> FitStems(const Work& w);
 /// The fruits: clusters of fruit points fitted by MSAC spheres, refined to spheroids
 /// (fruit_fit.cpp).
 std::vector<PerceivedFruit> FitFruits(const Work& w);
+/// Of fruits whose centres are closer than overlap_ratio × the sum of their radii, only the one
+/// with the smallest RMS stays; the order of the rest is kept (fruit_fit.cpp).
+void SuppressOverlappingFruits(double overlap_ratio, std::vector<PerceivedFruit>* fruits);
+/// Over the frames that see the fruit's centre, the share of valid pixels in the inner disc
+/// (half the projected radius) whose depth lies more than the radius behind the sphere's near
+/// surface, and three depth σ more: the camera saw through it. 0 where no frame sees it
+/// (fruit_fit.cpp).
+double SeenThroughShare(const PerceivedFruit& fruit, const std::vector<DepthFrame>& frames,
+                        double depth_sigma_per_m2);
+/// Fruits from the frames' colour images and median depths, fused over the frames
+/// (fruit_blobs.cpp; PipelineOptions::fruit_from_images).
+std::vector<PerceivedFruit> FruitsFromImages(const std::vector<DepthFrame>& frames,
+                                             const PipelineOptions& o);
 /// Fruit → stem (association.cpp): sets each fruit's stem, its confidence and its status.
 void Associate(const Work& w, const std::vector<PerceivedStem>& stems,
                std::vector<PerceivedFruit>* fruits);

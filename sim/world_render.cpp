@@ -50,7 +50,6 @@ struct PlantLook {
   Material stem = kStemMat, leaf = kLeafMat, petiole = kPetioleMat, peduncle = kPeduncleMat;
   uint64_t seed = 0;
 };
-constexpr double kUnripeProbability = 0.3;  // of each fruit above the lowest two
 
 Material Varied(const Material& base, Rng& rng) {
   Material m = base;
@@ -77,15 +76,18 @@ PlantLook LookOf(uint64_t appearance_seed, int plant) {
   return look;
 }
 
-Material VariedFruit(const PlantLook& look, int plant, int fruit) {
+Material VariedFruit(const SceneSpec& scene, const PlantLook& look, int plant, int fruit) {
   if (look.seed == 0) return FruitMaterial(plant, fruit);
+  // The ripeness comes first in the fruit's draw (core: the target choice reads it too); the
+  // rest of the draw continues after it.
+  const FruitRipeness ripeness = FruitRipenessOf(scene, {plant, fruit});
   Rng rng(DeriveSeed(look.seed, "fruit", static_cast<uint64_t>(fruit)));
-  const double ripe = rng.Uniform(0, 1);
+  for (int k = 0; k < (fruit >= 2 ? 2 : 1); ++k) rng.Uniform(0, 1);
   Material m;
-  if (fruit >= 2 && rng.Uniform(0, 1) < kUnripeProbability)
+  if (ripeness.unripe)
     m = Mat(0.12f, 0.38f, 0.07f, 0, 0.55f);  // unripe: green like the leaves, as in the field
   else
-    m = Mat(0.80f, static_cast<float>(0.06 + 0.55 * (1 - ripe)), 0.03f, 0, 0.60f);
+    m = Mat(0.80f, static_cast<float>(0.06 + 0.55 * (1 - ripeness.shade)), 0.03f, 0, 0.60f);
   m.specular = static_cast<float>(rng.Uniform(0.2, 0.8));
   m.texture_amplitude = static_cast<float>(rng.Uniform(0.03, 0.12));  // smooth, waxy skin
   m.texture_scale_m = 0.01f;
@@ -198,8 +200,8 @@ void AddLeaves(const std::vector<btRigidBody*>& leaves, int p, const PlantLook& 
 }
 
 /// Plant p's fruits: the body and, while attached, the peduncle.
-void AddFruits(const std::vector<btRigidBody*>& fruits, int p, const PlantLook& look,
-               std::vector<RenderPrimitive>* out) {
+void AddFruits(const SceneSpec& scene, const std::vector<btRigidBody*>& fruits, int p,
+               const PlantLook& look, std::vector<RenderPrimitive>* out) {
   for (int f = 0; f < static_cast<int>(fruits.size()); ++f) {
     const Eigen::Isometry3d X_WF = Ei(fruits[f]->getWorldTransform());
     const auto* compound = static_cast<const btCompoundShape*>(fruits[f]->getCollisionShape());
@@ -208,7 +210,7 @@ void AddFruits(const std::vector<btRigidBody*>& fruits, int p, const PlantLook& 
     body.X_WP = X_WF * Ei(compound->getChildTransform(0));
     body.semi_axes_m = Ei(compound->getChildShape(0)->getLocalScaling());
     body.label = {p, PartKind::kFruit, f};
-    body.material = VariedFruit(look, p, f);
+    body.material = VariedFruit(scene, look, p, f);
     out->push_back(body);
     if (compound->getNumChildShapes() > 1) {
       RenderPrimitive peduncle;
@@ -276,7 +278,7 @@ RenderGeometry World::ExportRenderGeometry() const {
     const PlantLook look = LookOf(m.scene.appearance_seed, p);
     AddStems(pb.stem, p, look, &g.primitives);
     AddLeaves(pb.leaves, p, look, &g.primitives);
-    AddFruits(pb.fruits, p, look, &g.primitives);
+    AddFruits(m.scene, pb.fruits, p, look, &g.primitives);
     AddSupportWire(m.scene, p, &g.primitives);
   }
   AddArm(m.colliders, m.robot.dof(), &g.primitives);

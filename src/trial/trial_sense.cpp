@@ -123,7 +123,12 @@ int ChooseTrueTarget(const Scenario& s, const SceneSpec& scene, const sim::World
                      const RobotModel& robot, const Eigen::VectorXd& q0,
                      const planning::IkOptions& ik) {
   if (s.target.from != "truth" || s.target.index != "auto") return -1;
-  return TrueTarget(s, OracleEstimate(scene, world), scene.X_WB, robot, q0, ik);
+  // A harvester picks ripe fruit: an unripe one (green like the leaves) is no candidate,
+  // though it stays in the scene as an obstacle.
+  SceneEstimate truth = OracleEstimate(scene, world);
+  for (int i = 0; i < scene.FruitCount(); ++i)
+    if (FruitRipenessOf(scene, scene.FruitByIndex(i)).unripe) truth.fruits[i].stem = -1;
+  return TrueTarget(s, truth, scene.X_WB, robot, q0, ik);
 }
 
 std::unique_ptr<sim::TrialVideo> StartVideo(const Scenario& s, const TrialOptions& options) {

@@ -135,6 +135,20 @@ TEST(PerceptionBadInput, InvalidOptionsNameTheField) {
   o.stem_radius_max_m = 0.001;
   const std::string msg = InputErrorOf([&] { Pipeline p(o); });
   EXPECT_NE(msg.find("stem_radius_max_m"), std::string::npos) << msg;
+  // The fruit list's checks: each refused value named with its field and the value.
+  const auto refused = [](const char* field, auto set) {
+    PipelineOptions bad;
+    set(bad);
+    const std::string m = InputErrorOf([&] { Pipeline p(bad); });
+    EXPECT_NE(m.find(field), std::string::npos) << m;
+  };
+  refused("fruit_overlap_ratio", [](PipelineOptions& b) { b.fruit_overlap_ratio = 0; });
+  refused("fruit_see_through_max", [](PipelineOptions& b) { b.fruit_see_through_max = 1.5; });
+  refused("fruit_blob_step_px", [](PipelineOptions& b) { b.fruit_blob_step_px = 0; });
+  refused("fruit_blob_min_radius_px", [](PipelineOptions& b) { b.fruit_blob_min_radius_px = 1; });
+  refused("fruit_blob_max_per_frame", [](PipelineOptions& b) { b.fruit_blob_max_per_frame = 0; });
+  refused("fruit_blob_min_depths", [](PipelineOptions& b) { b.fruit_blob_min_depths = 2; });
+  refused("fruit_blob_min_fill", [](PipelineOptions& b) { b.fruit_blob_min_fill = -0.1; });
 }
 
 int RunCli(const std::string& args, std::string* output, const std::string& prefix = "") {

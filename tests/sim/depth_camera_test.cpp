@@ -309,6 +309,30 @@ TEST(DepthCameraWorld, EveryStemPixelLiesOnTheSimulatedStemSurface) {
   EXPECT_GT(stem_pixels, 500);
 }
 
+TEST(DepthCameraWorld, FruitRipenessDrawIsTheColourTheWorldRenders) {
+  // The target choice reads FruitRipenessOf from core; the renderer colours the fruit. Both
+  // must tell the same fruit green, or a harvester would aim at what it cannot see as ripe.
+  const Scenario s = DefaultScenario();
+  int unripe = 0, ripe = 0;
+  for (uint64_t seed : {1, 2, 3, 4, 5}) {
+    const SceneSpec scene =
+        GenerateGreenhouse(CropPreset("greenhouse"), RobotBasePose(s.robot), seed);
+    WorldOptions o;
+    o.with_arm = false;
+    World w(scene, BuiltInArm(), Eigen::VectorXd(), o);
+    for (const RenderPrimitive& prim : w.ExportRenderGeometry().primitives) {
+      if (prim.label.kind != PartKind::kFruit || prim.shape != PrimitiveShape::kEllipsoid) continue;
+      const bool green = prim.material.rgb.y() > prim.material.rgb.x();
+      const FruitRipeness r = FruitRipenessOf(scene, {prim.label.plant, prim.label.index});
+      EXPECT_EQ(green, r.unripe) << "seed " << seed << " plant " << prim.label.plant << " fruit "
+                                 << prim.label.index;
+      (r.unripe ? unripe : ripe) += 1;
+    }
+  }
+  EXPECT_GT(unripe, 0);
+  EXPECT_GT(ripe, unripe);
+}
+
 TEST(DepthCameraWorld, LeafPushedByTheProbeAppearsWhereBulletHasIt) {
   const Scenario s = DefaultScenario();
   SceneSpec scene = GenerateGreenhouse(s.crop, RobotBasePose(s.robot), 1);

@@ -1,15 +1,21 @@
 // Looking: the default viewing poses of the lab plant are taken without the arm touching
 // itself and with its links out of the picture; a pose the arm can only take in
-// self-contact is not executed; the look is deterministic.
+// self-contact is not executed; the look is deterministic; perception finds the ripe fruits
+// of its stereo frames without phantoms.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <iostream>
+
 #include "core/scenario.h"
+#include "perception/pipeline.h"
 #include "sim/execution.h"
 #include "sim/greenhouse.h"
 #include "sim/world.h"
 #include "trial/look.h"
 #include "trial/stages.h"
 #include "trial/trial.h"
+#include "trial/trial_run.h"
 
 namespace cropsim::trial {
 namespace {
@@ -19,6 +25,8 @@ Scenario FromYaml(const std::string& text) { return LoadScenario(YAML::Load(text
 struct Looked {
   LookResult look;
   int self_steps = 0;  // physics steps with the arm touching itself over the whole look
+  SceneSpec scene;
+  std::vector<Eigen::Vector3d> fruits_W;  // every fruit's centre after the look, by index [m]
 };
 
 /// The trial's settle and look stages, by hand (the frames with their label images).
@@ -34,6 +42,9 @@ Looked LookAt(const Scenario& s) {
   Looked out;
   out.look = Look(s, scene, robot, PlannerFromScenario(s).ik, q0, &world);
   out.self_steps = world.contacts()[static_cast<int>(sim::ContactCategory::kSelf)].steps;
+  out.scene = scene;
+  for (int i = 0; i < scene.FruitCount(); ++i)
+    out.fruits_W.push_back(world.FruitPose(scene.FruitByIndex(i)).translation());
   return out;
 }
 
@@ -96,6 +107,96 @@ TEST(Look, SameScenarioAndSeedLookTheSameWay) {
   TrialOptions o;
   o.include_timings = false;
   EXPECT_EQ(RunTrialRecord(s, o).ToJson().dump(), RunTrialRecord(s, o).ToJson().dump());
+}
+
+// Perception's fruit list on the look's own D435 stereo frames of lab plants (the real world,
+// its appearance, the arm's eye-in-hand views): every ripe fruit in view is found and no
+// phantom is; the bare sphere fits on the same frames give phantoms, so the checks are what
+// removes them.
+struct LookedFruits {
+  std::vector<DepthFrame> frames;
+  std::vector<Eigen::Vector3d> fruits_W;  // the ripe fruits in view after the look: centres [m]
+  std::vector<Eigen::Vector3d> all_W;     // every fruit, ripe or not, in view or not [m]
+  int hidden = 0;                         // ripe fruits no frame shows half of
+};
+
+/// The look's frames of a lab plant and which of its fruits they show.
+LookedFruits LookAtLabPlant(const Scenario& s) {
+  const Looked l = LookAt(s);
+  const SceneSpec& scene = l.scene;
+  LookedFruits out;
+  out.frames = l.look.frames;
+  // A fruit is in view where some frame shows at least half of its disc (labels).
+  for (int i = 0; i < scene.FruitCount(); ++i) {
+    const FruitRef ref = scene.FruitByIndex(i);
+    const Eigen::Vector3d c_W = l.fruits_W[i];
+    out.all_W.push_back(c_W);
+    // An unripe fruit is green like the leaves: neither a target nor required to be found.
+    if (FruitRipenessOf(scene, ref).unripe) continue;
+    bool shown = false;
+    for (const DepthFrame& f : out.frames) {
+      const InstanceLabel want{ref.plant, PartKind::kFruit, ref.fruit};
+      int px = 0;
+      for (uint32_t code : f.labels) px += InstanceLabel::FromCode(code) == want;
+      const double z = (f.X_WC.inverse() * c_W).z();
+      const double r_px = f.intrinsics.fx * 0.5 * scene.fruit(ref).diameter_m / z;
+      shown |= px >= 0.5 * M_PI * r_px * r_px;
+    }
+    if (shown)
+      out.fruits_W.push_back(c_W);
+    else
+      ++out.hidden;
+  }
+  return out;
+}
+
+/// How many of the ripe fruits in view have a found one within 15 mm; how many found ones are
+/// more than 20 mm from every fruit.
+std::pair<int, int> FoundAndPhantoms(const perception::PerceivedScene& p, const LookedFruits& l) {
+  const std::vector<Eigen::Vector3d>& truth = l.fruits_W;
+  int found = 0, phantoms = 0;
+  for (const Eigen::Vector3d& c : truth) {
+    double best = INFINITY;
+    for (const perception::PerceivedFruit& f : p.fruits)
+      best = std::min(best, (f.p_W_center - c).norm());
+    found += best < 0.015;
+    if (best >= 0.015)
+      std::cout << "  fruit at " << c.transpose() << " missed: nearest " << 1000 * best << " mm\n";
+  }
+  for (const perception::PerceivedFruit& f : p.fruits) {
+    double best = INFINITY;
+    for (const Eigen::Vector3d& c : l.all_W) best = std::min(best, (f.p_W_center - c).norm());
+    phantoms += best > 0.02;
+  }
+  return {found, phantoms};
+}
+
+TEST(PerceivedFruits, LabD435LookFindsTheFruitsWithoutPhantomsWhereBareFitsGiveThem) {
+  int found = 0, fruits = 0, phantoms = 0, bare_phantoms = 0;
+  for (uint64_t seed : {1, 2, 3, 4}) {
+    const Scenario s =
+        LoadScenario(YAML::Load("seed: " + std::to_string(seed) +
+                                "\nstem_estimate: {mode: perceived}\ncamera: {noise: d435}\n"),
+                     "test.yaml");
+    const LookedFruits l = LookAtLabPlant(s);
+    ASSERT_EQ(l.frames.size(), 3u) << "seed " << seed;
+    perception::PipelineOptions o = run::PerceptionOptions(s);
+    const auto [f, ph] = FoundAndPhantoms(perception::Pipeline(o).Run(l.frames), l);
+    o.fruit_overlap_ratio = 1e-6;
+    o.fruit_see_through_max = 1;
+    o.fruit_from_images = false;
+    const auto [bare_f, bare_ph] = FoundAndPhantoms(perception::Pipeline(o).Run(l.frames), l);
+    std::cout << "seed " << seed << ": " << f << " of " << l.fruits_W.size()
+              << " fruits in view found (" << l.hidden << " hidden), " << ph
+              << " phantoms; bare fits " << bare_f << " found, " << bare_ph << " phantoms\n";
+    found += f;
+    fruits += static_cast<int>(l.fruits_W.size());
+    phantoms += ph;
+    bare_phantoms += bare_ph;
+  }
+  EXPECT_GT(bare_phantoms, 4) << "the frames no longer provoke phantoms: the test checks nothing";
+  EXPECT_LE(phantoms, 1);
+  EXPECT_GE(found, fruits - 1);
 }
 
 }  // namespace
