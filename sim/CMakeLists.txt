@@ -67,6 +67,7 @@ add_library(cropsim_sim
   frame_io.cpp
   video.cpp
   video_overlay.cpp
+  plant_collision.cpp
   plant_joint.cpp
   plant_tree_solver.cpp
   execution.cpp
@@ -78,8 +79,9 @@ add_library(cropsim::sim ALIAS cropsim_sim)
 # evaluate both sides (neither changes a result; no -ffast-math, no -march).
 set_source_files_properties(depth_camera.cpp depth_camera_noise.cpp stereo_camera.cpp PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
-# Public headers, none Bullet-typed; private: plant_joint.h, plant_tree_solver.h, world_impl.h
-# (Bullet), depth_camera_noise.h, sgbm_kernel.h, surface_texture.h, video_overlay.h.
+# Public headers, none Bullet-typed; private: plant_collision.h, plant_joint.h,
+# plant_tree_solver.h, world_impl.h (Bullet), depth_camera_noise.h, sgbm_kernel.h,
+# surface_texture.h, video_overlay.h.
 cropsim_include_root(cropsim_sim PREFIX sim PUBLIC
   bullet_ray_reference.h camera_rig.h depth_camera.h depth_camera_rng.h execution.h frame_io.h
   greenhouse.h sgbm_matcher.h snapshot.h stereo_camera.h video.h world.h world_testing.h)

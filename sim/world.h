@@ -50,6 +50,10 @@ struct WorldOptions {
   double plant_friction = 0.6;        // Coulomb coefficient of plant parts [-]
   bool plant_contacts = true;         // false: plant parts never meet each other (tests of the
                                       // joint solver alone)
+  /// Convex pairs whose cores are provably further apart than a contact point could be are
+  /// left out of GJK (SeparatedPairAlgorithm, sim/plant_collision.h); the steps are the same
+  /// bit for bit. false: GJK for every pair whose boxes overlap, as Bullet (the comparison).
+  bool skip_separated_pairs = true;
   /// False with the first bad field and its value in *why (e.g. rate_hz 0 would divide by 0).
   bool IsValid(std::string* why) const;
 };
@@ -262,6 +266,9 @@ class World {
   /// relative to the column's diagonal entry (−1: none checked).
   void CheckArmResponse();
   double ArmResponseError() const;
+  /// Narrowphase runs of the convex pairs SeparatedPairAlgorithm handles since the world was
+  /// built: {GJK runs, runs left out as provably apart}.
+  std::pair<long, long> NarrowphaseCounts() const;
 
   struct Impl;
   std::unique_ptr<Impl> impl_;

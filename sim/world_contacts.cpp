@@ -134,6 +134,11 @@ std::vector<ArmContact> World::ArmContacts() const {
   return out;
 }
 
+std::pair<long, long> World::NarrowphaseCounts() const {
+  const NarrowphaseTally& c = impl_->narrowphase.counts;
+  return {c.gjk_runs, c.skipped};
+}
+
 bool World::Impl::MarkJointPath(int p, const btCollisionObject* a, const btCollisionObject* b,
                                 std::vector<PlantJoint*>* on) const {
   const PlantBodies& pb = plants[p];

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/plant_collision.h"
 #include "sim/plant_joint.h"
 #include "sim/plant_tree_solver.h"
 #include "sim/world.h"
@@ -309,6 +310,8 @@ struct World::Impl {
     return info;
   }
   btDefaultCollisionConfiguration config{PoolSizes()};
+  // Before the dispatcher, which keeps a pointer to it (and its algorithms, to their owner).
+  SeparatedPairAlgorithm::CreateFunc narrowphase;
   btCollisionDispatcher dispatcher{&config};
   btDbvtBroadphase broadphase;
   btMultiBodyConstraintSolver solver;
@@ -396,6 +399,8 @@ struct World::Impl {
     world->setGravity(btVector3(0, 0, -kGravity));
     world->getSolverInfo().m_numIterations = options.solver_iterations;
     filter.plant_contacts = options.plant_contacts;
+    narrowphase.skip = options.skip_separated_pairs;
+    narrowphase.Register(&dispatcher);
     world->getPairCache()->setOverlapFilterCallback(&filter);
   }
 

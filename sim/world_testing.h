@@ -28,6 +28,8 @@ class WorldProbe {
   /// CheckArmResponse (World::ArmResponseError).
   static void CheckArmResponse(World& w) { w.CheckArmResponse(); }
   static double ArmResponseError(const World& w) { return w.ArmResponseError(); }
+  /// {GJK runs, runs left out as provably apart} of the world's convex pairs so far.
+  static std::pair<long, long> NarrowphaseCounts(const World& w) { return w.NarrowphaseCounts(); }
   static World::RayHit RayTest(const World& w, const Eigen::Vector3d& from_W,
                                const Eigen::Vector3d& to_W) {
     return w.RayTest(from_W, to_W);

@@ -8,7 +8,7 @@
 #   perception/: no planning/ (the DistanceField seam is in core/)
 #   src/experiment/: no sim/, planning/ or Bullet (it runs trials through the TrialWorker seam)
 #   datasets/ and the trial's stages library (replay runs them without a world): no sim/, Bullet
-#   Bullet-typed sim headers (plant_joint.h, plant_tree_solver.h) only inside sim/
+#   Bullet-typed sim headers (plant_collision.h, plant_joint.h, plant_tree_solver.h) only inside sim/
 #   planning/ik_internal.h only inside planning/, perception/pipeline_internal.h only inside
 #   perception/
 set -u
@@ -48,7 +48,7 @@ for f in stages.cpp stages.h estimate_geometry.cpp perceived_estimate.cpp percei
   check src/trial/$f "$bullet" "the trial's stages library is Bullet-free"
 done
 for dir in planning perception src datasets bench; do
-  check "$dir" '#include *[<"](\.\./)*sim/(plant_joint|plant_tree_solver|world_impl)\.h' \
+  check "$dir" '#include *[<"](\.\./)*sim/(plant_collision|plant_joint|plant_tree_solver|world_impl)\.h' \
     "Bullet-typed sim headers are private to sim/"
 done
 for dir in sim perception src datasets bench tests; do

@@ -27,6 +27,7 @@ probe() {  # probe HEADER: outside its module it must stop at the wall's #error
   fi
   grep -q "$1 is private to" "$tmp/probe.log" || fail "$1: not refused by the wall: $(head -5 "$tmp/probe.log")"
 }
+probe sim/plant_collision.h
 probe sim/plant_joint.h
 probe sim/plant_tree_solver.h
 probe planning/ik_internal.h

@@ -1,0 +1,163 @@
+#include "sim/plant_collision.h"
+
+#include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <BulletCollision/CollisionDispatch/btConvexConvexAlgorithm.h>
+#include <BulletCollision/CollisionShapes/btMultiSphereShape.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkPairDetector.h>
+#include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
+#include <algorithm>
+#include <cmath>
+#include <new>
+
+namespace cropsim::sim {
+namespace {
+
+// Rounding allowance on the separation test [m]: the bound and GJK's distance are computed
+// differently, each to ~1e-15 m at these sizes.
+constexpr btScalar kSlack_m = 1e-6;
+
+// max over the shape's core (as GJK's support mapping without margin covers it) of d·x, d in
+// the shape's frame. A box's core is its box less the margin, a cylinder's its cylinder less
+// the margin (Bullet's support points are exactly these); a multi-sphere's support points
+// are p∘s + r (d̂∘s) − m d̂ (s its scaling, m its margin), whose hull lies within the
+// scaled spheres grown by m.
+btScalar CoreSupport(const btConvexShape& shape, const btVector3& d) {
+  switch (shape.getShapeType()) {
+    case BOX_SHAPE_PROXYTYPE: {
+      const btVector3& h = static_cast<const btBoxShape&>(shape).getImplicitShapeDimensions();
+      return std::abs(d.x()) * h.x() + std::abs(d.y()) * h.y() + std::abs(d.z()) * h.z();
+    }
+    case CYLINDER_SHAPE_PROXYTYPE: {
+      const auto& cylinder = static_cast<const btCylinderShape&>(shape);
+      const btVector3& h = cylinder.getImplicitShapeDimensions();
+      const int up = cylinder.getUpAxis();
+      const int xx = up == 0 ? 1 : 0, zz = up == 2 ? 1 : 2;  // Bullet's radial axes
+      return h[xx] * std::sqrt(d[xx] * d[xx] + d[zz] * d[zz]) + h[up] * std::abs(d[up]);
+    }
+    default: {  // MULTI_SPHERE_SHAPE_PROXYTYPE (Bounded)
+      const auto& spheres = static_cast<const btMultiSphereShape&>(shape);
+      const btVector3& s = spheres.getLocalScaling();
+      const btScalar m = spheres.getMargin();
+      btScalar best = -BT_LARGE_FLOAT;
+      for (int i = 0; i < spheres.getSphereCount(); ++i) {
+        const btVector3 axes = s * spheres.getSphereRadius(i) - btVector3(m, m, m);
+        best = std::max(best, (spheres.getSpherePosition(i) * s).dot(d) + (axes * d).length());
+      }
+      return best;
+    }
+  }
+}
+
+}  // namespace
+
+void SeparatedPairAlgorithm::SetAxis(const btVector3& v) {
+  const btScalar length2 = v.length2();
+  have_axis_ = length2 > SIMD_EPSILON * SIMD_EPSILON;
+  if (have_axis_) axis_W_ = v / std::sqrt(length2);
+}
+
+bool SeparatedPairAlgorithm::Bounded(int shape_type) {
+  return shape_type == BOX_SHAPE_PROXYTYPE || shape_type == CYLINDER_SHAPE_PROXYTYPE ||
+         shape_type == MULTI_SPHERE_SHAPE_PROXYTYPE;
+}
+
+btScalar SeparatedPairAlgorithm::CoreSeparation(const btConvexShape& a, const btTransform& X_WA,
+                                                const btConvexShape& b, const btTransform& X_WB,
+                                                const btVector3& n_W) {
+  // n·x over A is at least n·o_A − h_A(−n), over B at most n·o_B + h_B(n); d * R is Rᵀ d.
+  return n_W.dot(X_WA.getOrigin() - X_WB.getOrigin()) - CoreSupport(a, -n_W * X_WA.getBasis()) -
+         CoreSupport(b, n_W * X_WB.getBasis());
+}
+
+btCollisionAlgorithm* SeparatedPairAlgorithm::CreateFunc::CreateCollisionAlgorithm(
+    btCollisionAlgorithmConstructionInfo& ci, const btCollisionObjectWrapper* body0,
+    const btCollisionObjectWrapper* body1) {
+  // The dispatcher's pool holds objects of its largest algorithm (Bullet's convex–convex is
+  // among them); a larger one would overrun it.
+  static_assert(sizeof(SeparatedPairAlgorithm) <= sizeof(btConvexConvexAlgorithm));
+  void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(SeparatedPairAlgorithm));
+  return new (mem) SeparatedPairAlgorithm(ci, body0, body1, this);
+}
+
+void SeparatedPairAlgorithm::CreateFunc::Register(btCollisionDispatcher* dispatcher) {
+  const int types[] = {BOX_SHAPE_PROXYTYPE, CYLINDER_SHAPE_PROXYTYPE, MULTI_SPHERE_SHAPE_PROXYTYPE};
+  for (int t0 : types)
+    for (int t1 : types)
+      if (t0 != BOX_SHAPE_PROXYTYPE || t1 != BOX_SHAPE_PROXYTYPE)
+        dispatcher->registerCollisionCreateFunc(t0, t1, this);
+}
+
+SeparatedPairAlgorithm::SeparatedPairAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
+                                               const btCollisionObjectWrapper* body0,
+                                               const btCollisionObjectWrapper* body1,
+                                               CreateFunc* owner)
+    : btActivatingCollisionAlgorithm(ci, body0, body1), owner_(owner), manifold_(ci.m_manifold) {}
+
+SeparatedPairAlgorithm::~SeparatedPairAlgorithm() {
+  if (own_manifold_ && manifold_) m_dispatcher->releaseManifold(manifold_);
+}
+
+void SeparatedPairAlgorithm::processCollision(const btCollisionObjectWrapper* body0,
+                                              const btCollisionObjectWrapper* body1,
+                                              const btDispatcherInfo& info,
+                                              btManifoldResult* result) {
+  // As btConvexConvexAlgorithm::processCollision for two shapes that are not both polyhedra
+  // and not capsules (Bullet 3.24), with the skip in front.
+  if (!manifold_) {
+    manifold_ =
+        m_dispatcher->getNewManifold(body0->getCollisionObject(), body1->getCollisionObject());
+    own_manifold_ = true;
+  }
+  result->setPersistentManifold(manifold_);
+  const auto* a = static_cast<const btConvexShape*>(body0->getCollisionShape());
+  const auto* b = static_cast<const btConvexShape*>(body1->getCollisionShape());
+  const btScalar reach = a->getMargin() + b->getMargin() +
+                         manifold_->getContactBreakingThreshold() +
+                         result->m_closestPointDistanceThreshold;
+  // GJK reports a distance of at least the cores' distance less both margins, and the
+  // manifold takes a point only up to its breaking threshold: with the cores further apart
+  // than `reach` no point can come, and an empty manifold has nothing to refresh.
+  if (owner_->skip && have_axis_ && manifold_->getNumContacts() == 0 &&
+      result->m_closestPointDistanceThreshold == 0 &&
+      CoreSeparation(*a, body0->getWorldTransform(), *b, body1->getWorldTransform(), axis_W_) >
+          reach + kSlack_m) {
+    ++owner_->counts.skipped;
+    return;
+  }
+  btGjkPairDetector::ClosestPointInput input;
+  btVoronoiSimplexSolver simplex;
+  btGjkPairDetector gjk(a, b, &simplex, &owner_->penetration);
+  gjk.setMinkowskiA(a);
+  gjk.setMinkowskiB(b);
+  input.m_maximumDistanceSquared = reach * reach;
+  input.m_transformA = body0->getWorldTransform();
+  input.m_transformB = body1->getWorldTransform();
+  gjk.getClosestPoints(input, *result, info.m_debugDraw);
+  ++owner_->counts.gjk_runs;
+  // Bullet's convex–convex perturbs the poses for more points only with perturbation
+  // iterations set (its default: none).
+  have_axis_ = false;
+  if (manifold_->getNumContacts() == 0) {
+    SetAxis(gjk.getCachedSeparatingAxis());
+    // GJK stops as soon as some axis shows the pair beyond its reach, so that axis often
+    // clears it by a hair and fails the test in the next step. Run to convergence instead
+    // (into nothing: the manifold is Bullet's) for the axis of the closest points.
+    if (have_axis_ && CoreSeparation(*a, input.m_transformA, *b, input.m_transformB, axis_W_) <=
+                          reach + kSlack_m) {
+      struct Discard : btDiscreteCollisionDetectorInterface::Result {
+        void setShapeIdentifiersA(int, int) override {}
+        void setShapeIdentifiersB(int, int) override {}
+        void addContactPoint(const btVector3&, const btVector3&, btScalar) override {}
+      } discard;
+      btVoronoiSimplexSolver simplex2;
+      btGjkPairDetector closest(a, b, &simplex2, &owner_->penetration);
+      input.m_maximumDistanceSquared = BT_LARGE_FLOAT;
+      closest.getClosestPoints(input, discard, nullptr);
+      ++owner_->counts.closest_runs;
+      SetAxis(closest.getCachedSeparatingAxis());
+    }
+  }
+  if (own_manifold_) result->refreshContactPoints();
+}
+
+}  // namespace cropsim::sim
