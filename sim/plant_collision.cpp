@@ -56,6 +56,22 @@ void SeparatedPairAlgorithm::SetAxis(const btVector3& v) {
   if (have_axis_) axis_W_ = v / std::sqrt(length2);
 }
 
+btVector3 SingleSphereShape::localGetSupportingVertexWithoutMargin(const btVector3& dir) const {
+  // btMultiSphereShape::localGetSupportingVertexWithoutMargin (Bullet 3.24) for sphere 0.
+  btVector3 vec = dir;
+  const btScalar length2 = vec.length2();
+  if (length2 < SIMD_EPSILON * SIMD_EPSILON) {
+    vec.setValue(1, 0, 0);
+  } else {
+    const btScalar rlen = btScalar(1.) / btSqrt(length2);
+    vec *= rlen;
+  }
+  const btVector3 p = getSpherePosition(0) * m_localScaling +
+                      vec * m_localScaling * getSphereRadius(0) - vec * getMargin();
+  // Bullet keeps its zero start unless the candidate's dot beats −BT_LARGE_FLOAT (a NaN).
+  return p.dot(vec) > btScalar(-BT_LARGE_FLOAT) ? p : btVector3(0, 0, 0);
+}
+
 bool SeparatedPairAlgorithm::Bounded(int shape_type) {
   return shape_type == BOX_SHAPE_PROXYTYPE || shape_type == CYLINDER_SHAPE_PROXYTYPE ||
          shape_type == MULTI_SPHERE_SHAPE_PROXYTYPE;

@@ -22,6 +22,7 @@
 #include <btBulletDynamicsCommon.h>
 
 #include <BulletCollision/CollisionDispatch/btActivatingCollisionAlgorithm.h>
+#include <BulletCollision/CollisionShapes/btMultiSphereShape.h>
 #include <BulletCollision/NarrowPhaseCollision/btGjkEpaPenetrationDepthSolver.h>
 
 namespace cropsim::sim {
@@ -80,6 +81,16 @@ class SeparatedPairAlgorithm : public btActivatingCollisionAlgorithm {
   bool own_manifold_ = false;
   bool have_axis_ = false;
   btVector3 axis_W_{0, 0, 0};  // unit, from B to A: the last GJK run's separating direction
+};
+
+/// A fruit's body: btMultiSphereShape with one sphere (scaled into the ellipsoid), whose
+/// support mapping is Bullet's for one sphere, value for value, without the batch of 128
+/// spheres it sets up per call (270 instructions a call, half a million calls in 1,000 steps
+/// of a greenhouse row).
+class SingleSphereShape : public btMultiSphereShape {
+ public:
+  using btMultiSphereShape::btMultiSphereShape;
+  btVector3 localGetSupportingVertexWithoutMargin(const btVector3& dir) const override;
 };
 
 }  // namespace cropsim::sim

@@ -133,7 +133,7 @@ void World::Impl::BuildFruit(int p, int f, PlantBodies* pb) {
   auto* compound = MakeShape<btCompoundShape>(kPlantMargin_m);
   const btVector3 origin(0, 0, 0);
   const btScalar unit_radius = 1.0;
-  auto* body_shape = MakeShape<btMultiSphereShape>(kPlantMargin_m, &origin, &unit_radius, 1);
+  auto* body_shape = MakeShape<SingleSphereShape>(kPlantMargin_m, &origin, &unit_radius, 1);
   const double a = 0.5 * fruit.diameter_m, c = 0.5 * fruit.length_m;
   body_shape->setLocalScaling(btVector3(a, a, c));
   btTransform t;
