@@ -52,11 +52,9 @@ void PlantJoint::SetHorizontalPointSpring(double k, double c, double h) {
 
 void PlantJoint::SetPredicted(const btScalar* impulses, const Row* rows, int n, btScalar step_s) {
   predicted_rows_ = n;
+  predicted_row_ = rows;
   predicted_force_a_.setZero();
-  for (int i = 0; i < n; ++i) {
-    predicted_[i] = impulses[i];
-    predicted_row_[i] = rows[i];
-  }
+  for (int i = 0; i < n; ++i) predicted_[i] = impulses[i];
   // Only the point rows (the first three, along x, y, z) push the part's centre.
   for (int i = 0; i < 3 && i < n; ++i) predicted_force_a_[i] = impulses[i] / step_s;
 }

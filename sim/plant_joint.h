@@ -55,8 +55,9 @@ class PlantJoint : public btTypedConstraint {
 
   /// Impulses [N·s, N·m·s per row] applied ahead of the solver by PlantTreeSolver as
   /// external forces, for the `rows` it computed this step; the solver's rows then only find
-  /// the change (contacts), and their CFM terms account for the whole impulse. The rows are
-  /// kept for this step's getInfo2 (the bodies have not moved since). Cleared: none.
+  /// the change (contacts), and their CFM terms account for the whole impulse. This step's
+  /// getInfo2 reads `rows` (the bodies have not moved since), which must live until then (the
+  /// solver's own, kept to the next step). Cleared: none.
   void SetPredicted(const btScalar* impulses, const Row* rows, int n, btScalar step_s);
   void ClearPredicted() {
     predicted_rows_ = 0;
@@ -84,7 +85,7 @@ class PlantJoint : public btTypedConstraint {
   btScalar point_cfm_[2] = {0, 0};  // x, y
   btJointFeedback feedback_;
   btScalar predicted_[kMaxRows] = {0, 0, 0, 0, 0, 0};
-  Row predicted_row_[kMaxRows];
+  const Row* predicted_row_ = nullptr;
   int predicted_rows_ = 0;
   btVector3 predicted_force_a_{0, 0, 0};
   bool solver_rows_ = true;
