@@ -2,6 +2,8 @@
 // greenhouse), physics step time (arm alone; arm with a greenhouse row) and real-time factor.
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
+#include <cstring>
 #include <iomanip>
 #include <iostream>
 
@@ -57,10 +59,29 @@ void BenchTrials(const std::string& preset, int n, const RobotModel& robot) {
   std::cout << "\n";
 }
 
+// FNV-1a over the bytes of every body's pose and velocity and the arm's joints after the
+// row's steps: two rows (or two binaries) with the same digest stepped bit for bit alike.
+uint64_t StateDigest(const sim::World& world) {
+  const sim::WorldState s = world.SaveState();
+  uint64_t h = 14695981039346656037ull;
+  auto add = [&h](const std::vector<double>& v) {
+    for (double x : v) {
+      unsigned char b[sizeof x];
+      std::memcpy(b, &x, sizeof x);
+      for (unsigned char c : b) h = (h ^ c) * 1099511628211ull;
+    }
+  };
+  add(s.bodies);
+  add(s.arm_q);
+  add(s.arm_qdot);
+  return h;
+}
+
 void BenchSteps(const std::string& label, const SceneSpec& scene, const RobotModel& robot,
-                int steps, bool sleeping, double goal_ms) {
+                int steps, bool sleeping, double goal_ms, bool skip_separated_pairs = true) {
   sim::WorldOptions wo;
   wo.allow_sleeping = sleeping;
+  wo.skip_separated_pairs = skip_separated_pairs;
   sim::World world(scene, robot, trial::BuiltInReadyPose(), wo);
   world.SetJointTargets(trial::BuiltInReadyPose(), Eigen::VectorXd::Zero(robot.dof()));
   // Two halves: plants settling (all awake), then at rest (untouched islands asleep). Each
@@ -91,7 +112,9 @@ void BenchSteps(const std::string& label, const SceneSpec& scene, const RobotMod
             << std::setprecision(0) << world.dt_s() * 1e3 / step_ms << "x  (" << world.body_count()
             << " bodies, " << world.awake_body_count() << " awake at the end, "
             << world.constraint_count() << " constraints; goal <= " << std::setprecision(1)
-            << goal_ms << " ms)\n";
+            << goal_ms << " ms)\n  " << std::string(40, ' ') << " state digest " << std::hex
+            << std::setw(16) << std::setfill('0') << StateDigest(world) << std::dec
+            << std::setfill(' ') << "\n";
 }
 
 void Run(const BenchArgs& a) {
@@ -106,6 +129,9 @@ void Run(const BenchArgs& a) {
   const SceneSpec row = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
   BenchSteps("arm + greenhouse row (sleeping allowed)", row, robot, a.steps, true, 0.5);
   BenchSteps("arm + greenhouse row (no sleeping)", row, robot, a.steps, false, 0.5);
+  // The same row with every box-overlapping convex pair through GJK (Bullet's narrowphase,
+  // before the skip of separated pairs): its digest must equal the row's above.
+  BenchSteps("  the same, every pair through GJK", row, robot, a.steps, false, 0.5, false);
   s.crop = CropPreset("lab");
   const SceneSpec lab = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
   BenchSteps("arm + lab plant (no sleeping)", lab, robot, a.steps, false, 0.5);
