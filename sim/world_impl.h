@@ -287,6 +287,23 @@ class ArmServo : public btMultiBodyJointMotor {
   ArmResponse* response_;
 };
 
+/// Bullet's multibody solver without its per-sweep loop over the typed constraints for
+/// solveConstraintObsolete: every typed constraint here is a PlantJoint, whose rows are all
+/// in the solver's row pools and whose solveConstraintObsolete is btTypedConstraint's no-op,
+/// so the loop only looks up both bodies' solver entries (already made by the setup: a
+/// constraint's bodies are in its island) 2 × 517 times a sweep in a greenhouse row, 2 % of
+/// its step. The rows and their order are Bullet's, so the step is too, bit for bit.
+class PlantConstraintSolver : public btMultiBodyConstraintSolver {
+ public:
+  btScalar solveSingleIteration(int iteration, btCollisionObject** bodies, int num_bodies,
+                                btPersistentManifold** manifolds, int num_manifolds,
+                                btTypedConstraint** constraints, int /*num_constraints*/,
+                                const btContactSolverInfo& info, btIDebugDraw* draw) override {
+    return btMultiBodyConstraintSolver::solveSingleIteration(
+        iteration, bodies, num_bodies, manifolds, num_manifolds, constraints, 0, info, draw);
+  }
+};
+
 /// Rotational spring damping from a damping ratio: c = 2ζ √(k I) [N·m·s/rad].
 inline double Damping(double ratio, double k, double inertia) {
   return 2 * ratio * std::sqrt(k * inertia);
@@ -314,7 +331,7 @@ struct World::Impl {
   SeparatedPairAlgorithm::CreateFunc narrowphase;
   btCollisionDispatcher dispatcher{&config};
   btDbvtBroadphase broadphase;
-  btMultiBodyConstraintSolver solver;
+  PlantConstraintSolver solver;
   PartFilter filter;
   std::unique_ptr<btMultiBodyDynamicsWorld> world;
 
