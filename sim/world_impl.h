@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/plant_collision.h"
 #include "sim/plant_joint.h"
 #include "sim/plant_tree_solver.h"
 #include "sim/world.h"
@@ -286,6 +287,23 @@ class ArmServo : public btMultiBodyJointMotor {
   ArmResponse* response_;
 };
 
+/// Bullet's multibody solver without its per-sweep loop over the typed constraints for
+/// solveConstraintObsolete: every typed constraint here is a PlantJoint, whose rows are all
+/// in the solver's row pools and whose solveConstraintObsolete is btTypedConstraint's no-op,
+/// so the loop only looks up both bodies' solver entries (already made by the setup: a
+/// constraint's bodies are in its island) 2 × 517 times a sweep in a greenhouse row, 2 % of
+/// its step. The rows and their order are Bullet's, so the step is too, bit for bit.
+class PlantConstraintSolver : public btMultiBodyConstraintSolver {
+ public:
+  btScalar solveSingleIteration(int iteration, btCollisionObject** bodies, int num_bodies,
+                                btPersistentManifold** manifolds, int num_manifolds,
+                                btTypedConstraint** constraints, int /*num_constraints*/,
+                                const btContactSolverInfo& info, btIDebugDraw* draw) override {
+    return btMultiBodyConstraintSolver::solveSingleIteration(
+        iteration, bodies, num_bodies, manifolds, num_manifolds, constraints, 0, info, draw);
+  }
+};
+
 /// Rotational spring damping from a damping ratio: c = 2ζ √(k I) [N·m·s/rad].
 inline double Damping(double ratio, double k, double inertia) {
   return 2 * ratio * std::sqrt(k * inertia);
@@ -309,9 +327,11 @@ struct World::Impl {
     return info;
   }
   btDefaultCollisionConfiguration config{PoolSizes()};
+  // Before the dispatcher, which keeps a pointer to it (and its algorithms, to their owner).
+  SeparatedPairAlgorithm::CreateFunc narrowphase;
   btCollisionDispatcher dispatcher{&config};
   btDbvtBroadphase broadphase;
-  btMultiBodyConstraintSolver solver;
+  PlantConstraintSolver solver;
   PartFilter filter;
   std::unique_ptr<btMultiBodyDynamicsWorld> world;
 
@@ -396,6 +416,8 @@ struct World::Impl {
     world->setGravity(btVector3(0, 0, -kGravity));
     world->getSolverInfo().m_numIterations = options.solver_iterations;
     filter.plant_contacts = options.plant_contacts;
+    narrowphase.skip = options.skip_separated_pairs;
+    narrowphase.Register(&dispatcher);
     world->getPairCache()->setOverlapFilterCallback(&filter);
   }
 
