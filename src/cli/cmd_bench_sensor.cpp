@@ -6,6 +6,7 @@
 #include <ctime>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -30,7 +31,38 @@ struct BenchSensorArgs {
   int frames = 3;  // per distance and rod
   uint64_t seed = 1;
   int timing_frames = 20;
+  // The timing's sensors, and whether to skip the plane and rod tables (for profiling one
+  // sensor's frames alone).
+  std::vector<std::string> sensors = {"none", "gaussian_d435", "d435", "d415", "crops_stereo"};
+  bool timing_only = false;
+  bool hash = false;  // print a hash of every frame's images, per table and sensor
 };
+
+/// FNV-1a over the bytes of every frame a table renders (registered depth, RGB, labels and, for
+/// a stereo sensor, both matched images, the matcher's disparities, the refined disparities,
+/// the left depth and the gain): two builds that print the same hashes made the same frames.
+std::map<std::string, uint64_t>& FrameHashes() {
+  static std::map<std::string, uint64_t> hashes;
+  return hashes;
+}
+
+void HashFrame(const BenchSensorArgs& a, const std::string& table, const sim::DepthCamera& cam,
+               const DepthFrame& f) {
+  if (!a.hash) return;
+  uint64_t h = FrameHashes().try_emplace(table, 0xcbf29ce484222325ull).first->second;
+  auto bytes = [&h](const void* data, size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001b3ull;
+  };
+  auto vec = [&bytes](const auto& v) { bytes(v.data(), v.size() * sizeof(v[0])); };
+  vec(f.depth_m), vec(f.rgb), vec(f.labels);
+  if (const sim::StereoCamera* st = cam.stereo()) {
+    const sim::StereoImages& im = st->images();
+    vec(im.left), vec(im.right), vec(im.disparity16), vec(im.disparity_px), vec(im.depth_left_m);
+    bytes(&im.gain_dn, sizeof(im.gain_dn));
+  }
+  FrameHashes()[table] = h;
+}
 
 /// CPU time of this thread [ms] (the machine may be shared: wall time would count others).
 double ThreadCpuMs() {
@@ -131,8 +163,9 @@ void PlaneTable(const BenchSensorArgs& a) {
       for (int i = 0; i < a.frames; ++i) {
         Rng rng(DeriveSeed(a.seed, "bench_sensor/plane", 100 * i + static_cast<int>(z * 10)));
         double r = 0, m = 0, fl = 0;
-        PlaneFigures(cam.Render(Scene({Wall(z)}), Eigen::Isometry3d::Identity(), &rng), &r, &m,
-                     &fl);
+        const DepthFrame f = cam.Render(Scene({Wall(z)}), Eigen::Isometry3d::Identity(), &rng);
+        HashFrame(a, std::string("plane ") + sim::NoiseModelName(model), cam, f);
+        PlaneFigures(f, &r, &m, &fl);
         rms += r / a.frames, mean += m / a.frames, fill += fl / a.frames;
       }
       const double formula = z * z * p.subpixel_px / (p.focal_px * p.baseline_m);
@@ -174,6 +207,7 @@ void RodTable(const BenchSensorArgs& a) {
         Rng rng(DeriveSeed(a.seed, "bench_sensor/rod", 1000 * i + static_cast<int>(1e4 * d + z)));
         const DepthFrame f =
             cam.Render(Scene({Wall(z + 0.4), Rod(d, z)}), Eigen::Isometry3d::Identity(), &rng);
+        HashFrame(a, "rods d435", cam, f);
         int rod_px = 0, rod_ok = 0, rows = 0, near_px = 0;
         for (int v = 0; v < f.height(); ++v) {
           int n = 0;
@@ -221,8 +255,8 @@ void PlantAndTiming(const BenchSensorArgs& a) {
       << "  sensor         stem fill  CPU ms/frame (colour + both images + matching; median of "
       << a.timing_frames << " frames; stereo: its phases)\n";
   sim::SetOpenCvThreads(1);
-  for (const char* name : {"none", "gaussian_d435", "d435", "d415", "crops_stereo"}) {
-    sim::DepthCamera cam(K, sim::NoiseFromName(name));
+  for (const std::string& name : a.sensors) {
+    sim::DepthCamera cam(K, sim::NoiseFromName(name, "--sensors"));
     Rng rng(DeriveSeed(a.seed, "bench_sensor/plant"));
     DepthFrame f;
     cam.Render(g, X_WC, &rng, 0, &f);  // warm-up (allocations, the pattern's cache)
@@ -230,7 +264,7 @@ void PlantAndTiming(const BenchSensorArgs& a) {
     // 0.1 with a 2 % change of exposure, whole stem segments matching or not.
     int stem = 0, ok = 0;
     // The frame's time and, for a stereo sensor, its phases (median of each over the frames).
-    std::vector<std::vector<double>> ms(7);
+    std::vector<std::vector<double>> ms(8);
     // cv::StereoSGBM on each frame's own pair beside the frame's matcher: its time, and the
     // pixels where the two disagree (the frame's matcher must be OpenCV's bit for bit).
     std::vector<double> opencv_ms;
@@ -244,6 +278,7 @@ void PlantAndTiming(const BenchSensorArgs& a) {
       const double t0 = ThreadCpuMs();
       cam.Render(g, X_WC, &rng, 0, &f);
       ms[0].push_back(ThreadCpuMs() - t0);
+      HashFrame(a, "lab " + name, cam, f);
       for (size_t k = 0; k < f.labels.size(); ++k) {
         if (InstanceLabel::FromCode(f.labels[k]).kind != PartKind::kStem) continue;
         ++stem;
@@ -262,6 +297,7 @@ void PlantAndTiming(const BenchSensorArgs& a) {
       for (double x :
            {t.trace_ms, t.light_ms, t.sensor_ms, t.sgbm_ms, t.subpixel_ms, t.register_ms})
         ms[j++].push_back(x);
+      ms[7].push_back(t.Total());
     }
     auto median = [](std::vector<double> x) {
       std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
@@ -275,7 +311,7 @@ void PlantAndTiming(const BenchSensorArgs& a) {
       const char* phase[] = {"trace", "light", "sensor", "sgbm", "subpixel", "register"};
       for (int j = 1; j < 7; ++j)
         std::cout << (j > 1 ? ", " : "") << phase[j - 1] << " " << median(ms[j]);
-      std::cout << ")";
+      std::cout << "; stereo " << median(ms[7]) << ")";
       const bool avx2 = cam.stereo()->images().engine == sim::SgbmMatcher::Engine::kAvx2;
       std::cout << "\n  " << std::setw(15) << ""
                 << "  matching: " << (avx2 ? "ours (AVX2) " : "") << median(ms[4])
@@ -292,9 +328,14 @@ void Run(const BenchSensorArgs& a) {
                "matching (on AVX2 ours, bit for bit cv::StereoSGBM's) on "
                "rendered pairs, 640x480 colour camera (f 615 px); imagers 640x480 (D435 f "
                "337 px, D415 f 502.5 px), rendered and matched on the colour camera's footprint\n";
-  PlaneTable(a);
-  RodTable(a);
+  if (!a.timing_only) {
+    PlaneTable(a);
+    RodTable(a);
+  }
   PlantAndTiming(a);
+  for (const auto& [table, h] : FrameHashes())
+    std::cout << "frame hash " << table << ": " << std::hex << std::setw(16) << std::setfill('0')
+              << h << std::dec << std::setfill(' ') << "\n";
 }
 
 }  // namespace
@@ -308,6 +349,12 @@ void AddBenchSensorCommand(CLI::App& bench) {
   cmd->add_option("--seed", args->seed, "seed of the frames' noise");
   cmd->add_option("--timing-frames", args->timing_frames, "frames timed per sensor")
       ->check(CLI::Range(1, 1000));
+  cmd->add_option("--sensors", args->sensors, "the sensors timed on the lab world")->delimiter(',');
+  cmd->add_flag("--timing-only", args->timing_only,
+                "only the lab world's timing (no plane or rod table)");
+  cmd->add_flag("--hash", args->hash,
+                "print a hash of every table's frames (depth, images, disparities), to compare "
+                "two builds");
   cmd->callback([args] { Run(*args); });
 }
 
