@@ -61,6 +61,8 @@ add_library(cropsim_sim
   depth_camera.cpp
   depth_camera_noise.cpp
   stereo_camera.cpp
+  stereo_kernels.cpp
+  stereo_kernels_avx2.cpp
   sgbm_matcher.cpp
   sgbm_avx2.cpp
   camera_rig.cpp
@@ -76,13 +78,15 @@ add_library(cropsim_sim
 add_library(cropsim::sim ALIAS cropsim_sim)
 # The camera's per-pixel loops vectorise only where sqrt need not set errno and a select may
 # evaluate both sides (neither changes a result; no -ffast-math, no -march).
-set_source_files_properties(depth_camera.cpp depth_camera_noise.cpp stereo_camera.cpp PROPERTIES
+set_source_files_properties(depth_camera.cpp depth_camera_noise.cpp stereo_camera.cpp
+                            stereo_kernels.cpp PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # Public headers, none Bullet-typed; private: plant_joint.h, plant_tree_solver.h, world_impl.h
 # (Bullet), depth_camera_noise.h, sgbm_kernel.h, surface_texture.h, video_overlay.h.
 cropsim_include_root(cropsim_sim PREFIX sim PUBLIC
   bullet_ray_reference.h camera_rig.h depth_camera.h depth_camera_rng.h execution.h frame_io.h
-  greenhouse.h sgbm_matcher.h snapshot.h stereo_camera.h video.h world.h world_testing.h)
+  greenhouse.h sgbm_matcher.h snapshot.h stereo_camera.h stereo_kernels.h video.h world.h
+  world_testing.h)
 # Only sim's own sources may include its private, Bullet-typed headers (plant_joint.h, ...).
 target_compile_definitions(cropsim_sim PRIVATE CROPSIM_BUILDING_SIM)
 target_link_libraries(cropsim_sim

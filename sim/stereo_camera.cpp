@@ -19,6 +19,7 @@
 #include "core/random.h"
 #include "sim/depth_camera.h"
 #include "sim/depth_camera_rng.h"
+#include "sim/stereo_kernels.h"
 #include "sim/surface_texture.h"
 
 namespace cropsim::sim {
@@ -474,7 +475,9 @@ float EquiangularSubpixel(const uint8_t* l, const uint8_t* r, int W, int H, int 
                           bool step) {
   constexpr int kR = 2;
   if (v < kR || v >= H - kR || u < kR || u >= W - kR) return kNaN;
-  int D = static_cast<int>(std::lround(d));
+  // std::lround(d) for d ≥ 0 without its library call: floor(d + 0.5), exact for the matcher's
+  // sixteenths.
+  int D = static_cast<int>(d + 0.5);
   if (u - D - 2 - kR < 0 || D < 2) return kNaN;
   // Per row, 8 bytes of the left image ending at u + 2 (its 5 × 5 window in the top five)
   // and 8 of the right starting at u − D − 3: the windows at D + 1, D and D − 1 are its bytes
@@ -576,35 +579,10 @@ void StereoCamera::Impl::Register(DepthFrame* frame) const {
     }
     return;
   }
-  std::fill(frame->depth_m.begin(), frame->depth_m.end(), std::numeric_limits<float>::infinity());
-  const Eigen::Vector3d o = s.p_CL_m;
-  for (int v = 0; v < K.height; ++v) {
-    for (int u = 0; u < K.width; ++u) {
-      const float z = images.depth_left_m[static_cast<size_t>(v) * K.width + u];
-      if (!(z > 0)) continue;
-      const double zc = z + o.z();
-      if (zc <= C.near_m || zc > C.far_m) continue;
-      const double ax = z / K.fx, ay = z / K.fy;
-      const double ulo = C.fx * ((u - 0.5 - K.cx) * ax + o.x()) / zc + C.cx;
-      const double uhi = C.fx * ((u + 0.5 - K.cx) * ax + o.x()) / zc + C.cx;
-      const double vlo = C.fy * ((v - 0.5 - K.cy) * ay + o.y()) / zc + C.cy;
-      const double vhi = C.fy * ((v + 0.5 - K.cy) * ay + o.y()) / zc + C.cy;
-      // A quarter pixel of overlap: neighbours at slightly different depths (noise) would
-      // otherwise leave one-pixel cracks between their footprints.
-      const int u0 = std::max(0, static_cast<int>(std::ceil(ulo - 0.25)));
-      const int u1 = std::min(C.width, static_cast<int>(std::ceil(uhi + 0.25)));
-      const int v0 = std::max(0, static_cast<int>(std::ceil(vlo - 0.25)));
-      const int v1 = std::min(C.height, static_cast<int>(std::ceil(vhi + 0.25)));
-      const float zf = static_cast<float>(zc);
-      for (int j = v0; j < v1; ++j)
-        for (int i = u0; i < u1; ++i) {
-          float& out = frame->depth_m[static_cast<size_t>(j) * C.width + i];
-          out = std::min(out, zf);
-        }
-    }
-  }
-  for (float& z : frame->depth_m)
-    if (std::isinf(z)) z = kNaN;
+  if (CpuHasAvx2())
+    stereo_kernels::SplatAvx2(K, C, s.p_CL_m, images.depth_left_m.data(), frame->depth_m.data());
+  else
+    stereo_kernels::SplatScalar(K, C, s.p_CL_m, images.depth_left_m.data(), frame->depth_m.data());
 }
 
 void StereoCamera::Render(const RenderGeometry& first, const RenderGeometry* second,
