@@ -571,18 +571,23 @@ void DepthCamera::Shade(const RenderGeometry& g, const Eigen::Isometry3d& X_WC, 
   }
 }
 
+void DepthCamera::Surfaces::Resize(size_t n) {
+  t.resize(n), cos.resize(n), primitive.resize(n);
+  for (int i = 0; i < 3; ++i) n_C[i].resize(n), q_P[i].resize(n);
+}
+
 void DepthCamera::TraceSurfaces(const RenderGeometry& g, const Eigen::Isometry3d& X_WC,
-                                std::vector<Surface>* out) {
+                                Surfaces* out) {
   Trace(g, X_WC);
   SurfacesOfLastTrace(g, X_WC, out);
 }
 
 void DepthCamera::SurfacesOfLastTrace(const RenderGeometry& g, const Eigen::Isometry3d& X_WC,
-                                      std::vector<Surface>* out) {
+                                      Surfaces* out) {
   const CameraIntrinsics& K = intrinsics_;
   const int W = K.width, H = K.height;
-  out->resize(static_cast<size_t>(W) * H);
-  // In float (what Surface holds): the stereo images are lit from these and rounded to 8 bits.
+  out->Resize(static_cast<size_t>(W) * H);
+  // In float (what Surfaces hold): the stereo images are lit from these and rounded to 8 bits.
   const Eigen::Matrix3f R_WC = X_WC.linear().cast<float>();
   const Eigen::Vector3f up_C = R_WC.row(2).transpose();
   const Eigen::Vector3f o_W = X_WC.translation().cast<float>();
@@ -598,33 +603,32 @@ void DepthCamera::SurfacesOfLastTrace(const RenderGeometry& g, const Eigen::Isom
     const float y = static_cast<float>((v - K.cy) / K.fy);
     for (int u = 0; u < W; ++u) {
       const size_t k = static_cast<size_t>(v) * W + u;
-      Surface& s = (*out)[k];
-      s.primitive = hit_[k];
-      s.t = static_cast<float>(t_[k]);
-      if (s.primitive == -1) {
-        s.cos = 0;
+      const int who = hit_[k];
+      out->primitive[k] = who;
+      const float t = static_cast<float>(t_[k]);
+      out->t[k] = t;
+      if (who == -1) {
+        out->cos[k] = 0;
         continue;
       }
       const Eigen::Vector3f d_C(surface_xs_[u], y, 1.0f);
       const float inv_len = 1.0f / std::sqrt(d_C.squaredNorm());
-      const float t = s.t;
-      if (s.primitive == -2) {
-        s.n_C = up_C;
-        s.cos = std::clamp(-up_C.dot(d_C) * inv_len, 0.f, 1.f);
-        s.q_P = o_W + t * (R_WC * d_C);
-        continue;
+      Eigen::Vector3f n_C, q_P;
+      if (who == -2) {
+        n_C = up_C;
+        out->cos[k] = std::clamp(-up_C.dot(d_C) * inv_len, 0.f, 1.f);
+        q_P = o_W + t * (R_WC * d_C);
+      } else {
+        q_P = surface_o_P_[who] + t * (surface_R_PC_[who] * d_C);
+        n_C = surface_R_PC_[who].transpose() *
+              NormalLocal(*prepared_[who].prim, q_P.cast<double>()).cast<float>();
+        n_C *= 1.0f / std::sqrt(n_C.squaredNorm());
+        float cos_i = -n_C.dot(d_C) * inv_len;
+        if (cos_i < 0) n_C = -n_C, cos_i = -cos_i;
+        out->cos[k] = std::min(cos_i, 1.0f);
+        out->primitive[k] = static_cast<int>(prepared_[who].prim - g.primitives.data());
       }
-      const int i = s.primitive;
-      const Eigen::Vector3f q_P = surface_o_P_[i] + t * (surface_R_PC_[i] * d_C);
-      Eigen::Vector3f n_C = surface_R_PC_[i].transpose() *
-                            NormalLocal(*prepared_[i].prim, q_P.cast<double>()).cast<float>();
-      n_C *= 1.0f / std::sqrt(n_C.squaredNorm());
-      float cos_i = -n_C.dot(d_C) * inv_len;
-      if (cos_i < 0) n_C = -n_C, cos_i = -cos_i;
-      s.cos = std::min(cos_i, 1.0f);
-      s.n_C = n_C;
-      s.q_P = q_P;
-      s.primitive = static_cast<int>(prepared_[i].prim - g.primitives.data());
+      for (int i = 0; i < 3; ++i) out->n_C[i][k] = n_C[i], out->q_P[i][k] = q_P[i];
     }
   }
 }

@@ -84,20 +84,21 @@ class DepthCamera {
   /// The stereo matcher (null for the per-pixel models).
   const StereoCamera* stereo() const { return stereo_.get(); }
 
-  /// What each pixel sees from X_WC, for another sensor's shading (the stereo images).
-  struct Surface {
-    float t = 0;          // depth along the optical axis [m] (+∞: nothing)
-    float cos = 0;        // |cos θ| between the ray and the normal
-    int primitive = -1;   // index into geometry.primitives; −2 the ground, −1 nothing
-    Eigen::Vector3f n_C;  // unit normal facing the camera, in C
-    Eigen::Vector3f q_P;  // the point in the primitive's frame P (ground: in W) [m]
+  /// What each pixel sees from X_WC, for another sensor's shading (the stereo images): one
+  /// array per field, so that the stereo light reads eight pixels with a load each.
+  struct Surfaces {
+    std::vector<float> t;        // depth along the optical axis [m] (+∞: nothing)
+    std::vector<float> cos;      // |cos θ| between the ray and the normal
+    std::vector<int> primitive;  // index into geometry.primitives; −2 the ground, −1 nothing
+    std::vector<float> n_C[3];   // unit normal facing the camera, in C (x, y, z)
+    std::vector<float> q_P[3];   // the point in the primitive's frame P (ground: in W) [m]
+    void Resize(size_t n);       // where nothing is hit, n_C and q_P keep what they held
   };
-  void TraceSurfaces(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC,
-                     std::vector<Surface>* out);
+  void TraceSurfaces(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC, Surfaces* out);
   /// The surfaces of the last frame's rays (`geometry` at X_WC, as Render traced them): a
   /// stereo camera whose left imager is this camera reuses them instead of tracing again.
   void SurfacesOfLastTrace(const RenderGeometry& geometry, const Eigen::Isometry3d& X_WC,
-                           std::vector<Surface>* out);
+                           Surfaces* out);
 
   const CameraIntrinsics& intrinsics() const { return intrinsics_; }
   const NoiseParams& noise() const { return noise_; }

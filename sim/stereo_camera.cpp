@@ -120,12 +120,6 @@ double ThreadCpuMs() {
   return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
 }
 
-/// x^40 by squaring (the flash's highlight).
-float Pow40(float x) {
-  const float x2 = x * x, x4 = x2 * x2, x8 = x4 * x4, x16 = x8 * x8, x32 = x16 * x16;
-  return x32 * x8;
-}
-
 }  // namespace
 
 SgbmParams StereoParams::Sgbm() const {
@@ -227,7 +221,8 @@ struct StereoCamera::Impl {
   std::vector<float> signal_meter;
   std::vector<float> xs;  // a row's ray slopes x/z
   std::unique_ptr<SgbmMatcher> sgbm;
-  std::vector<DepthCamera::Surface> surfaces;
+  DepthCamera::Surfaces surfaces;
+  std::vector<stereo_kernels::LightMaterial> materials;  // per primitive + 2 (Shade)
   std::vector<float> signal_left, signal_right;
   std::vector<uint64_t> bits;
   std::vector<float> normals;
@@ -361,44 +356,52 @@ void StereoCamera::Impl::Shade(const RenderGeometry& g, DepthCamera* cam, const 
     for (int v = 0; v < H; ++v)
       std::fill_n(signal->begin() + static_cast<ptrdiff_t>(v) * out_width, out_u0, 0.0f);
   const Eigen::Vector3f sun_X = (X_WX.linear().transpose() * g.sun_direction_W).cast<float>();
+  stereo_kernels::LightSetup L;
+  L.active = s.active;
   // Ambient light scales with the sun (the colour renderer's 0.5 is the nominal level).
-  const float ambient = static_cast<float>(s.ambient_level * g.sun_level / 0.5);
+  L.ambient = static_cast<float>(s.ambient_level * g.sun_level / 0.5);
   // In float: the light needs no more (the image is rounded to 8 bits).
   const Eigen::Vector3f p_PX = (p_LX - s.p_LP_m).cast<float>();  // centre from the projector
-  const float projector = static_cast<float>(s.projector_level);
-  const float flash = static_cast<float>(s.flash_level);
-  const SurfaceTexture& tex = Texture();
+  L.projector = static_cast<float>(s.projector_level);
+  L.flash = static_cast<float>(s.flash_level);
+  for (int i = 0; i < 3; ++i) L.p_PX[i] = p_PX[i], L.sun_X[i] = sun_X[i];
+  if (dots_pattern) {
+    L.dots = dots_pattern->values.data();
+    L.dots_width = dots_pattern->width, L.dots_height = dots_pattern->height;
+    L.dots_scale = static_cast<float>(dots_pattern->scale);
+    L.dots_cx = static_cast<float>(dots_pattern->cx);
+    L.dots_cy = static_cast<float>(dots_pattern->cy);
+  }
+  L.lattice = Texture().lattice();
+  // Each material's response once per image instead of once per pixel (the same floats:
+  // the texture's 1 / spacing and seed offsets as SurfaceTexture forms them).
+  materials.resize(g.primitives.size() + 2);
+  auto response = [this](const Material& m) {
+    stereo_kernels::LightMaterial r;
+    r.albedo = s.active ? m.ir_albedo : Luma(m.rgb);
+    r.amplitude = m.texture_amplitude;
+    r.inv_scale = 1.0f / m.texture_scale_m;
+    r.offset[0] = static_cast<float>(m.texture_seed & 15u);
+    r.offset[1] = static_cast<float>((m.texture_seed >> 4) & 15u);
+    r.offset[2] = static_cast<float>((m.texture_seed >> 8) & 15u);
+    r.specular = m.specular;
+    return r;
+  };
+  materials[0] = response(g.ground_material);
+  for (size_t i = 0; i < g.primitives.size(); ++i)
+    materials[i + 2] = response(g.primitives[i].material);
+  L.materials = materials.data();
   xs.resize(W);
   for (int u = 0; u < W; ++u) xs[u] = static_cast<float>((u - K.cx) / K.fx);
+  const bool avx2 = CpuHasAvx2();
   for (int v = 0; v < H; ++v) {
     const float y = static_cast<float>((v - K.cy) / K.fy);
     float* out = signal->data() + static_cast<size_t>(v) * out_width + out_u0;
-    for (int u = 0; u < W; ++u) {
-      const size_t k = static_cast<size_t>(v) * W + u;
-      const DepthCamera::Surface& q = surfaces[k];
-      if (q.primitive == -1 || !std::isfinite(q.t)) {
-        out[u] = 0;  // the sky through the roof: no return of the projector's light
-        continue;
-      }
-      const Material& m =
-          q.primitive == -2 ? g.ground_material : g.primitives[q.primitive].material;
-      const Eigen::Vector3f p_X(q.t * xs[u], q.t * y, q.t);
-      const float sunlit = 0.3f + 0.7f * std::max(0.0f, q.n_C.dot(sun_X));
-      const float texture = tex.Factor(m, q.q_P);
-      float light;
-      if (s.active) {
-        const Eigen::Vector3f p_P = p_X + p_PX;  // the point from the projector
-        const float inv_z = 1.0f / p_P.z();
-        const float dots = dots_pattern->At(p_P.x() * inv_z, p_P.y() * inv_z);
-        light = m.ir_albedo * texture *
-                (projector / p_P.squaredNorm() * dots * q.cos + ambient * sunlit);
-      } else {  // the flash at the camera, daylight, and the flash's highlight on shiny skin
-        const float inv_d2 = flash / p_X.squaredNorm();
-        light = Luma(m.rgb) * texture * (inv_d2 * q.cos + ambient * sunlit) +
-                m.specular * inv_d2 * Pow40(q.cos);
-      }
-      out[u] = light;
-    }
+    const size_t k0 = static_cast<size_t>(v) * W;
+    if (avx2)
+      stereo_kernels::LightRowAvx2(L, surfaces, k0, W, xs.data(), y, out);
+    else
+      stereo_kernels::LightRowScalar(L, surfaces, k0, W, xs.data(), y, out);
   }
   images.timing.light_ms += ThreadCpuMs() - t1;
 }

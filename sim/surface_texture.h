@@ -45,6 +45,8 @@ class SurfaceTexture {
     if (m.texture_amplitude <= 0) return 1.0f;
     return 1.0f + m.texture_amplitude * (*this)(q, m.texture_scale_m, m.texture_seed);
   }
+  /// The 16³ lattice, index x | y << 4 | z << 8 (the stereo light's vector kernel reads it).
+  const float* lattice() const { return lattice_; }
 
  private:
   static float Smooth(float t) { return t * t * (3 - 2 * t); }
