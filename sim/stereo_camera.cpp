@@ -445,7 +445,9 @@ void StereoCamera::Impl::Quantise(const std::vector<float>& signal, double gain,
     // Keyed on the full imager's pixel index: a crop draws the same noise as the whole.
     const size_t full_row =
         static_cast<size_t>(v + images.v0) * full_width + static_cast<size_t>(images.u0);
-    for (int u = 0; u < W; ++u) bits[u] = PixelBits(key, full_row + u, kAxialStream);
+    // NormalsFromBits takes pixels 2i and 2i + 1 from pixel 2i's draw (an odd last pixel, at
+    // an even index, from its own): the odd pixels' draws would not be read.
+    for (int u = 0; u < W; u += 2) bits[u] = PixelBits(key, full_row + u, kAxialStream);
     NormalsFromBits(bits.data(), normals.data(), W);
     // Raw pointers: a store through uint8_t* may alias anything, which would reload every
     // vector's data pointer per pixel and keep the loop scalar.

@@ -122,6 +122,8 @@ inline __m256 Gather(const float* base, __m256i index) {
 inline __m256 Lerp(__m256 a, __m256 b, __m256 t) {
   return _mm256_add_ps(a, _mm256_mul_ps(t, _mm256_sub_ps(b, a)));
 }
+/// a + (b + c): a sum of three as Eigen's dot and squaredNorm form it (x0 + (x1 + x2)).
+inline __m256 Sum3(__m256 a, __m256 b, __m256 c) { return _mm256_add_ps(a, _mm256_add_ps(b, c)); }
 inline __m256 Smooth(__m256 t) {
   return _mm256_mul_ps(_mm256_mul_ps(t, t),
                        _mm256_sub_ps(_mm256_set1_ps(3), _mm256_mul_ps(_mm256_set1_ps(2), t)));
@@ -157,9 +159,7 @@ void LightEight(const LightSetup& L, const SurfaceRow& q, int k, const float* xs
   const __m256 px = _mm256_mul_ps(t, _mm256_loadu_ps(xs)), py = _mm256_mul_ps(t, _mm256_set1_ps(y));
   const __m256 pz = t;
   auto load = [&](const float* v) { return _mm256_loadu_ps(v + k); };
-  // Sums of three as Eigen's dot and squaredNorm form them: x0 + (x1 + x2).
-  auto sum3 = [](__m256 a, __m256 b, __m256 c) { return _mm256_add_ps(a, _mm256_add_ps(b, c)); };
-  const __m256 n_sun = sum3(_mm256_mul_ps(load(q.n[0]), _mm256_set1_ps(L.sun_X[0])),
+  const __m256 n_sun = Sum3(_mm256_mul_ps(load(q.n[0]), _mm256_set1_ps(L.sun_X[0])),
                             _mm256_mul_ps(load(q.n[1]), _mm256_set1_ps(L.sun_X[1])),
                             _mm256_mul_ps(load(q.n[2]), _mm256_set1_ps(L.sun_X[2])));
   // std::max(0, n): n where 0 < n, else 0 (max_ps(n, 0) returns its second operand on NaN).
@@ -247,12 +247,12 @@ void LightEight(const LightSetup& L, const SurfaceRow& q, int k, const float* xs
         _mm256_add_ps(_mm256_mul_ps(nb, _mm256_add_ps(_mm256_mul_ps(na, p0), _mm256_mul_ps(a, p1))),
                       _mm256_mul_ps(b, _mm256_add_ps(_mm256_mul_ps(na, p2), _mm256_mul_ps(a, p3)))),
         inside);
-    const __m256 d2 = sum3(_mm256_mul_ps(x, x), _mm256_mul_ps(yy, yy), _mm256_mul_ps(z, z));
+    const __m256 d2 = Sum3(_mm256_mul_ps(x, x), _mm256_mul_ps(yy, yy), _mm256_mul_ps(z, z));
     const __m256 direct =
         _mm256_mul_ps(_mm256_mul_ps(_mm256_div_ps(_mm256_set1_ps(L.projector), d2), dots), cos);
     light = _mm256_mul_ps(shade, _mm256_add_ps(direct, ambient));
   } else {
-    const __m256 d2 = sum3(_mm256_mul_ps(px, px), _mm256_mul_ps(py, py), _mm256_mul_ps(pz, pz));
+    const __m256 d2 = Sum3(_mm256_mul_ps(px, px), _mm256_mul_ps(py, py), _mm256_mul_ps(pz, pz));
     const __m256 inv_d2 = _mm256_div_ps(_mm256_set1_ps(L.flash), d2);
     const __m256 c2 = _mm256_mul_ps(cos, cos), c4 = _mm256_mul_ps(c2, c2);
     const __m256 c8 = _mm256_mul_ps(c4, c4), c16 = _mm256_mul_ps(c8, c8);
