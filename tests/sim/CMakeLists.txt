@@ -8,5 +8,5 @@ cropsim_test(sim_tests
 add_dependencies(sim_tests cropsim)
 # The stereo camera on its own (no trial, no Bullet world): quick to link while tuning.
 cropsim_test(stereo_tests
-  SOURCES stereo_camera_test.cpp stereo_sgbm_test.cpp
+  SOURCES stereo_camera_test.cpp stereo_sgbm_test.cpp stereo_kernels_test.cpp
   LIBS cropsim::sim cropsim::core)
