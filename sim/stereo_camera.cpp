@@ -556,16 +556,21 @@ void StereoCamera::Impl::Match() {
     for (int u = 0; u < W; ++u) {
       const size_t k = static_cast<size_t>(v) * W + u;
       if (d[u] <= 0) {
-        images.disparity_px[k] = images.depth_left_m[k] = kNaN;
+        images.disparity_px[k] = kNaN;
         continue;
       }
-      const double disparity = EquiangularSubpixel(images.left.data(), images.right.data(), W, H, u,
+      images.disparity_px[k] = EquiangularSubpixel(images.left.data(), images.right.data(), W, H, u,
                                                    v, d[u] / 16.0, s.active);
-      const double z = fB / disparity;
-      images.disparity_px[k] = static_cast<float>(disparity);
-      images.depth_left_m[k] =
-          z >= s.min_range_m && z <= s.max_range_m ? static_cast<float>(z) : kNaN;
     }
+  }
+  // z = f B / d in a loop of its own, which vectorises (its divisions were half the fit's time
+  // inline); NaN disparities give NaN depths, as they did.
+  const float* __restrict disparity = images.disparity_px.data();
+  float* __restrict depth = images.depth_left_m.data();
+  const double z_min = s.min_range_m, z_max = s.max_range_m;
+  for (size_t k = 0; k < images.disparity_px.size(); ++k) {
+    const double z = fB / static_cast<double>(disparity[k]);
+    depth[k] = z >= z_min && z <= z_max ? static_cast<float>(z) : kNaN;
   }
   images.timing.subpixel_ms = ThreadCpuMs() - t1;
 }
