@@ -19,6 +19,7 @@
 #include "core/random.h"
 #include "sim/depth_camera.h"
 #include "sim/depth_camera_rng.h"
+#include "sim/stereo_kernels.h"
 #include "sim/surface_texture.h"
 
 namespace cropsim::sim {
@@ -117,12 +118,6 @@ double ThreadCpuMs() {
   timespec t;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
   return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
-}
-
-/// x^40 by squaring (the flash's highlight).
-float Pow40(float x) {
-  const float x2 = x * x, x4 = x2 * x2, x8 = x4 * x4, x16 = x8 * x8, x32 = x16 * x16;
-  return x32 * x8;
 }
 
 }  // namespace
@@ -226,7 +221,8 @@ struct StereoCamera::Impl {
   std::vector<float> signal_meter;
   std::vector<float> xs;  // a row's ray slopes x/z
   std::unique_ptr<SgbmMatcher> sgbm;
-  std::vector<DepthCamera::Surface> surfaces;
+  DepthCamera::Surfaces surfaces;
+  std::vector<stereo_kernels::LightMaterial> materials;  // per primitive + 2 (Shade)
   std::vector<float> signal_left, signal_right;
   std::vector<uint64_t> bits;
   std::vector<float> normals;
@@ -360,44 +356,52 @@ void StereoCamera::Impl::Shade(const RenderGeometry& g, DepthCamera* cam, const 
     for (int v = 0; v < H; ++v)
       std::fill_n(signal->begin() + static_cast<ptrdiff_t>(v) * out_width, out_u0, 0.0f);
   const Eigen::Vector3f sun_X = (X_WX.linear().transpose() * g.sun_direction_W).cast<float>();
+  stereo_kernels::LightSetup L;
+  L.active = s.active;
   // Ambient light scales with the sun (the colour renderer's 0.5 is the nominal level).
-  const float ambient = static_cast<float>(s.ambient_level * g.sun_level / 0.5);
+  L.ambient = static_cast<float>(s.ambient_level * g.sun_level / 0.5);
   // In float: the light needs no more (the image is rounded to 8 bits).
   const Eigen::Vector3f p_PX = (p_LX - s.p_LP_m).cast<float>();  // centre from the projector
-  const float projector = static_cast<float>(s.projector_level);
-  const float flash = static_cast<float>(s.flash_level);
-  const SurfaceTexture& tex = Texture();
+  L.projector = static_cast<float>(s.projector_level);
+  L.flash = static_cast<float>(s.flash_level);
+  for (int i = 0; i < 3; ++i) L.p_PX[i] = p_PX[i], L.sun_X[i] = sun_X[i];
+  if (dots_pattern) {
+    L.dots = dots_pattern->values.data();
+    L.dots_width = dots_pattern->width, L.dots_height = dots_pattern->height;
+    L.dots_scale = static_cast<float>(dots_pattern->scale);
+    L.dots_cx = static_cast<float>(dots_pattern->cx);
+    L.dots_cy = static_cast<float>(dots_pattern->cy);
+  }
+  L.lattice = Texture().lattice();
+  // Each material's response once per image instead of once per pixel (the same floats:
+  // the texture's 1 / spacing and seed offsets as SurfaceTexture forms them).
+  materials.resize(g.primitives.size() + 2);
+  auto response = [this](const Material& m) {
+    stereo_kernels::LightMaterial r;
+    r.albedo = s.active ? m.ir_albedo : Luma(m.rgb);
+    r.amplitude = m.texture_amplitude;
+    r.inv_scale = 1.0f / m.texture_scale_m;
+    r.offset[0] = static_cast<float>(m.texture_seed & 15u);
+    r.offset[1] = static_cast<float>((m.texture_seed >> 4) & 15u);
+    r.offset[2] = static_cast<float>((m.texture_seed >> 8) & 15u);
+    r.specular = m.specular;
+    return r;
+  };
+  materials[0] = response(g.ground_material);
+  for (size_t i = 0; i < g.primitives.size(); ++i)
+    materials[i + 2] = response(g.primitives[i].material);
+  L.materials = materials.data();
   xs.resize(W);
   for (int u = 0; u < W; ++u) xs[u] = static_cast<float>((u - K.cx) / K.fx);
+  const bool avx2 = CpuHasAvx2();
   for (int v = 0; v < H; ++v) {
     const float y = static_cast<float>((v - K.cy) / K.fy);
     float* out = signal->data() + static_cast<size_t>(v) * out_width + out_u0;
-    for (int u = 0; u < W; ++u) {
-      const size_t k = static_cast<size_t>(v) * W + u;
-      const DepthCamera::Surface& q = surfaces[k];
-      if (q.primitive == -1 || !std::isfinite(q.t)) {
-        out[u] = 0;  // the sky through the roof: no return of the projector's light
-        continue;
-      }
-      const Material& m =
-          q.primitive == -2 ? g.ground_material : g.primitives[q.primitive].material;
-      const Eigen::Vector3f p_X(q.t * xs[u], q.t * y, q.t);
-      const float sunlit = 0.3f + 0.7f * std::max(0.0f, q.n_C.dot(sun_X));
-      const float texture = tex.Factor(m, q.q_P);
-      float light;
-      if (s.active) {
-        const Eigen::Vector3f p_P = p_X + p_PX;  // the point from the projector
-        const float inv_z = 1.0f / p_P.z();
-        const float dots = dots_pattern->At(p_P.x() * inv_z, p_P.y() * inv_z);
-        light = m.ir_albedo * texture *
-                (projector / p_P.squaredNorm() * dots * q.cos + ambient * sunlit);
-      } else {  // the flash at the camera, daylight, and the flash's highlight on shiny skin
-        const float inv_d2 = flash / p_X.squaredNorm();
-        light = Luma(m.rgb) * texture * (inv_d2 * q.cos + ambient * sunlit) +
-                m.specular * inv_d2 * Pow40(q.cos);
-      }
-      out[u] = light;
-    }
+    const size_t k0 = static_cast<size_t>(v) * W;
+    if (avx2)
+      stereo_kernels::LightRowAvx2(L, surfaces, k0, W, xs.data(), y, out);
+    else
+      stereo_kernels::LightRowScalar(L, surfaces, k0, W, xs.data(), y, out);
   }
   images.timing.light_ms += ThreadCpuMs() - t1;
 }
@@ -441,7 +445,9 @@ void StereoCamera::Impl::Quantise(const std::vector<float>& signal, double gain,
     // Keyed on the full imager's pixel index: a crop draws the same noise as the whole.
     const size_t full_row =
         static_cast<size_t>(v + images.v0) * full_width + static_cast<size_t>(images.u0);
-    for (int u = 0; u < W; ++u) bits[u] = PixelBits(key, full_row + u, kAxialStream);
+    // NormalsFromBits takes pixels 2i and 2i + 1 from pixel 2i's draw (an odd last pixel, at
+    // an even index, from its own): the odd pixels' draws would not be read.
+    for (int u = 0; u < W; u += 2) bits[u] = PixelBits(key, full_row + u, kAxialStream);
     NormalsFromBits(bits.data(), normals.data(), W);
     // Raw pointers: a store through uint8_t* may alias anything, which would reload every
     // vector's data pointer per pixel and keep the loop scalar.
@@ -474,7 +480,9 @@ float EquiangularSubpixel(const uint8_t* l, const uint8_t* r, int W, int H, int 
                           bool step) {
   constexpr int kR = 2;
   if (v < kR || v >= H - kR || u < kR || u >= W - kR) return kNaN;
-  int D = static_cast<int>(std::lround(d));
+  // std::lround(d) for d ≥ 0 without its library call: floor(d + 0.5), exact for the matcher's
+  // sixteenths.
+  int D = static_cast<int>(d + 0.5);
   if (u - D - 2 - kR < 0 || D < 2) return kNaN;
   // Per row, 8 bytes of the left image ending at u + 2 (its 5 × 5 window in the top five)
   // and 8 of the right starting at u − D − 3: the windows at D + 1, D and D − 1 are its bytes
@@ -548,16 +556,21 @@ void StereoCamera::Impl::Match() {
     for (int u = 0; u < W; ++u) {
       const size_t k = static_cast<size_t>(v) * W + u;
       if (d[u] <= 0) {
-        images.disparity_px[k] = images.depth_left_m[k] = kNaN;
+        images.disparity_px[k] = kNaN;
         continue;
       }
-      const double disparity = EquiangularSubpixel(images.left.data(), images.right.data(), W, H, u,
+      images.disparity_px[k] = EquiangularSubpixel(images.left.data(), images.right.data(), W, H, u,
                                                    v, d[u] / 16.0, s.active);
-      const double z = fB / disparity;
-      images.disparity_px[k] = static_cast<float>(disparity);
-      images.depth_left_m[k] =
-          z >= s.min_range_m && z <= s.max_range_m ? static_cast<float>(z) : kNaN;
     }
+  }
+  // z = f B / d in a loop of its own, which vectorises (its divisions were half the fit's time
+  // inline); NaN disparities give NaN depths, as they did.
+  const float* __restrict disparity = images.disparity_px.data();
+  float* __restrict depth = images.depth_left_m.data();
+  const double z_min = s.min_range_m, z_max = s.max_range_m;
+  for (size_t k = 0; k < images.disparity_px.size(); ++k) {
+    const double z = fB / static_cast<double>(disparity[k]);
+    depth[k] = z >= z_min && z <= z_max ? static_cast<float>(z) : kNaN;
   }
   images.timing.subpixel_ms = ThreadCpuMs() - t1;
 }
@@ -576,35 +589,10 @@ void StereoCamera::Impl::Register(DepthFrame* frame) const {
     }
     return;
   }
-  std::fill(frame->depth_m.begin(), frame->depth_m.end(), std::numeric_limits<float>::infinity());
-  const Eigen::Vector3d o = s.p_CL_m;
-  for (int v = 0; v < K.height; ++v) {
-    for (int u = 0; u < K.width; ++u) {
-      const float z = images.depth_left_m[static_cast<size_t>(v) * K.width + u];
-      if (!(z > 0)) continue;
-      const double zc = z + o.z();
-      if (zc <= C.near_m || zc > C.far_m) continue;
-      const double ax = z / K.fx, ay = z / K.fy;
-      const double ulo = C.fx * ((u - 0.5 - K.cx) * ax + o.x()) / zc + C.cx;
-      const double uhi = C.fx * ((u + 0.5 - K.cx) * ax + o.x()) / zc + C.cx;
-      const double vlo = C.fy * ((v - 0.5 - K.cy) * ay + o.y()) / zc + C.cy;
-      const double vhi = C.fy * ((v + 0.5 - K.cy) * ay + o.y()) / zc + C.cy;
-      // A quarter pixel of overlap: neighbours at slightly different depths (noise) would
-      // otherwise leave one-pixel cracks between their footprints.
-      const int u0 = std::max(0, static_cast<int>(std::ceil(ulo - 0.25)));
-      const int u1 = std::min(C.width, static_cast<int>(std::ceil(uhi + 0.25)));
-      const int v0 = std::max(0, static_cast<int>(std::ceil(vlo - 0.25)));
-      const int v1 = std::min(C.height, static_cast<int>(std::ceil(vhi + 0.25)));
-      const float zf = static_cast<float>(zc);
-      for (int j = v0; j < v1; ++j)
-        for (int i = u0; i < u1; ++i) {
-          float& out = frame->depth_m[static_cast<size_t>(j) * C.width + i];
-          out = std::min(out, zf);
-        }
-    }
-  }
-  for (float& z : frame->depth_m)
-    if (std::isinf(z)) z = kNaN;
+  if (CpuHasAvx2())
+    stereo_kernels::SplatAvx2(K, C, s.p_CL_m, images.depth_left_m.data(), frame->depth_m.data());
+  else
+    stereo_kernels::SplatScalar(K, C, s.p_CL_m, images.depth_left_m.data(), frame->depth_m.data());
 }
 
 void StereoCamera::Render(const RenderGeometry& first, const RenderGeometry* second,
