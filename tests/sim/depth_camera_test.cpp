@@ -319,7 +319,8 @@ TEST(DepthCameraWorld, FruitRipenessDrawIsTheColourTheWorldRenders) {
         GenerateGreenhouse(CropPreset("greenhouse"), RobotBasePose(s.robot), seed);
     WorldOptions o;
     o.with_arm = false;
-    World w(scene, BuiltInArm(), Eigen::VectorXd(), o);
+    const RobotModel robot = BuiltInArm();  // the world keeps a reference to it
+    World w(scene, robot, Eigen::VectorXd(), o);
     for (const RenderPrimitive& prim : w.ExportRenderGeometry().primitives) {
       if (prim.label.kind != PartKind::kFruit || prim.shape != PrimitiveShape::kEllipsoid) continue;
       const bool green = prim.material.rgb.y() > prim.material.rgb.x();
