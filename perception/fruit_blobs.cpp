@@ -19,12 +19,6 @@ struct ImageFruit {
   int pixels = 0;       // inner pixels with a depth
 };
 
-/// Median of v (v is reordered).
-double Median(std::vector<double>* v) {
-  std::nth_element(v->begin(), v->begin() + v->size() / 2, v->end());
-  return (*v)[v->size() / 2];
-}
-
 /// The fruits of one frame: repeatedly the largest disc inscribed in the fruit mask (a merged
 /// region of two touching fruits gives the larger one first), then that disc cleared.
 std::vector<ImageFruit> FrameFruits(const DepthFrame& frame, const PipelineOptions& o) {

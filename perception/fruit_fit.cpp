@@ -162,8 +162,7 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
     // range where the sensor is noisier (passive stereo: σ_z of 12 mm at 0.5 m).
     std::vector<double> ranges;
     for (int i : rest) ranges.push_back(w.pts[i].depth_m);
-    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
-    const double z = ranges[ranges.size() / 2];
+    const double z = Median(&ranges);
     const double t = std::max(1.5 * o.fit_threshold_m, 2 * o.depth_sigma_per_m2 * z * z);
     Rng rng(DeriveSeed(o.seed, "fruit_msac", ci));
     for (int round = 0; round < 6 && static_cast<int>(rest.size()) >= o.fruit_min_inliers;
@@ -195,6 +194,15 @@ std::vector<PerceivedFruit> FitFruits(const Work& w) {
     }
   }
   return fruits;
+}
+
+double Median(std::vector<double>* v) {
+  std::nth_element(v->begin(), v->begin() + v->size() / 2, v->end());
+  return (*v)[v->size() / 2];
+}
+
+bool FruitsOverlap(const PerceivedFruit& a, const PerceivedFruit& b, double ratio) {
+  return (a.p_W_center - b.p_W_center).norm() < ratio * (a.radius_m + b.radius_m);
 }
 
 double SeenThroughShare(const PerceivedFruit& fruit, const std::vector<DepthFrame>& frames,
@@ -239,14 +247,9 @@ void SuppressOverlappingFruits(double overlap_ratio, std::vector<PerceivedFruit>
   std::vector<int> kept;
   for (int i : order) {
     const PerceivedFruit& f = (*fruits)[i];
-    bool clear = true;
-    for (int k : kept) {
-      const PerceivedFruit& g = (*fruits)[k];
-      if ((f.p_W_center - g.p_W_center).norm() < overlap_ratio * (f.radius_m + g.radius_m)) {
-        clear = false;
-        break;
-      }
-    }
+    const bool clear = std::none_of(kept.begin(), kept.end(), [&](int k) {
+      return FruitsOverlap(f, (*fruits)[k], overlap_ratio);
+    });
     if (clear) {
       kept.push_back(i);
       keep[i] = true;

@@ -251,8 +251,7 @@ PerceivedScene Pipeline::Fit(const std::vector<SurfacePoint>& points,
     if (o.fruit_from_images) {
       const std::vector<PerceivedFruit> seen = FruitsFromImages(*frames, o);
       auto overlap = [&](const PerceivedFruit& a, const PerceivedFruit& b) {
-        return (a.p_W_center - b.p_W_center).norm() <
-               o.fruit_overlap_ratio * (a.radius_m + b.radius_m);
+        return FruitsOverlap(a, b, o.fruit_overlap_ratio);
       };
       // A fit with a residual above the noise must show in a colour image as a fruit: the
       // matching's smear puts fruit-coloured points where the images show no fruit.

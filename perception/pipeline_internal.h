@@ -74,6 +74,10 @@ std::vector<PerceivedStem> FitStems(const Work& w);
 /// The fruits: clusters of fruit points fitted by MSAC spheres, refined to spheroids
 /// (fruit_fit.cpp).
 std::vector<PerceivedFruit> FitFruits(const Work& w);
+/// Median of v (reordered; not empty).
+double Median(std::vector<double>* v);
+/// Fruits do not interpenetrate: centres closer than ratio × the sum of the radii are one.
+bool FruitsOverlap(const PerceivedFruit& a, const PerceivedFruit& b, double ratio);
 /// Of fruits whose centres are closer than overlap_ratio × the sum of their radii, only the one
 /// with the smallest RMS stays; the order of the rest is kept (fruit_fit.cpp).
 void SuppressOverlappingFruits(double overlap_ratio, std::vector<PerceivedFruit>* fruits);
