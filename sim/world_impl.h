@@ -108,11 +108,14 @@ struct PartFilter : btOverlapFilterCallback {
   bool plant_contacts = true;
 };
 
-/// The plant a collision object is a part of, or −1 (ground, arm, probe).
-inline int PlantOf(const btCollisionObject* o) {
-  const int part = o->getUserIndex();
-  return part == kStem || part == kLeaf || part == kFruit ? o->getUserIndex2() : -1;
+/// A stem segment, leaf or fruit (cut or not).
+inline bool IsPlantPart(const btCollisionObject& o) {
+  const int part = o.getUserIndex();
+  return part == kStem || part == kLeaf || part == kFruit;
 }
+
+/// The plant a collision object is a part of, or −1 (ground, arm, probe).
+inline int PlantOf(const btCollisionObject* o) { return IsPlantPart(*o) ? o->getUserIndex2() : -1; }
 
 /// Tags on collision shapes (btCollisionShape user index) for the per-child filter.
 enum ShapeTag { kShapePeduncle = 1, kShapeActor = 2 };
@@ -170,12 +173,18 @@ struct PlantDynamicsWorld : btMultiBodyDynamicsWorld {
     setForceUpdateAllAabbs(false);
   }
   /// As Bullet's (btCollisionWorld::updateSingleAabb), but a plant part's box is padded by
-  /// kPlantAabbPad_m instead of Bullet's 2 cm contact threshold. Bullet keeps contact points
-  /// up to a shape's breaking threshold (2 % of its bounding radius: 1–3 mm for fruits and
-  /// leaves), and the box covers this step's motion (the predicted pose), so no contact is
-  /// missed; the 2 cm boxes kept ~370 fruit–leaf and fruit–stem pairs in the narrowphase of
-  /// a greenhouse row that were centimetres apart. The arm's and the probe's boxes keep the
-  /// 2 cm.
+  /// kPlantAabbPad_m instead of Bullet's 2 cm contact threshold, at its current pose only.
+  /// Bullet keeps contact points up to a shape's breaking threshold (2 % of its bounding
+  /// radius: 1–3 mm for fruits and leaves), and the narrowphase runs at the step's current
+  /// poses, so a 5 mm pad misses no point; the 2 cm boxes kept ~370 fruit–leaf and
+  /// fruit–stem pairs in the narrowphase of a greenhouse row that were centimetres apart.
+  /// Bullet also unites the box with the box at the pose predicted for the step's end, for
+  /// continuous collision, which no body here uses: for plant parts that prediction, a
+  /// quaternion exponential per body and step, is left out (predictUnconstraintMotion). A pair
+  /// then enters and leaves the broadphase by its boxes at the current pose, which could order
+  /// the manifolds differently when a box edge is crossed within one step's motion; the trial
+  /// records of the built-in lab and greenhouse scenarios are byte for byte the same. The
+  /// arm's and the probe's boxes keep Bullet's 2 cm and sweep.
   void updateAabbs() override {
     const btVector3 bullet(gContactBreakingThreshold, gContactBreakingThreshold,
                            gContactBreakingThreshold);
@@ -183,13 +192,12 @@ struct PlantDynamicsWorld : btMultiBodyDynamicsWorld {
     for (int i = 0; i < m_collisionObjects.size(); ++i) {
       btCollisionObject* o = m_collisionObjects[i];
       if (!m_forceUpdateAllAabbs && !o->isActive()) continue;
-      const int part = o->getUserIndex();
-      const btVector3& pad = part == kStem || part == kLeaf || part == kFruit ? plant : bullet;
+      const btVector3& pad = IsPlantPart(*o) ? plant : bullet;
       btVector3 lo, hi;
       o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
       lo -= pad;
       hi += pad;
-      if (getDispatchInfo().m_useContinuous &&
+      if (getDispatchInfo().m_useContinuous && !IsPlantPart(*o) &&
           o->getInternalType() == btCollisionObject::CO_RIGID_BODY &&
           !o->isStaticOrKinematicObject()) {
         btVector3 lo2, hi2;
@@ -202,7 +210,8 @@ struct PlantDynamicsWorld : btMultiBodyDynamicsWorld {
   }
   /// As Bullet's, for awake bodies only: Bullet damps and predicts every movable body, but a
   /// sleeping one has zero velocity (the damping leaves it zero) and its predicted pose is
-  /// not read (integrateTransforms predicts the awake ones again).
+  /// not read (integrateTransforms predicts the awake ones again). A plant part's predicted
+  /// pose is not read either (updateAabbs), so only the other bodies are predicted.
   ///
   /// The damping factors (1 − d)^h are Bullet's (btRigidBody::applyDamping), computed once
   /// per damping value and step instead of twice per body and step (2 % of a greenhouse
@@ -215,7 +224,8 @@ struct PlantDynamicsWorld : btMultiBodyDynamicsWorld {
                               DampingFactor(body->getLinearDamping(), h));
       body->setAngularVelocity(body->getAngularVelocity() *
                                DampingFactor(body->getAngularDamping(), h));
-      body->predictIntegratedTransform(h, body->getInterpolationWorldTransform());
+      if (!IsPlantPart(*body))
+        body->predictIntegratedTransform(h, body->getInterpolationWorldTransform());
     }
     predictMultiBodyTransforms(h);
   }
