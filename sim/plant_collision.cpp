@@ -1,6 +1,9 @@
 #include "sim/plant_collision.h"
 
 #include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <BulletCollision/CollisionDispatch/btCompoundCompoundCollisionAlgorithm.h>
+#include <BulletCollision/CollisionShapes/btCompoundShape.h>
+#include <LinearMath/btAabbUtil2.h>
 #include <BulletCollision/CollisionDispatch/btConvexConvexAlgorithm.h>
 #include <BulletCollision/CollisionShapes/btMultiSphereShape.h>
 #include <BulletCollision/NarrowPhaseCollision/btGjkPairDetector.h>
@@ -174,6 +177,193 @@ void SeparatedPairAlgorithm::processCollision(const btCollisionObjectWrapper* bo
     }
   }
   if (own_manifold_) result->refreshContactPoints();
+}
+
+// ---- CompoundPairAlgorithm ------------------------------------------------------------
+
+btCollisionAlgorithm* CompoundPairAlgorithm::CreateFunc::CreateCollisionAlgorithm(
+    btCollisionAlgorithmConstructionInfo& ci, const btCollisionObjectWrapper* body0,
+    const btCollisionObjectWrapper* body1) {
+  // The dispatcher's pool holds objects of its largest algorithm (Bullet's compound–compound
+  // is among them).
+  static_assert(sizeof(CompoundPairAlgorithm) <= sizeof(btCompoundCompoundCollisionAlgorithm));
+  void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(CompoundPairAlgorithm));
+  return new (mem) CompoundPairAlgorithm(ci, body0, body1);
+}
+
+void CompoundPairAlgorithm::CreateFunc::Register(btCollisionDispatcher* dispatcher) {
+  dispatcher->registerCollisionCreateFunc(COMPOUND_SHAPE_PROXYTYPE, COMPOUND_SHAPE_PROXYTYPE, this);
+}
+
+CompoundPairAlgorithm::CompoundPairAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
+                                             const btCollisionObjectWrapper* body0,
+                                             const btCollisionObjectWrapper* body1)
+    : btActivatingCollisionAlgorithm(ci, body0, body1),
+      shared_(ci.m_manifold),
+      revision0_(static_cast<const btCompoundShape*>(body0->getCollisionShape())->getUpdateRevision()),
+      revision1_(
+          static_cast<const btCompoundShape*>(body1->getCollisionShape())->getUpdateRevision()) {}
+
+CompoundPairAlgorithm::~CompoundPairAlgorithm() { RemoveAll(); }
+
+void CompoundPairAlgorithm::RemoveAll() {
+  for (const ChildPair& p : pairs_) {
+    p.algo->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(p.algo);
+  }
+  pairs_.clear();
+}
+
+void CompoundPairAlgorithm::getAllContactManifolds(btManifoldArray& manifolds) {
+  for (const ChildPair& p : pairs_) p.algo->getAllContactManifolds(manifolds);
+}
+
+/// What one processCollision call hands down its traversal.
+struct CompoundPairAlgorithm::Walk {
+  const btCollisionObjectWrapper* body0;
+  const btCollisionObjectWrapper* body1;
+  const btCompoundShape* shape0;
+  const btCompoundShape* shape1;
+  const btDispatcherInfo& info;
+  btManifoldResult* result;
+  btTransform X_01;  // compound 1's frame in compound 0's
+  btScalar threshold;
+};
+
+void CompoundPairAlgorithm::processCollision(const btCollisionObjectWrapper* body0,
+                                             const btCollisionObjectWrapper* body1,
+                                             const btDispatcherInfo& info,
+                                             btManifoldResult* result) {
+  const auto* shape0 = static_cast<const btCompoundShape*>(body0->getCollisionShape());
+  const auto* shape1 = static_cast<const btCompoundShape*>(body1->getCollisionShape());
+  const btDbvt* tree0 = shape0->getDynamicAabbTree();
+  const btDbvt* tree1 = shape1->getDynamicAabbTree();
+  // Bullet falls back to its compound–convex algorithm for a compound without a tree; every
+  // compound of this world has one (btCompoundShape's default).
+  btAssert(tree0 && tree1);
+  if (!tree0 || !tree1) return;
+  if (shape0->getUpdateRevision() != revision0_ || shape1->getUpdateRevision() != revision1_) {
+    RemoveAll();
+    revision0_ = shape0->getUpdateRevision();
+    revision1_ = shape1->getUpdateRevision();
+  }
+  // Last step's points, refreshed at the compounds' poses.
+  for (const ChildPair& p : pairs_) {
+    p.algo->getAllContactManifolds(scratch_);
+    for (int m = 0; m < scratch_.size(); ++m) {
+      if (!scratch_[m]->getNumContacts()) continue;
+      result->setPersistentManifold(scratch_[m]);
+      result->refreshContactPoints();
+      result->setPersistentManifold(nullptr);
+    }
+    scratch_.resize(0);
+  }
+  Walk w{body0,  body1,
+         shape0, shape1,
+         info,   result,
+         body0->getWorldTransform().inverse() * body1->getWorldTransform(),
+         result->m_closestPointDistanceThreshold};
+  if (tree0->m_root && tree1->m_root) Visit(w, tree0->m_root, tree1->m_root);
+  DropSeparated(body0, body1, w.threshold);
+}
+
+void CompoundPairAlgorithm::Visit(Walk& w, const btDbvtNode* a, const btDbvtNode* b) {
+  // b's box in compound 0's frame, grown by the threshold, against a's.
+  btVector3 lo, hi;
+  btTransformAabb(b->volume.Mins(), b->volume.Maxs(), 0, w.X_01, lo, hi);
+  const btVector3 grow(w.threshold, w.threshold, w.threshold);
+  if (!Intersect(a->volume, btDbvtAabbMm::FromMM(lo - grow, hi + grow))) return;
+  // Bullet's stack pushes the child pairs first to last and pops them last to first.
+  if (a->isinternal() && b->isinternal()) {
+    Visit(w, a->childs[1], b->childs[1]);
+    Visit(w, a->childs[0], b->childs[1]);
+    Visit(w, a->childs[1], b->childs[0]);
+    Visit(w, a->childs[0], b->childs[0]);
+  } else if (a->isinternal()) {
+    Visit(w, a->childs[1], b);
+    Visit(w, a->childs[0], b);
+  } else if (b->isinternal()) {
+    Visit(w, a, b->childs[1]);
+    Visit(w, a, b->childs[0]);
+  } else {
+    Collide(w, a->dataAsInt, b->dataAsInt);
+  }
+}
+
+void CompoundPairAlgorithm::Collide(Walk& w, int a, int b) {
+  const btCollisionShape* child0 = w.shape0->getChildShape(a);
+  const btCollisionShape* child1 = w.shape1->getChildShape(b);
+  // The filter is a pure function of the shapes, and so are the boxes: asked first, it
+  // spares the boxes of the pairs it refuses.
+  if (gCompoundCompoundChildShapePairCallback &&
+      !gCompoundCompoundChildShapePairCallback(child0, child1))
+    return;
+  const btTransform X_W0 = w.body0->getWorldTransform() * w.shape0->getChildTransform(a);
+  const btTransform X_W1 = w.body1->getWorldTransform() * w.shape1->getChildTransform(b);
+  btVector3 lo0, hi0, lo1, hi1;
+  child0->getAabb(X_W0, lo0, hi0);
+  child1->getAabb(X_W1, lo1, hi1);
+  const btVector3 grow(w.threshold, w.threshold, w.threshold);
+  lo0 -= grow;  // Bullet grows only the first child's box here
+  hi0 += grow;
+  if (!TestAabbAgainstAabb2(lo0, hi0, lo1, hi1)) return;
+  const btCollisionObjectWrapper wrap0(w.body0, child0, w.body0->getCollisionObject(), X_W0, -1, a);
+  const btCollisionObjectWrapper wrap1(w.body1, child1, w.body1->getCollisionObject(), X_W1, -1, b);
+  btCollisionAlgorithm* algo = nullptr;
+  const bool closest = w.threshold > 0;  // a closest-points query: a child algorithm for it alone
+  if (closest) {
+    algo = m_dispatcher->findAlgorithm(&wrap0, &wrap1, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+  } else {
+    for (const ChildPair& p : pairs_)
+      if (p.a == a && p.b == b) algo = p.algo;
+    if (!algo) {
+      algo = m_dispatcher->findAlgorithm(&wrap0, &wrap1, shared_, BT_CONTACT_POINT_ALGORITHMS);
+      pairs_.push_back({a, b, algo});
+    }
+  }
+  const btCollisionObjectWrapper* outer0 = w.result->getBody0Wrap();
+  const btCollisionObjectWrapper* outer1 = w.result->getBody1Wrap();
+  w.result->setBody0Wrap(&wrap0);
+  w.result->setBody1Wrap(&wrap1);
+  w.result->setShapeIdentifiersA(-1, a);
+  w.result->setShapeIdentifiersB(-1, b);
+  algo->processCollision(&wrap0, &wrap1, w.info, w.result);
+  w.result->setBody0Wrap(outer0);
+  w.result->setBody1Wrap(outer1);
+  if (closest) {
+    algo->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(algo);
+  }
+}
+
+void CompoundPairAlgorithm::DropSeparated(const btCollisionObjectWrapper* body0,
+                                          const btCollisionObjectWrapper* body1,
+                                          btScalar threshold) {
+  const auto* shape0 = static_cast<const btCompoundShape*>(body0->getCollisionShape());
+  const auto* shape1 = static_cast<const btCompoundShape*>(body1->getCollisionShape());
+  const btVector3 grow(threshold, threshold, threshold);
+  // Bullet frees the algorithms of the pairs whose boxes came apart in the cache's order,
+  // then takes the pairs out of the cache in that order (the last moves into each gap).
+  drop_.clear();
+  for (const ChildPair& p : pairs_) {
+    btVector3 lo0, hi0, lo1, hi1;
+    shape0->getChildShape(p.a)->getAabb(
+        body0->getWorldTransform() * shape0->getChildTransform(p.a), lo0, hi0);
+    shape1->getChildShape(p.b)->getAabb(
+        body1->getWorldTransform() * shape1->getChildTransform(p.b), lo1, hi1);
+    if (TestAabbAgainstAabb2(lo0 - grow, hi0 + grow, lo1 - grow, hi1 + grow)) continue;
+    p.algo->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(p.algo);
+    drop_.push_back(p);
+  }
+  for (const ChildPair& d : drop_) {
+    for (ChildPair& p : pairs_) {
+      if (p.a != d.a || p.b != d.b) continue;
+      p = pairs_.back();
+      pairs_.pop_back();
+      break;
+    }
+  }
 }
 
 }  // namespace cropsim::sim

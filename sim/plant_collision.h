@@ -4,8 +4,8 @@
 #ifndef CROPSIM_BUILDING_SIM
 #error "sim/plant_collision.h is private to sim/ (Bullet-typed): use sim/world.h"
 #endif
-/// Bullet's convex–convex narrowphase with a conservative skip of separated pairs (internal
-/// to sim/).
+/// Bullet's convex–convex narrowphase with a conservative skip of separated pairs, and its
+/// compound–compound narrowphase without its per-call overhead (internal to sim/).
 ///
 /// In a greenhouse row ~420 child-shape pairs of fruits, leaves and stems have overlapping
 /// boxes, and ~20 of them touch: every step Bullet runs GJK on the others to find that they
@@ -21,9 +21,11 @@
 /// polyhedral clipping path is for two polyhedra, box–box has its own algorithm).
 #include <btBulletDynamicsCommon.h>
 
+#include <BulletCollision/BroadphaseCollision/btDbvt.h>
 #include <BulletCollision/CollisionDispatch/btActivatingCollisionAlgorithm.h>
 #include <BulletCollision/CollisionShapes/btMultiSphereShape.h>
 #include <BulletCollision/NarrowPhaseCollision/btGjkEpaPenetrationDepthSolver.h>
+#include <vector>
 
 namespace cropsim::sim {
 
@@ -81,6 +83,60 @@ class SeparatedPairAlgorithm : public btActivatingCollisionAlgorithm {
   bool own_manifold_ = false;
   bool have_axis_ = false;
   btVector3 axis_W_{0, 0, 0};  // unit, from B to A: the last GJK run's separating direction
+};
+
+/// Bullet's compound–compound narrowphase (btCompoundCompoundCollisionAlgorithm, 3.24), call
+/// for call: the same child pairs tested in the same order on the same child boxes, the same
+/// child algorithms made, run, refreshed and freed in the same order, so the step is bit for
+/// bit Bullet's. Fruits, leaves and the arm's links are compounds, and ~250 such pairs a step
+/// reach the narrowphase in a greenhouse row, most of them with no child pair near: Bullet
+/// spends ~1,200 instructions on each call outside the child algorithms (four stack manifolds
+/// built for its scratch array, a hashed child-pair cache, profiling samples). Here the child
+/// pairs of a compound pair are a short array with the cache's order (appended; a removal
+/// moves the last into the gap) and the trees are walked by recursion in the order of
+/// Bullet's stack.
+class CompoundPairAlgorithm : public btActivatingCollisionAlgorithm {
+ public:
+  struct CreateFunc : btCollisionAlgorithmCreateFunc {
+    btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
+                                                   const btCollisionObjectWrapper* body0,
+                                                   const btCollisionObjectWrapper* body1) override;
+    /// Registers this for compound–compound pairs on `dispatcher`.
+    void Register(btCollisionDispatcher* dispatcher);
+  };
+
+  CompoundPairAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
+                        const btCollisionObjectWrapper* body0,
+                        const btCollisionObjectWrapper* body1);
+  ~CompoundPairAlgorithm() override;
+
+  void processCollision(const btCollisionObjectWrapper* body0,
+                        const btCollisionObjectWrapper* body1, const btDispatcherInfo& info,
+                        btManifoldResult* result) override;
+  /// Discrete dispatch only (no body of the world has a CCD threshold).
+  btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
+                                 btManifoldResult*) override {
+    return 1;
+  }
+  void getAllContactManifolds(btManifoldArray& manifolds) override;
+
+ private:
+  struct ChildPair {
+    int a = -1, b = -1;  // child indices in compound 0 and 1
+    btCollisionAlgorithm* algo = nullptr;
+  };
+  struct Walk;  // one call's traversal state
+  void RemoveAll();
+  void Visit(Walk& w, const btDbvtNode* a, const btDbvtNode* b);
+  void Collide(Walk& w, int a, int b);
+  void DropSeparated(const btCollisionObjectWrapper* body0, const btCollisionObjectWrapper* body1,
+                     btScalar threshold);
+
+  btPersistentManifold* shared_;  // Bullet's ci.m_manifold, handed to the child algorithms
+  int revision0_, revision1_;
+  std::vector<ChildPair> pairs_;  // in the order of Bullet's child-pair cache
+  std::vector<ChildPair> drop_;   // scratch of DropSeparated
+  btManifoldArray scratch_;
 };
 
 /// A fruit's body: btMultiSphereShape with one sphere (scaled into the ellipsoid), whose

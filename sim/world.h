@@ -54,6 +54,10 @@ struct WorldOptions {
   /// left out of GJK (SeparatedPairAlgorithm, sim/plant_collision.h); the steps are the same
   /// bit for bit. false: GJK for every pair whose boxes overlap, as Bullet (the comparison).
   bool skip_separated_pairs = true;
+  /// Compound–compound pairs through CompoundPairAlgorithm (sim/plant_collision.h), Bullet's
+  /// algorithm without its per-call overhead; the steps are the same bit for bit. false:
+  /// Bullet's btCompoundCompoundCollisionAlgorithm (the comparison).
+  bool lean_compound_pairs = true;
   /// False with the first bad field and its value in *why (e.g. rate_hz 0 would divide by 0).
   bool IsValid(std::string* why) const;
 };

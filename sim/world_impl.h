@@ -339,6 +339,7 @@ struct World::Impl {
   btDefaultCollisionConfiguration config{PoolSizes()};
   // Before the dispatcher, which keeps a pointer to it (and its algorithms, to their owner).
   SeparatedPairAlgorithm::CreateFunc narrowphase;
+  CompoundPairAlgorithm::CreateFunc compound_pairs;
   btCollisionDispatcher dispatcher{&config};
   btDbvtBroadphase broadphase;
   PlantConstraintSolver solver;
@@ -428,6 +429,7 @@ struct World::Impl {
     filter.plant_contacts = options.plant_contacts;
     narrowphase.skip = options.skip_separated_pairs;
     narrowphase.Register(&dispatcher);
+    if (options.lean_compound_pairs) compound_pairs.Register(&dispatcher);
     world->getPairCache()->setOverlapFilterCallback(&filter);
   }
 

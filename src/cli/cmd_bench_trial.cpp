@@ -78,10 +78,10 @@ uint64_t StateDigest(const sim::World& world) {
 }
 
 void BenchSteps(const std::string& label, const SceneSpec& scene, const RobotModel& robot,
-                int steps, bool sleeping, double goal_ms, bool skip_separated_pairs = true) {
+                int steps, bool sleeping, double goal_ms, bool bullets_narrowphase = false) {
   sim::WorldOptions wo;
   wo.allow_sleeping = sleeping;
-  wo.skip_separated_pairs = skip_separated_pairs;
+  wo.skip_separated_pairs = wo.lean_compound_pairs = !bullets_narrowphase;
   sim::World world(scene, robot, trial::BuiltInReadyPose(), wo);
   world.SetJointTargets(trial::BuiltInReadyPose(), Eigen::VectorXd::Zero(robot.dof()));
   // Two halves: plants settling (all awake), then at rest (untouched islands asleep). Each
@@ -129,9 +129,9 @@ void Run(const BenchArgs& a) {
   const SceneSpec row = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
   BenchSteps("arm + greenhouse row (sleeping allowed)", row, robot, a.steps, true, 0.5);
   BenchSteps("arm + greenhouse row (no sleeping)", row, robot, a.steps, false, 0.5);
-  // The same row with every box-overlapping convex pair through GJK (Bullet's narrowphase,
-  // before the skip of separated pairs): its digest must equal the row's above.
-  BenchSteps("  the same, every pair through GJK", row, robot, a.steps, false, 0.5, false);
+  // The same row through Bullet's own narrowphase (every box-overlapping convex pair through
+  // GJK, Bullet's compound–compound algorithm): its digest must equal the row's above.
+  BenchSteps("  the same, Bullet's own narrowphase", row, robot, a.steps, false, 0.5, true);
   s.crop = CropPreset("lab");
   const SceneSpec lab = sim::GenerateGreenhouse(s.crop, sim::RobotBasePose(s.robot), s.seed);
   BenchSteps("arm + lab plant (no sleeping)", lab, robot, a.steps, false, 0.5);
