@@ -2,12 +2,12 @@
 
 #include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
 #include <BulletCollision/CollisionDispatch/btCompoundCompoundCollisionAlgorithm.h>
-#include <BulletCollision/CollisionShapes/btCompoundShape.h>
-#include <LinearMath/btAabbUtil2.h>
 #include <BulletCollision/CollisionDispatch/btConvexConvexAlgorithm.h>
+#include <BulletCollision/CollisionShapes/btCompoundShape.h>
 #include <BulletCollision/CollisionShapes/btMultiSphereShape.h>
 #include <BulletCollision/NarrowPhaseCollision/btGjkPairDetector.h>
 #include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
+#include <LinearMath/btAabbUtil2.h>
 #include <algorithm>
 #include <cmath>
 #include <new>
@@ -200,7 +200,8 @@ CompoundPairAlgorithm::CompoundPairAlgorithm(const btCollisionAlgorithmConstruct
                                              const btCollisionObjectWrapper* body1)
     : btActivatingCollisionAlgorithm(ci, body0, body1),
       shared_(ci.m_manifold),
-      revision0_(static_cast<const btCompoundShape*>(body0->getCollisionShape())->getUpdateRevision()),
+      revision0_(
+          static_cast<const btCompoundShape*>(body0->getCollisionShape())->getUpdateRevision()),
       revision1_(
           static_cast<const btCompoundShape*>(body1->getCollisionShape())->getUpdateRevision()) {}
 
@@ -258,9 +259,12 @@ void CompoundPairAlgorithm::processCollision(const btCollisionObjectWrapper* bod
     }
     scratch_.resize(0);
   }
-  Walk w{body0,  body1,
-         shape0, shape1,
-         info,   result,
+  Walk w{body0,
+         body1,
+         shape0,
+         shape1,
+         info,
+         result,
          body0->getWorldTransform().inverse() * body1->getWorldTransform(),
          result->m_closestPointDistanceThreshold};
   if (tree0->m_root && tree1->m_root) Visit(w, tree0->m_root, tree1->m_root);
@@ -339,6 +343,7 @@ void CompoundPairAlgorithm::Collide(Walk& w, int a, int b) {
 void CompoundPairAlgorithm::DropSeparated(const btCollisionObjectWrapper* body0,
                                           const btCollisionObjectWrapper* body1,
                                           btScalar threshold) {
+  if (pairs_.empty()) return;
   const auto* shape0 = static_cast<const btCompoundShape*>(body0->getCollisionShape());
   const auto* shape1 = static_cast<const btCompoundShape*>(body1->getCollisionShape());
   const btVector3 grow(threshold, threshold, threshold);
@@ -347,10 +352,10 @@ void CompoundPairAlgorithm::DropSeparated(const btCollisionObjectWrapper* body0,
   drop_.clear();
   for (const ChildPair& p : pairs_) {
     btVector3 lo0, hi0, lo1, hi1;
-    shape0->getChildShape(p.a)->getAabb(
-        body0->getWorldTransform() * shape0->getChildTransform(p.a), lo0, hi0);
-    shape1->getChildShape(p.b)->getAabb(
-        body1->getWorldTransform() * shape1->getChildTransform(p.b), lo1, hi1);
+    shape0->getChildShape(p.a)->getAabb(body0->getWorldTransform() * shape0->getChildTransform(p.a),
+                                        lo0, hi0);
+    shape1->getChildShape(p.b)->getAabb(body1->getWorldTransform() * shape1->getChildTransform(p.b),
+                                        lo1, hi1);
     if (TestAabbAgainstAabb2(lo0 - grow, hi0 + grow, lo1 - grow, hi1 + grow)) continue;
     p.algo->~btCollisionAlgorithm();
     m_dispatcher->freeCollisionAlgorithm(p.algo);

@@ -1,8 +1,10 @@
-// The narrowphase's skip of separated pairs (SeparatedPairAlgorithm): a greenhouse row steps
-// bit for bit as with GJK run on every pair, while a probe pushes fruits into and out of
-// contact, and most of the pairs' runs are left out.
+// The narrowphase's shortcuts (SeparatedPairAlgorithm's skip of separated pairs,
+// CompoundPairAlgorithm): a greenhouse row steps bit for bit as with Bullet's own narrowphase
+// (GJK on every pair, Bullet's compound–compound algorithm), while a probe pushes fruits into
+// and out of contact, and most of the pairs' GJK runs are left out.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "core/scenario.h"
@@ -31,13 +33,13 @@ void Sweep(World& w, const Eigen::VectorXd& q0, const Eigen::Vector3d& from,
   }
 }
 
-TEST(SeparatedPairs, AGreenhouseRowStepsBitForBitAsWithGjkOnEveryPair) {
+TEST(SeparatedPairs, AGreenhouseRowStepsBitForBitAsWithBulletsOwnNarrowphase) {
   const SceneSpec scene = Row();
   const RobotModel robot = BuiltInArm();
   const Eigen::VectorXd q0 = trial::BuiltInReadyPose();
   WorldOptions skip, every;
   skip.allow_sleeping = every.allow_sleeping = false;
-  every.skip_separated_pairs = false;
+  every.skip_separated_pairs = every.lean_compound_pairs = false;
   World a(scene, robot, q0, skip), b(scene, robot, q0, every);
   // Through the fruits of the first plant, level with its lowest fruit: contacts come and go.
   const FruitSpec& f = scene.plants[0].fruits[0];
@@ -60,6 +62,42 @@ TEST(SeparatedPairs, AGreenhouseRowStepsBitForBitAsWithGjkOnEveryPair) {
   EXPECT_EQ(skipped_b, 0);
   EXPECT_EQ(runs + skipped, runs_b);  // the same pairs reached the narrowphase
   EXPECT_GT(skipped, runs);
+}
+
+// The arm's links are compounds of several children, so the arm's sweep through a plant makes
+// compound pairs with several child pairs at once (their algorithms made, run and freed in
+// Bullet's order).
+TEST(CompoundPairs, TheArmSweepingThroughAPlantStepsBitForBitAsWithBulletsAlgorithm) {
+  const SceneSpec scene = Row();
+  const RobotModel robot = BuiltInArm();
+  const Eigen::VectorXd q0 = trial::BuiltInReadyPose();
+  WorldOptions lean, bullet;
+  lean.allow_sleeping = bullet.allow_sleeping = false;
+  bullet.lean_compound_pairs = false;
+  World a(scene, robot, q0, lean), b(scene, robot, q0, bullet);
+  // Every joint swings from the ready pose and back, the arm's outer links through the
+  // nearest plant's leaves and fruits.
+  for (int i = 0; i < 960; ++i) {
+    const double s = std::sin(M_PI * i / 480.0);
+    const Eigen::VectorXd q = q0 + Eigen::VectorXd::Constant(q0.size(), 0.6 * s);
+    for (World* w : {&a, &b}) {
+      w->SetJointTargets(q, Eigen::VectorXd::Zero(q0.size()));
+      ASSERT_TRUE(w->Step()) << *w->diverged();
+    }
+  }
+  const WorldState sa = a.SaveState(), sb = b.SaveState();
+  EXPECT_EQ(sa.bodies, sb.bodies);
+  EXPECT_EQ(sa.arm_q, sb.arm_q);
+  EXPECT_EQ(sa.arm_qdot, sb.arm_qdot);
+  double touched = 0;
+  for (int c = 0; c < kContactCategoryCount; ++c) {
+    EXPECT_EQ(a.contacts()[c].impulse_Ns, b.contacts()[c].impulse_Ns) << c;
+    if (c != static_cast<int>(ContactCategory::kSelf) &&
+        c != static_cast<int>(ContactCategory::kGround))
+      touched += a.contacts()[c].impulse_Ns;
+  }
+  std::printf("arm's contact impulse on the plants: %.4f N s\n", touched);
+  EXPECT_GT(touched, 0.01);  // the sweep met the plant
 }
 
 }  // namespace
