@@ -110,7 +110,7 @@ SeparatedPairAlgorithm::SeparatedPairAlgorithm(const btCollisionAlgorithmConstru
                                                const btCollisionObjectWrapper* body0,
                                                const btCollisionObjectWrapper* body1,
                                                CreateFunc* owner)
-    : btActivatingCollisionAlgorithm(ci, body0, body1), owner_(owner), manifold_(ci.m_manifold) {}
+    : DiscreteAlgorithm(ci, body0, body1), owner_(owner), manifold_(ci.m_manifold) {}
 
 SeparatedPairAlgorithm::~SeparatedPairAlgorithm() {
   if (own_manifold_ && manifold_) m_dispatcher->releaseManifold(manifold_);
@@ -198,7 +198,7 @@ void CompoundPairAlgorithm::CreateFunc::Register(btCollisionDispatcher* dispatch
 CompoundPairAlgorithm::CompoundPairAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
                                              const btCollisionObjectWrapper* body0,
                                              const btCollisionObjectWrapper* body1)
-    : btActivatingCollisionAlgorithm(ci, body0, body1),
+    : DiscreteAlgorithm(ci, body0, body1),
       shared_(ci.m_manifold),
       revision0_(
           static_cast<const btCompoundShape*>(body0->getCollisionShape())->getUpdateRevision()),

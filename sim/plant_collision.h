@@ -36,7 +36,18 @@ struct NarrowphaseTally {
   long closest_runs = 0;  // GJK run on to the closest points, for a better axis
 };
 
-class SeparatedPairAlgorithm : public btActivatingCollisionAlgorithm {
+/// A collision algorithm of discrete dispatch only (no body of this world has a CCD
+/// threshold, so no time of impact is asked for).
+class DiscreteAlgorithm : public btActivatingCollisionAlgorithm {
+ public:
+  using btActivatingCollisionAlgorithm::btActivatingCollisionAlgorithm;
+  btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
+                                 btManifoldResult*) override {
+    return 1;
+  }
+};
+
+class SeparatedPairAlgorithm : public DiscreteAlgorithm {
  public:
   struct CreateFunc : btCollisionAlgorithmCreateFunc {
     btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
@@ -57,11 +68,6 @@ class SeparatedPairAlgorithm : public btActivatingCollisionAlgorithm {
   void processCollision(const btCollisionObjectWrapper* body0,
                         const btCollisionObjectWrapper* body1, const btDispatcherInfo& info,
                         btManifoldResult* result) override;
-  /// Discrete dispatch only (no body of the world has a CCD threshold).
-  btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
-                                 btManifoldResult*) override {
-    return 1;
-  }
   void getAllContactManifolds(btManifoldArray& manifolds) override {
     if (manifold_ && own_manifold_) manifolds.push_back(manifold_);
   }
@@ -95,7 +101,7 @@ class SeparatedPairAlgorithm : public btActivatingCollisionAlgorithm {
 /// pairs of a compound pair are a short array with the cache's order (appended; a removal
 /// moves the last into the gap) and the trees are walked by recursion in the order of
 /// Bullet's stack.
-class CompoundPairAlgorithm : public btActivatingCollisionAlgorithm {
+class CompoundPairAlgorithm : public DiscreteAlgorithm {
  public:
   struct CreateFunc : btCollisionAlgorithmCreateFunc {
     btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
@@ -113,11 +119,6 @@ class CompoundPairAlgorithm : public btActivatingCollisionAlgorithm {
   void processCollision(const btCollisionObjectWrapper* body0,
                         const btCollisionObjectWrapper* body1, const btDispatcherInfo& info,
                         btManifoldResult* result) override;
-  /// Discrete dispatch only (no body of the world has a CCD threshold).
-  btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
-                                 btManifoldResult*) override {
-    return 1;
-  }
   void getAllContactManifolds(btManifoldArray& manifolds) override;
 
  private:

@@ -33,6 +33,16 @@ void Sweep(World& w, const Eigen::VectorXd& q0, const Eigen::Vector3d& from,
   }
 }
 
+/// Every body's state, the arm's and the contact impulses of a and b bit for bit the same.
+void ExpectSameSteps(const World& a, const World& b) {
+  const WorldState sa = a.SaveState(), sb = b.SaveState();
+  EXPECT_EQ(sa.bodies, sb.bodies);
+  EXPECT_EQ(sa.arm_q, sb.arm_q);
+  EXPECT_EQ(sa.arm_qdot, sb.arm_qdot);
+  for (int c = 0; c < kContactCategoryCount; ++c)
+    EXPECT_EQ(a.contacts()[c].impulse_Ns, b.contacts()[c].impulse_Ns) << c;
+}
+
 TEST(SeparatedPairs, AGreenhouseRowStepsBitForBitAsWithBulletsOwnNarrowphase) {
   const SceneSpec scene = Row();
   const RobotModel robot = BuiltInArm();
@@ -47,13 +57,8 @@ TEST(SeparatedPairs, AGreenhouseRowStepsBitForBitAsWithBulletsOwnNarrowphase) {
   const Eigen::Vector3d to = f.p_W_center + Eigen::Vector3d(0, 0.3, 0);
   Sweep(a, q0, from, to, 480);
   Sweep(b, q0, from, to, 480);
-  const WorldState sa = a.SaveState(), sb = b.SaveState();
-  EXPECT_EQ(sa.bodies, sb.bodies);
-  EXPECT_EQ(sa.arm_q, sb.arm_q);
-  EXPECT_EQ(sa.arm_qdot, sb.arm_qdot);
+  ExpectSameSteps(a, b);
   EXPECT_EQ(WorldProbe::ProbeForce(a), WorldProbe::ProbeForce(b));
-  for (int c = 0; c < kContactCategoryCount; ++c)
-    EXPECT_EQ(a.contacts()[c].impulse_Ns, b.contacts()[c].impulse_Ns) << c;
   // The probe moved the plant: the comparison is not of two resting worlds.
   EXPECT_GT((a.FruitPose({0, 0}).translation() - f.p_W_center).norm(), 0.005);
   const auto [runs, skipped] = WorldProbe::NarrowphaseCounts(a);
@@ -85,17 +90,12 @@ TEST(CompoundPairs, TheArmSweepingThroughAPlantStepsBitForBitAsWithBulletsAlgori
       ASSERT_TRUE(w->Step()) << *w->diverged();
     }
   }
-  const WorldState sa = a.SaveState(), sb = b.SaveState();
-  EXPECT_EQ(sa.bodies, sb.bodies);
-  EXPECT_EQ(sa.arm_q, sb.arm_q);
-  EXPECT_EQ(sa.arm_qdot, sb.arm_qdot);
+  ExpectSameSteps(a, b);
   double touched = 0;
-  for (int c = 0; c < kContactCategoryCount; ++c) {
-    EXPECT_EQ(a.contacts()[c].impulse_Ns, b.contacts()[c].impulse_Ns) << c;
+  for (int c = 0; c < kContactCategoryCount; ++c)
     if (c != static_cast<int>(ContactCategory::kSelf) &&
         c != static_cast<int>(ContactCategory::kGround))
       touched += a.contacts()[c].impulse_Ns;
-  }
   std::printf("arm's contact impulse on the plants: %.4f N s\n", touched);
   EXPECT_GT(touched, 0.01);  // the sweep met the plant
 }
