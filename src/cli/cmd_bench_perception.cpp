@@ -448,10 +448,9 @@ void WriteStereoImages(const std::string& stem, const sim::StereoCamera& stereo,
 }
 
 /// Every view of world wi of the preset, rendered by every sensor of a.sensors.
-void RunWorld(const BenchPerceptionArgs& a, const std::string& preset, int wi,
-              const perception::Pipeline& pipeline, const perception::Pipeline& pcl_pipeline,
-              sim::DepthCamera* clean, std::map<std::string, sim::DepthCamera>* cameras,
-              Tallies* tallies) {
+void RunWorld(const BenchPerceptionArgs& a, const perception::PclMethodOptions& pcl,
+              const std::string& preset, int wi, sim::DepthCamera* clean,
+              std::map<std::string, sim::DepthCamera>* cameras, Tallies* tallies) {
   const CameraIntrinsics& K = clean->intrinsics();
   BenchWorld bw;
   if (!SettleBenchWorld(preset, wi, a.seed, &bw)) return;
@@ -486,6 +485,13 @@ void RunWorld(const BenchPerceptionArgs& a, const std::string& preset, int wi,
     const DepthFrame truth_frame =
         a.misses.empty() ? DepthFrame{} : clean->Render(g, X_WC, nullptr);
     for (const std::string& noise : a.sensors) {
+      // Both methods with a trial's options for this crop and camera (its stem radii, the
+      // depth noise its checks assume).
+      const perception::Pipeline pipeline(trial::PerceptionOptions(s, noise));
+      perception::PipelineOptions pcl_options = trial::PerceptionOptions(s, noise);
+      pcl_options.method = perception::Method::kPcl;
+      pcl_options.pcl = pcl;
+      const perception::Pipeline pcl_pipeline(pcl_options);
       Rng nrng(DeriveSeed(s.seed, "bench_perception/noise/" + noise, 100 * wi + vi));
       std::vector<DepthFrame> frame_list;  // built before the clock starts (no copy timed)
       frame_list.push_back(cameras->at(noise).Render(g, X_WC, &nrng));
@@ -666,11 +672,7 @@ void PrintPieces(const Tallies& tallies) {
 }
 
 void Run(const BenchPerceptionArgs& a) {
-  const perception::Pipeline pipeline;
-  perception::PipelineOptions pcl_options;
-  pcl_options.method = perception::Method::kPcl;
-  pcl_options.pcl = PclOptions(a.pcl_set);
-  const perception::Pipeline pcl_pipeline(pcl_options);
+  const perception::PclMethodOptions pcl = PclOptions(a.pcl_set);
   const CameraIntrinsics K;  // 640 × 480, f 615 px
   sim::DepthCamera clean(K);
   std::map<std::string, sim::DepthCamera> cameras;
@@ -678,8 +680,7 @@ void Run(const BenchPerceptionArgs& a) {
     cameras.emplace(name, sim::DepthCamera(K, sim::NoiseFromName(name, "--sensors")));
   Tallies tallies;
   for (const std::string preset : {"lab", "greenhouse"})
-    for (int wi = 0; wi < a.worlds; ++wi)
-      RunWorld(a, preset, wi, pipeline, pcl_pipeline, &clean, &cameras, &tallies);
+    for (int wi = 0; wi < a.worlds; ++wi) RunWorld(a, pcl, preset, wi, &clean, &cameras, &tallies);
   PrintTable(a, tallies);
   PrintTimes(a, tallies);
   PrintPieces(tallies);

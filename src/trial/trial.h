@@ -22,6 +22,7 @@
 #include "core/scenario.h"
 #include "core/scene.h"
 #include "core/trial_record.h"
+#include "perception/pipeline.h"
 #include "trial/trial_robot.h"
 
 namespace cropsim::trial {
@@ -95,5 +96,11 @@ std::vector<nlohmann::json> RunTrials(const Scenario& scenario, const TrialOptio
 size_t WriteRecordedView(const nlohmann::json& view, const std::vector<DepthFrame>& frames,
                          const std::string& html, const std::string& where,
                          const std::string& scenario_file = "");
+
+/// Perception's options of a trial of `scenario` whose camera has the noise model
+/// `camera_noise` (a trial's own: its look camera's): the stem radius range from the crop, the
+/// depth noise the checks assume from the model. For benches that run the pipeline as trials do.
+perception::PipelineOptions PerceptionOptions(const Scenario& scenario,
+                                              const std::string& camera_noise);
 
 }  // namespace cropsim::trial

@@ -195,21 +195,31 @@ std::optional<Stop> LookFailure(const LookResult& look) {
   return std::nullopt;
 }
 
-/// Perception's options for this crop and camera: the stem radius range from the crop, the
-/// depth noise the radius-bias correction assumes from the camera's model.
+/// Perception's options for this crop and the look's camera (trial::PerceptionOptions).
 perception::PipelineOptions PerceptionOptions(const Scenario& s) {
+  return trial::PerceptionOptions(s, sim::FindCamera(s, s.look.camera).noise);
+}
+
+}  // namespace cropsim::trial::run
+
+namespace cropsim::trial {
+
+perception::PipelineOptions PerceptionOptions(const Scenario& s, const std::string& camera_noise) {
   perception::PipelineOptions o;
   o.stem_radius_min_m = std::max(0.002, 0.5 * 0.6 * s.crop.stem_head_diameter_m);
   o.stem_radius_max_m =
       std::max(o.stem_radius_min_m + 0.002, 0.5 * 1.4 * s.crop.stem_diameter_m.hi);
-  const CameraConfig camera = sim::FindCamera(s, s.look.camera);
-  const sim::NoiseParams noise = sim::NoiseFromName(camera.noise);
+  const sim::NoiseParams noise = sim::NoiseFromName(camera_noise);
   o.depth_sigma_per_m2 =
       noise.model == sim::NoiseModel::kNone ? 0.0 : noise.AxialSigma(0.5, 0) / 0.25;
   o.seed = DeriveSeed(s.seed, "perception");
   o.method = perception::MethodFromName(s.perception.method, "perception.method");
   return o;
 }
+
+}  // namespace cropsim::trial
+
+namespace cropsim::trial::run {
 
 namespace {
 

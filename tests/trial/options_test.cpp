@@ -52,5 +52,29 @@ TEST(TrialOptions, AVideoOrSnapshotOfAnUnknownFormatIsRefusedBeforeTheTrialRuns)
   }
 }
 
+// The pipeline's options as a trial sets them, which bench perception now uses too: the depth
+// noise its checks assume follows the camera's model, the stem radii the crop.
+TEST(PerceptionOptions, FollowTheCameraModelAndTheCrop) {
+  Scenario greenhouse = DefaultScenario();
+  greenhouse.crop = CropPreset("greenhouse");
+  for (const Scenario& s : {DefaultScenario(), greenhouse}) {
+    EXPECT_EQ(trial::PerceptionOptions(s, "none").depth_sigma_per_m2, 0.0);
+    // D435: at least the formula's σ_z = z² σ_sub / (f B), 0.08 px over 447 px × 0.05 m
+    // (docs/sensors.md), within 1.5× of it.
+    const double d435 = trial::PerceptionOptions(s, "d435").depth_sigma_per_m2;
+    EXPECT_GE(d435, 0.08 / (447 * 0.05));
+    EXPECT_LE(d435, 1.5 * 0.08 / (447 * 0.05));
+    // The CROPS camera's depth is an order noisier (σ_z ~12 mm at 0.5 m).
+    const double crops = trial::PerceptionOptions(s, "crops_stereo").depth_sigma_per_m2;
+    EXPECT_GT(crops, 5 * d435);
+    EXPECT_NEAR(crops * 0.5 * 0.5, 0.012, 0.006);
+    // The stem radius range holds every stem of the crop, head to base.
+    const perception::PipelineOptions o = trial::PerceptionOptions(s, "d435");
+    EXPECT_LE(o.stem_radius_min_m, 0.5 * s.crop.stem_head_diameter_m);
+    EXPECT_GE(o.stem_radius_max_m, 0.5 * s.crop.stem_diameter_m.hi);
+  }
+  EXPECT_THROW(trial::PerceptionOptions(DefaultScenario(), "kinect_v3"), InputError);
+}
+
 }  // namespace
 }  // namespace cropsim::sim
