@@ -319,7 +319,10 @@ void CompoundPairAlgorithm::Collide(Walk& w, int a, int b) {
     algo = m_dispatcher->findAlgorithm(&wrap0, &wrap1, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
   } else {
     for (const ChildPair& p : pairs_)
-      if (p.a == a && p.b == b) algo = p.algo;
+      if (p.a == a && p.b == b) {
+        algo = p.algo;
+        break;
+      }
     if (!algo) {
       algo = m_dispatcher->findAlgorithm(&wrap0, &wrap1, shared_, BT_CONTACT_POINT_ALGORITHMS);
       pairs_.push_back({a, b, algo});

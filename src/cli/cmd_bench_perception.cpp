@@ -470,6 +470,16 @@ void RunWorld(const BenchPerceptionArgs& a, const perception::PclMethodOptions& 
   if (fruits.empty()) return;
   Rng rng(DeriveSeed(s.seed, "bench_perception/views", wi));
   const Eigen::Vector3d base = bw.scene.X_WB.translation();
+  // Both methods per sensor with a trial's options for this crop and camera (its stem radii,
+  // the depth noise its checks assume), as a trial of this world would run them.
+  std::map<std::string, std::pair<perception::Pipeline, perception::Pipeline>> pipelines;
+  for (const std::string& noise : a.sensors) {
+    perception::PipelineOptions pcl_options = trial::PerceptionOptions(s, noise);
+    pcl_options.method = perception::Method::kPcl;
+    pcl_options.pcl = pcl;
+    pipelines.emplace(noise, std::pair(perception::Pipeline(trial::PerceptionOptions(s, noise)),
+                                       perception::Pipeline(pcl_options)));
+  }
   for (int vi = 0; vi < a.views; ++vi) {
     Truth t;
     Eigen::Isometry3d X_WC;
@@ -485,13 +495,7 @@ void RunWorld(const BenchPerceptionArgs& a, const perception::PclMethodOptions& 
     const DepthFrame truth_frame =
         a.misses.empty() ? DepthFrame{} : clean->Render(g, X_WC, nullptr);
     for (const std::string& noise : a.sensors) {
-      // Both methods with a trial's options for this crop and camera (its stem radii, the
-      // depth noise its checks assume).
-      const perception::Pipeline pipeline(trial::PerceptionOptions(s, noise));
-      perception::PipelineOptions pcl_options = trial::PerceptionOptions(s, noise);
-      pcl_options.method = perception::Method::kPcl;
-      pcl_options.pcl = pcl;
-      const perception::Pipeline pcl_pipeline(pcl_options);
+      const auto& [pipeline, pcl_pipeline] = pipelines.at(noise);
       Rng nrng(DeriveSeed(s.seed, "bench_perception/noise/" + noise, 100 * wi + vi));
       std::vector<DepthFrame> frame_list;  // built before the clock starts (no copy timed)
       frame_list.push_back(cameras->at(noise).Render(g, X_WC, &nrng));
